@@ -31,7 +31,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "host"))
 
-from dipahrs import firmware, mspsim, traces  # noqa: E402
+from dipahrs import firmware, msp430iss, mspsim, traces  # noqa: E402
 from dipahrs.errors import DipahrsError  # noqa: E402
 from dipahrs.evaluate import resolve_settings  # noqa: E402
 
@@ -127,6 +127,16 @@ def run_mcu(elf, qz, fields, cals, sel, timeout_s=1200.0):
     return outs, res.cycles[k:], res
 
 
+def run_iss(elf, qz, fields, cals, sel, profile_from: int):
+    """The samples ``sel`` in dipahrs.msp430iss (SLAU049 cycle counts + a flat profile of the
+    records from ``profile_from`` on, i.e. of the filter updates)."""
+    recs = mspsim.filter_setup_records(fields, cals) + mspsim.filter_sample_records(
+        qz.gyr[sel], qz.acc[sel], qz.mag[sel], qz.dt_us[sel])
+    blocks = mspsim.filter_blocks(recs, mspsim.bench_slot_bytes(elf))
+    return msp430iss.run_bench_blocks(elf, blocks,
+                                      profile_from_record=mspsim.FILTER_SETUP_RECORDS + profile_from)
+
+
 def bench(args) -> dict:
     tr = load_trial(Path(args.broad), args.trial)
     results = []
@@ -142,6 +152,10 @@ def bench(args) -> dict:
         outs, cyc, res = run_mcu(args.elf, qz, fields, cals, sel)
         host = host_tuples(host_outputs(qz, fields, cals, sel))
         same = outs == host
+        # the same run in the cycle-counting ISS: SLAU049 timing (and mspdebug's, as a check)
+        iss = run_iss(args.elf, qz, fields, cals, sel, profile_from=n_cal)
+        iss_same = (iss.cycles_mspdebug[mspsim.FILTER_SETUP_RECORDS:] == list(cyc)
+                    and [mspsim.parse_filter_output(r) for r in iss.records[mspsim.FILTER_SETUP_RECORDS:]] == outs)
         bit_exact &= same
         stack = max(stack, res.stack_bytes or 0)
         flags = np.array([o[9] & 1 for o in outs[n_cal:]], bool)
@@ -151,12 +165,20 @@ def bench(args) -> dict:
         # two run lengths: the first n1 updates and all of them; per update = difference
         c1, c2 = c[:n1].sum(), c.sum()
         per = mspsim.cycles_per_iteration(c1, c2, n1, len(c))
+        ct = np.asarray(iss.cycles[mspsim.FILTER_SETUP_RECORDS:][n_cal:], float)
+        per_t = mspsim.cycles_per_iteration(ct[:n1].sum(), ct.sum(), n1, len(ct))
         row = {"particles": npart, "cycles_per_update": round(per),
                "cycles_per_update_clean": round(float(c[run & ~flags].mean())) if np.any(run & ~flags) else None,
                "cycles_per_update_distorted": round(float(c[run & flags].mean())) if np.any(run & flags) else None,
                "cycles_max": int(c.max()), "updates": int(len(c)),
                "distorted_updates": int(np.sum(run & flags)),
                "calibration_cycles_per_sample": round(float(np.mean(cyc[:n_cal]))),
+               "slau049": {"cycles_per_update": round(per_t),
+                           "cycles_per_update_clean": round(float(ct[run & ~flags].mean())) if np.any(run & ~flags) else None,
+                           "cycles_per_update_distorted": round(float(ct[run & flags].mean())) if np.any(run & flags) else None,
+                           "cycles_max": int(ct.max()),
+                           "iss_matches_mspdebug": bool(iss_same),
+                           "profile": [[name, round(c_ / len(ct))] for name, c_ in iss.profile[:20]]},
                "bit_exact": bool(same), "samples_compared": len(outs),
                "sim_seconds": round(time.time() - t0, 1)}
         if not same:
@@ -170,7 +192,9 @@ def bench(args) -> dict:
            "results": results,
            "flash_bytes": size.flash_bytes - slot, "ram_bytes": size.ram_bytes,
            "stack_bytes": stack, "bit_exact_vs_host": bool(bit_exact),
-           "note": "mspdebug 0.22 over-counts cycles (upper bounds); flash excludes the "
+           "note": "mspdebug 0.22 over-counts cycles (upper bounds); 'slau049' holds the same runs "
+                   "counted by dipahrs.msp430iss with the MSP430x1xx user's guide timing (checked to "
+                   "reproduce mspdebug's counts with mspdebug's rules); flash excludes the "
                    f"{slot}-byte input slot of the bench image; ram_bytes is static RAM of the image "
                    "(filter state + bench buffers), the stack comes on top"}
     out["samples_compared"] = sum(r["samples_compared"] for r in results)
@@ -183,13 +207,22 @@ def write_docs(doc: Path, data: dict, baseline=None):
              f"`make mcu-bench` (scripts/mcu_bench.py): BROAD trial `{data['trial']}`, default settings + "
              "BROAD's magnetometer lag, quantised with its sensor profile; outputs **bit-identical to the host "
              f"(cffi) build: {str(data['bit_exact_vs_host']).lower()}**. Cycles from mspdebug 0.22, which "
-             "over-counts (upper bounds). Per update = difference of two run lengths; clean / distorted = "
-             "mean bracket over updates with the distorted flag 0 / 1.", "",
-             "| particles | cycles/update | clean | distorted | max | updates (distorted) |",
-             "|---|---|---|---|---|---|"]
+             "over-counts (upper bounds), and from the same runs in `dipahrs.msp430iss`, a cycle-counting "
+             "simulator with the MSP430x1xx user's guide (SLAU049) instruction timing — with mspdebug's "
+             "rules it reproduces mspdebug's count of every update to the cycle (tests/test_msp430_iss.py), "
+             "so the two columns differ only by the timing rules (mspdebug charges the constant-generator "
+             "operands #1 #2 #4 #8 #-1 as memory operands). Per update = difference of two run lengths; "
+             "clean / distorted = mean bracket over updates with the distorted flag 0 / 1.", "",
+             "| particles | cycles/update (mspdebug) | clean | distorted | max | cycles/update (SLAU049) | clean | distorted | max | updates (distorted) |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    def n(v):
+        return f"{v:,}" if isinstance(v, (int, float)) else "–"
     for r in data["results"]:
-        lines.append(f"| {r['particles']} | {r['cycles_per_update']:,} | {r['cycles_per_update_clean'] or '–':,} | "
-                     f"{r['cycles_per_update_distorted'] or '–':,} | {r['cycles_max']:,} | "
+        t = r.get("slau049") or {}
+        lines.append(f"| {r['particles']} | {n(r['cycles_per_update'])} | {n(r['cycles_per_update_clean'])} | "
+                     f"{n(r['cycles_per_update_distorted'])} | {n(r['cycles_max'])} | "
+                     f"{n(t.get('cycles_per_update'))} | {n(t.get('cycles_per_update_clean'))} | "
+                     f"{n(t.get('cycles_per_update_distorted'))} | {n(t.get('cycles_max'))} | "
                      f"{r['updates']} ({r['distorted_updates']}) |")
     lines += ["", f"Flash {data['flash_bytes']:,} bytes (without the bench's input slot), static RAM "
                   f"{data['ram_bytes']:,} bytes, stack high-water {data['stack_bytes']:,} bytes.", ""]
@@ -198,17 +231,27 @@ def write_docs(doc: Path, data: dict, baseline=None):
               "| step | cycles/update |", "|---|---|"]
     lines += [f"| {what} | {c:,} |" for what, c in HISTORY]
     r16 = next((r for r in data["results"] if r["particles"] == 16), data["results"][0])
-    lines += ["", "The issue's budget (16 particles in 40,000 cycles, goal 20,000) is **not met** "
-              f"({r16['cycles_per_update_clean'] or r16['cycles_per_update']:,} clean at 16 particles). Where the "
-              "cycles still go (wip/mcu2 measurements: per-particle slope from N = 8 vs 32, component costs by "
-              "running a component twice): about 3,300 cycles per particle (the three Irwin-Hall draws ~400, the "
-              "anisotropic spread ~480, the weight mantissas and 1/sqrt ~350, the rest the 16-bit "
-              "perturbation/product arithmetic and the second pass) and about 96,000 fixed: nine "
-              "normalisations (~2,500 each), the rotation matrices and rotations (~1,100-2,000 each; a Q30 "
-              "product is four MPY operations, ~100 cycles, whatever the rounding), five quaternion "
-              "products, the atan2/asin/sincos series, four low-pass updates (~1,500 each). The rest "
-              f"calibration costs {data['results'][0]['calibration_cycles_per_sample']:,} cycles per sample. "
-              "See docs/MSP430.md.", ""]
+    t16 = r16.get("slau049") or {}
+    clean_dbg = r16["cycles_per_update_clean"] or r16["cycles_per_update"]
+    clean_t = t16.get("cycles_per_update_clean") or t16.get("cycles_per_update") or clean_dbg
+    worst_t = t16.get("cycles_max", clean_t)
+
+    def verdict(limit):
+        if worst_t <= limit:
+            return f"met (worst update {worst_t:,} SLAU049 cycles, {r16['cycles_max']:,} by mspdebug)"
+        if clean_t <= limit:
+            return f"met on the mean clean update ({clean_t:,} SLAU049 cycles) but not by the worst ({worst_t:,})"
+        return f"**not met** ({clean_t:,} SLAU049 cycles clean, {clean_dbg:,} by mspdebug)"
+    lines += ["", f"Budget at 16 particles, 8 MHz: real time at 200 Hz (40,000 cycles per sample) — {verdict(40000)}; "
+              f"goal 20,000 — {verdict(20000)}. The rest calibration costs "
+              f"{data['results'][0]['calibration_cycles_per_sample']:,} cycles per sample (mspdebug).", ""]
+    if t16.get("profile"):
+        lines += [f"Where the cycles of one update go ({r16['particles']} particles, SLAU049 cycles per update, "
+                  "exclusive: the instructions of each function, inlined code counted where it was inlined; "
+                  "dipahrs.msp430iss's flat profile over the filter updates of the run, bench output included):", "",
+                  "| function | cycles/update |", "|---|---|"]
+        lines += [f"| `{name}` | {c:,} |" for name, c in t16["profile"][:15]]
+        lines += [""]
     if baseline:
         lines += [baseline, ""]
     text = doc.read_text() if doc.exists() else "# Performance\n"

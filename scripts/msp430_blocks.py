@@ -166,10 +166,12 @@ def make_block(name: str, seed: int) -> bytes:
         return bench_block(cycles_records(), 2)
     if name == "irq":                     # irq_kernel.c: main a*b, handler c*d
         return bench_block([[1234, -567, 300, 301]], 4)
+    if name == "timing":                  # timing_kernel.c: one empty record
+        return bench_block([[0]], 1)
     if name.startswith("stack") and name[5:].isdigit():    # crt0_kernel.c: one depth
         return bench_block([[int(name[5:])]], 1)
     raise SystemExit(f"msp430_blocks: unknown block '{name}' "
-                     "(toy, mul, mspabi, mspabi_mul, cycles, stack<N>, irq)")
+                     "(toy, mul, mspabi, mspabi_mul, cycles, stack<N>, irq, timing)")
 
 
 def main(argv=None) -> int:

@@ -156,6 +156,10 @@ $(MCU_T)/irq_kernel_safe.o: $(MCU_TSRC)/irq_kernel.c $(MUL_H)
 	$(call mcu_cc,$(MCU_F1),-DDIPAHRS_MUL_IRQ_SAFE=1)
 $(MCU_T)/crt0_kernel.o: $(MCU_TSRC)/crt0_kernel.c $(MCU_BENCH)/bench.h
 	$(call mcu_cc,$(MCU_F1),)
+$(MCU_T)/timing_kernel.o: $(MCU_TSRC)/timing_kernel.c $(MCU_BENCH)/bench.h
+	$(call mcu_cc,$(MCU_F1),)
+$(MCU_T)/timing_seq.o: $(MCU_TSRC)/timing_seq.S
+	$(call mcu_cc,$(MCU_F1),)
 $(MCU_T)/mul_cycles.o: $(MCU_TSRC)/mul_cycles.c $(MUL_H)
 	$(call mcu_cc,$(MCU_F1),)
 $(MCU_T)/mul_cycles_hw.o: $(MCU_TSRC)/mul_cycles_hw.c $(MCU_TSRC)/mul_cycles_loops.h $(MUL_H)
@@ -165,7 +169,7 @@ $(MCU_T)/mul_cycles_portable.o: $(MCU_TSRC)/mul_cycles_portable.c $(MCU_TSRC)/mu
 
 # input blocks and their objects (real targets, not intermediates: the host programs
 # and the tests read them)
-MCU_TEST_BLOCKS := $(patsubst %,$(MCU_T)/%_block.bin,mul mspabi mspabi_mul toy cycles stack4 stack12 irq)
+MCU_TEST_BLOCKS := $(patsubst %,$(MCU_T)/%_block.bin,mul mspabi mspabi_mul toy cycles stack4 stack12 irq timing)
 $(MCU_T)/%_block.bin: $(MCU_BLOCKS_PY) host/dipahrs/mspsim.py
 	@mkdir -p $(@D)
 	$(PY_SYS) $(MCU_BLOCKS_PY) $* --seed 20240611 -o $@
@@ -193,6 +197,7 @@ $(eval $(call mcu_test_image,crt0_stack4,$(MCU_T)/crt0_kernel.o,stack4))
 $(eval $(call mcu_test_image,crt0_stack12,$(MCU_T)/crt0_kernel.o,stack12))
 $(eval $(call mcu_test_image,irq_plain,$(MCU_T)/irq_kernel_plain.o,irq))
 $(eval $(call mcu_test_image,irq_safe,$(MCU_T)/irq_kernel_safe.o,irq))
+$(eval $(call mcu_test_image,timing,$(MCU_T)/timing_kernel.o $(MCU_T)/timing_seq.o,timing))
 $(eval $(call mcu_test_image,mul_cycles,$(MCU_T)/mul_cycles.o $(MCU_T)/mul_cycles_hw.o $(MCU_T)/mul_cycles_portable.o,cycles))
 
 # host programs (gcc): the same kernels with the portable multiply, strict and UBSan
