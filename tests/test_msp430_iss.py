@@ -83,3 +83,30 @@ def test_iss_rejects_bad_input(tmp_path):
         msp430iss.Iss(bad)
     with pytest.raises(msp430iss.IssError, match="no such"):
         msp430iss.Iss(tmp_path / "missing.elf")
+
+
+F5_ELF = ROOT / "build" / "mcu" / "msp430f5437a" / "filter_bench.elf"
+
+
+@pytest.mark.broad
+def test_f5437a_filter_bench_bit_identical_to_host(mcu_build, broad_dir):  # noqa: F811
+    """The Shimmer3 image (MPY32 path at 0x4C0, -Oz, no forced inlining) has no mspdebug
+    model; the ISS runs its base-ISA code (the F5437A's CPUX executes it the same; only the
+    timing differs, so no cycles are reported for it) with the multiplier at 0x4C0."""
+    tr = mcu_bench.load_trial(broad_dir, "36_disturbed_attached_magnet_5cm")
+    n_after = 40
+    qz, s, fields, cals, sel = mcu_bench.prepare(tr, n_after)
+    recs = mspsim.filter_setup_records(fields, cals) + mspsim.filter_sample_records(
+        qz.gyr[sel], qz.acc[sel], qz.mag[sel], qz.dt_us[sel])
+    blocks = mspsim.filter_blocks(recs, mspsim.bench_slot_bytes(F5_ELF))
+    got = msp430iss.run_bench_blocks(F5_ELF, blocks, mpy_base=msp430iss.MPY32_BASE)
+    k = mspsim.FILTER_SETUP_RECORDS
+    setup = got.records[k - 1]
+    assert not any(int.from_bytes(setup[2 * i:2 * i + 2], "little") for i in range(5))
+    host = mcu_bench.host_tuples(mcu_bench.host_outputs(qz, fields, cals, sel))
+    outs = [mspsim.parse_filter_output(r) for r in got.records[k:]]
+    assert len(outs) == len(host) == len(sel)
+    assert outs == host
+    # with the multiplier at the F1xx address instead, the MPY32 build computes garbage
+    bad = msp430iss.run_bench_blocks(F5_ELF, blocks[:2], mpy_base=msp430iss.MPY_BASE)
+    assert [mspsim.parse_filter_output(r) for r in bad.records[k:]] != host[:len(bad.records) - k]

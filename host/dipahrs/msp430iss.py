@@ -18,7 +18,7 @@ function, :func:`profile_by_function`).
 
 What it models: the CPU (27 instructions + emulated ones, all seven addressing modes, the
 constant generators, byte/word operations with the flags), the 16x16 hardware multiplier at
-0x130 (MPY, MPYS, MAC, MACS, OP2, RESLO, RESHI, SUMEXT as mspdebug's ``hwmult``), the
+0x130 (or the F5xx MPY32's 16-bit-compatible registers at 0x4C0) (MPY, MPYS, MAC, MACS, OP2, RESLO, RESHI, SUMEXT as mspdebug's ``hwmult``), the
 bench console byte at 0x00FF. Not modelled: interrupts, low-power modes, the other
 peripherals (their registers are plain memory) — the bench images use none of them.
 The execution loop is compiled with numba (about 20-60 M instructions/s).
@@ -43,31 +43,31 @@ class IssError(DipahrsError):
 
 MEM = 65536
 CONSOLE = 0x00FF
-MPY_BASE = 0x0130
-# state vector layout (uint64): counters and multiplier registers
-S_CYC, S_CYC_DBG, S_INSN, S_OP1, S_OP2, S_MODE, S_RES, S_SUMEXT, S_OUTLEN, S_ERR, S_ERRPC = range(11)
+MPY_BASE = 0x0130          # F1xx MPY; the F5xx MPY32's 16-bit-compatible registers: 0x04C0
+MPY32_BASE = 0x04C0
+# state vector layout (int64): counters, multiplier registers, the multiplier's base address
+S_CYC, S_CYC_DBG, S_INSN, S_OP1, S_OP2, S_MODE, S_RES, S_SUMEXT, S_OUTLEN, S_ERR, S_ERRPC, S_MPYB = range(12)
 ERR_NONE, ERR_OPCODE, ERR_LIMIT, ERR_OUTPUT = 0, 1, 2, 3
 
 
 @njit(cache=True)
 def _rd(mem, st, addr, byte):
-    if addr < 0x200:
-        a = addr & 0xFFFE
-        if MPY_BASE <= a < MPY_BASE + 16:
-            off = a - MPY_BASE
-            if off < 8:
-                v = st[S_OP1]
-            elif off == 8:
-                v = st[S_OP2]
-            elif off == 10:
-                v = st[S_RES] & 0xFFFF
-            elif off == 12:
-                v = (st[S_RES] >> 16) & 0xFFFF
-            else:
-                v = st[S_SUMEXT]
-            if byte:
-                return (v >> (8 * (addr & 1))) & 0xFF
-            return v
+    base = st[S_MPYB]
+    if addr < 0x600 and base <= addr < base + 16:             # the multiplier's registers
+        off = (addr & 0xFFFE) - base
+        if off < 8:
+            v = st[S_OP1]
+        elif off == 8:
+            v = st[S_OP2]
+        elif off == 10:
+            v = st[S_RES] & 0xFFFF
+        elif off == 12:
+            v = (st[S_RES] >> 16) & 0xFFFF
+        else:
+            v = st[S_SUMEXT]
+        if byte:
+            return (v >> (8 * (addr & 1))) & 0xFF
+        return v
     if byte:
         return np.int64(mem[addr])
     a = addr & 0xFFFE
@@ -99,7 +99,8 @@ def _multiply(st):
 
 @njit(cache=True)
 def _wr(mem, st, out, addr, val, byte):
-    if addr < 0x200:
+    base = st[S_MPYB]
+    if addr < 0x600:
         if byte and addr == CONSOLE:
             n = st[S_OUTLEN]
             if n < out.shape[0]:
@@ -108,8 +109,8 @@ def _wr(mem, st, out, addr, val, byte):
             else:
                 st[S_ERR] = ERR_OUTPUT
         a = addr & 0xFFFE
-        if MPY_BASE <= a < MPY_BASE + 16 and not byte:
-            off = a - MPY_BASE
+        if base <= a < base + 16 and not byte:
+            off = a - base
             if off < 8:
                 st[S_OP1] = val
                 st[S_MODE] = off
@@ -450,7 +451,7 @@ class Counters:
 class Iss:
     """One MSP430 image, reset: ``run_until`` executes to the next of a set of addresses."""
 
-    def __init__(self, elf: Union[str, Path], output_bytes: int = 1 << 22):
+    def __init__(self, elf: Union[str, Path], output_bytes: int = 1 << 22, mpy_base: int = MPY_BASE):
         self.elf = Path(elf)
         if not self.elf.is_file():
             raise IssError(f"{self.elf}: no such ELF file (build it first: make firmware)")
@@ -460,6 +461,7 @@ class Iss:
         self.regs = np.zeros(16, dtype=np.int64)
         self.regs[0] = int(self.mem[0xFFFE]) | (int(self.mem[0xFFFF]) << 8)
         self.st = np.zeros(16, dtype=np.int64)
+        self.st[S_MPYB] = mpy_base
         self.out = np.zeros(output_bytes, dtype=np.uint8)
         self.prof = np.zeros(MEM, dtype=np.int64)
 
@@ -529,19 +531,21 @@ class IssBenchResult:
     profile: List[Tuple[str, int]] = field(default_factory=list)   # over the timed records
 
 
-def run_bench(elf: Union[str, Path]) -> IssBenchResult:
+def run_bench(elf: Union[str, Path], mpy_base: int = MPY_BASE) -> IssBenchResult:
     """A bench image with the input block linked into it (as :func:`dipahrs.mspsim.run_bench`)."""
-    return run_bench_blocks(elf, None)
+    return run_bench_blocks(elf, None, mpy_base=mpy_base)
 
 
 def run_bench_blocks(elf: Union[str, Path], blocks: Optional[Sequence[bytes]],
-                     profile_from_record: Optional[int] = None) -> IssBenchResult:
+                     profile_from_record: Optional[int] = None,
+                     mpy_base: int = MPY_BASE) -> IssBenchResult:
     """A bench image over input blocks, as :func:`dipahrs.mspsim.run_bench_blocks` runs it in
     mspdebug: cycles of each record from bench_start to bench_stop, less the block's first
     (calibration) bracket; records parsed from the console. ``blocks`` None: the block linked
     into the image. With ``profile_from_record`` the flat profile covers the records from that
-    index on (e.g. after the rest calibration)."""
-    iss = Iss(elf)
+    index on (e.g. after the rest calibration). ``mpy_base``: where the multiplier's
+    16-bit registers are (0x130 on the F1611; 0x4C0, the MPY32's compatible set, on the F5xx)."""
+    iss = Iss(elf, mpy_base=mpy_base)
     slot = iss.address(mspsim.BENCH_INPUT)
     if blocks is not None:
         cap = 2 * struct.unpack("<I", iss.read("bench_input_words", 4))[0]
