@@ -85,7 +85,7 @@ def settings_c() -> str:
         lines.append(f"    DIPAHRS_DEFAULT_{f.c_name.upper()},")
     lines += ["};", "",
               "/* Every numeric field within its range; returns 0 or DIPAHRS_ERROR_RANGE with the field. */",
-              "int dipahrs_validate_settings_(const dipahrs_settings_t *s, dipahrs_field_t *bad_field)", "{"]
+              "DQ_COLD int dipahrs_validate_settings_(const dipahrs_settings_t *s, dipahrs_field_t *bad_field)", "{"]
     for f in fx.SETTINGS_MAP:
         if f.c_name not in rng:
             continue

@@ -10,7 +10,7 @@
  */
 #include "internal.h"
 
-void calib_identity(dipahrs_sensor_cal_t *out, unsigned q_out)
+DQ_COLD void calib_identity(dipahrs_sensor_cal_t *out, unsigned q_out)
 {
     dipahrs_calibration_t id;
     unsigned i;
@@ -22,8 +22,8 @@ void calib_identity(dipahrs_sensor_cal_t *out, unsigned q_out)
     (void)calib_set_sensor(out, &id, q_out, NULL);
 }
 
-dipahrs_result_t calib_set_sensor(dipahrs_sensor_cal_t *out, const dipahrs_calibration_t *cal,
-                                  unsigned q_out, dipahrs_field_t *bad)
+DQ_COLD dipahrs_result_t calib_set_sensor(dipahrs_sensor_cal_t *out, const dipahrs_calibration_t *cal,
+                                          unsigned q_out, dipahrs_field_t *bad)
 {
     uint64_t mx = 0;
     unsigned i, j;
@@ -92,7 +92,7 @@ void calib_apply(const dipahrs_sensor_cal_t *c, const int16_t counts[3], int32_t
     }
 }
 
-void calib_reset(dipahrs_state_t *st)
+DQ_COLD void calib_reset(dipahrs_state_t *st)
 {
     unsigned i;
     st->phase = PHASE_CALIBRATING;
@@ -119,22 +119,26 @@ void calib_reset(dipahrs_state_t *st)
     st->dpsi_lp_ba = 0;
 }
 
-static int64_t add_sat64(int64_t a, int64_t b)
+/* a + b for a, b >= 0 (sums of squares), saturated at INT64_MAX. */
+static int64_t add_sat64_nonneg(int64_t a, int64_t b)
 {
-    if (b > 0 && a > INT64_MAX - b) return INT64_MAX;
-    if (b < 0 && a < INT64_MIN - b) return INT64_MIN;
-    return a + b;
+    return (a > INT64_MAX - b) ? INT64_MAX : a + b;
 }
 
+/* d² exactly (< 2^62); one 16×16 product when |d| < 2^15 (the usual case: the deviations
+ * from the first sample are small), the 32×32 → 64 product otherwise. Same value either way. */
 static int64_t sq64(int32_t d)
 {
-    return dq_mul_s32_s32_s64(d, d);          /* < 2^62 */
+    if (d >= -32767 && d <= 32767) return (int64_t)(uint32_t)dq_mul_s16((int16_t)d, (int16_t)d);
+    return dq_mul_s32_s32_s64(d, d);
 }
 
+/* One rest-calibration sample. au, na: the accelerometer's unit vector and norm as
+ * dq_vec3_unit(acc) returned them (update_one has computed them already). */
 void calib_accumulate(dipahrs_state_t *st, const int32_t gyr[3], const int32_t acc[3],
-                      const int32_t mag[3], uint32_t dt_us)
+                      const int32_t mag[3], const int32_t au[3], int32_t na, uint32_t dt_us)
 {
-    int32_t mu[3], au[3], n, na;
+    int32_t mu[3], n;
     unsigned i;
     for (i = 0; i < 3u; i++) {
         st->sum_acc[i] += acc[i];           /* |x| < 2^29 per sample: no overflow in 2^34 samples */
@@ -142,12 +146,11 @@ void calib_accumulate(dipahrs_state_t *st, const int32_t gyr[3], const int32_t a
         st->sum_gyr[i] += gyr[i];
     }
     n = dq_vec3_unit(mag, mu);
-    na = dq_vec3_unit(acc, au);
     if (st->n_cal == 0u) st->norm0_q16 = n;
     {
         int32_t d = n - st->norm0_q16;
         st->sum_dnorm += d;
-        st->sum_dnorm2 = add_sat64(st->sum_dnorm2, sq64(d));
+        st->sum_dnorm2 = add_sat64_nonneg(st->sum_dnorm2, sq64(d));
     }
     if (n > 0 && na > 0) {
         /* dip = asin(ĝ·m̂), ĝ = −a/|a| points down (Eq. 11) */
@@ -157,24 +160,37 @@ void calib_accumulate(dipahrs_state_t *st, const int32_t gyr[3], const int32_t a
         if (st->n_dip == 0u) st->dip0_ba = dip;
         d = dip - st->dip0_ba;               /* both in [−2^30, 2^30] */
         st->sum_ddip += d;
-        st->sum_ddip2 = add_sat64(st->sum_ddip2, sq64(d));
+        st->sum_ddip2 = add_sat64_nonneg(st->sum_ddip2, sq64(d));
         st->n_dip++;
     }
     st->n_cal++;
     st->t_cal_us = (st->t_cal_us > UINT32_MAX - dt_us) ? UINT32_MAX : st->t_cal_us + dt_us;
 }
 
-/* Reduce an int64 vector to int32 (|·| < 2^30), keeping its direction. */
+/* Reduce an int64 vector to int32 (|·| < 2^30), keeping its direction: out_i = floor(v_i / 2^sh)
+ * with the smallest sh >= 0 that brings max_i |v_i| below 2^30 (|v_i| < 2^63 → sh <= 34).
+ * Worked in 32-bit words (no 64-bit shifts): a negative v is floored as ~((~v) >> sh), exact. */
 static void reduce64(const int64_t v[3], int32_t out[3])
 {
-    uint64_t m = 0;
-    unsigned i, sh = 0;
+    uint32_t hi[3], lo[3];
+    unsigned i, nb = 0, sh = 0;
     for (i = 0; i < 3u; i++) {
-        uint64_t a = (v[i] < 0) ? (0u - (uint64_t)v[i]) : (uint64_t)v[i];
-        if (a > m) m = a;
+        uint64_t m = (v[i] < 0) ? (0u - (uint64_t)v[i]) : (uint64_t)v[i];   /* |v| */
+        uint64_t a = (v[i] < 0) ? ~(uint64_t)v[i] : (uint64_t)v[i];         /* |v| − [v < 0] */
+        uint32_t mh = (uint32_t)(m >> 32);
+        unsigned b = (mh != 0u) ? 32u + dq_bitlen32(mh) : dq_bitlen32((uint32_t)m);
+        if (b > nb) nb = b;
+        hi[i] = (uint32_t)(a >> 32);
+        lo[i] = (uint32_t)a;
     }
-    while ((m >> sh) >= ((uint64_t)1 << 30)) sh++;
-    for (i = 0; i < 3u; i++) out[i] = (int32_t)dq_floor_shr64(v[i], sh);
+    if (nb > 30u) sh = nb - 30u;
+    for (i = 0; i < 3u; i++) {
+        uint32_t r;                         /* floor(a / 2^sh) < 2^30 */
+        if (sh == 0u) r = lo[i];
+        else if (sh < 32u) r = (lo[i] >> sh) | (hi[i] << (32u - sh));
+        else r = hi[i] >> (sh - 32u);
+        out[i] = (v[i] < 0) ? -(int32_t)r - 1 : (int32_t)r;
+    }
 }
 
 void quat_from_up_to_z(const int32_t u[3], int32_t q[4])
@@ -218,7 +234,7 @@ void calib_triad64(const int64_t acc[3], const int64_t mag[3], int32_t q[4])
 }
 
 /* mean and standard deviation of shifted sums: x0 + Σd/n, √(Σd²/n − (Σd/n)²) */
-static void mean_std(int32_t x0, int64_t sd, int64_t sd2, uint32_t n, int32_t *mean, int32_t *sd_out)
+DQ_COLD static void mean_std(int32_t x0, int64_t sd, int64_t sd2, uint32_t n, int32_t *mean, int32_t *sd_out)
 {
     int64_t md = dq_sdiv64_32_round(sd, n);
     int64_t e2 = (int64_t)dq_udiv64_32((uint64_t)sd2, n);
@@ -230,7 +246,7 @@ static void mean_std(int32_t x0, int64_t sd, int64_t sd2, uint32_t n, int32_t *m
     *sd_out = (var > 0) ? (int32_t)dq_isqrt64((uint64_t)var) : 0;
 }
 
-void calib_finish(dipahrs_state_t *st)
+DQ_COLD void calib_finish(dipahrs_state_t *st)
 {
     const dipahrs_settings_t *s = &st->settings;
     uint32_t n = st->n_cal;

@@ -16,7 +16,7 @@ static int32_t deg_q16_to_ba(int32_t deg_q16)
 }
 
 /* 1/tau as inv = 2^(30+sh) / tau_us with sh = bitlen(tau_us) − 1 (inv in (2^29, 2^30]). */
-static void recip_tau(uint32_t tau_us, uint32_t *inv, uint8_t *sh)
+DQ_COLD static void recip_tau(uint32_t tau_us, uint32_t *inv, uint8_t *sh)
 {
     unsigned b;
     if (tau_us == 0u) { *inv = 0u; *sh = 0u; return; }
@@ -25,7 +25,7 @@ static void recip_tau(uint32_t tau_us, uint32_t *inv, uint8_t *sh)
     *sh = (uint8_t)b;
 }
 
-static int32_t alpha_q30(uint32_t dt_us, uint32_t inv, uint8_t sh)
+DQ_COLD static int32_t alpha_q30(uint32_t dt_us, uint32_t inv, uint8_t sh)
 {
     uint64_t a;
     if (inv == 0u) return 0;
@@ -33,7 +33,7 @@ static int32_t alpha_q30(uint32_t dt_us, uint32_t inv, uint8_t sh)
     return (a >= ((uint64_t)1 << 30)) ? DQ_ONE_Q30 : (int32_t)a;
 }
 
-static void derive(dipahrs_config_t *c, const dipahrs_settings_t *s)
+DQ_COLD static void derive(dipahrs_config_t *c, const dipahrs_settings_t *s)
 {
     int32_t rg;
     c->calib_us = s->calib_ms * 1000u;
@@ -219,7 +219,7 @@ static void update_one(dipahrs_state_t *st, const dipahrs_raw_t *raw, uint32_t d
 
     if (st->phase == PHASE_CALIBRATING) {
         int32_t q[4];
-        calib_accumulate(st, gyr_raw, acc, mag, dt_us);
+        calib_accumulate(st, gyr_raw, acc, mag, unit, an, dt_us);
         calib_triad64(st->sum_acc, st->sum_mag, q);
         /* t_cal >= calib − dt/2, in integers */
         if ((uint64_t)st->t_cal_us * 2u + dt_us >= (uint64_t)st->cfg.calib_us * 2u) {
@@ -316,7 +316,7 @@ static void update_one(dipahrs_state_t *st, const dipahrs_raw_t *raw, uint32_t d
 
 /* ------------------------------------------------------------------ API */
 
-static void restart(dipahrs_state_t *st)
+DQ_COLD static void restart(dipahrs_state_t *st)
 {
     unsigned i;
     calib_reset(st);
@@ -336,7 +336,7 @@ static void restart(dipahrs_state_t *st)
     set_out(st, st->q, false, DIPAHRS_FIRED_NONE, false, true, DQ_ONE_Q30, 0, 0, 0);
 }
 
-dipahrs_result_t dipahrs_init(dipahrs_state_t *st)
+DQ_COLD dipahrs_result_t dipahrs_init(dipahrs_state_t *st)
 {
     unsigned i;
     if (st == NULL) return DIPAHRS_ERROR_NULL;
@@ -348,8 +348,8 @@ dipahrs_result_t dipahrs_init(dipahrs_state_t *st)
     return DIPAHRS_OK;
 }
 
-dipahrs_result_t dipahrs_set_settings(dipahrs_state_t *st, const dipahrs_settings_t *s,
-                                      dipahrs_field_t *bad_field)
+DQ_COLD dipahrs_result_t dipahrs_set_settings(dipahrs_state_t *st, const dipahrs_settings_t *s,
+                                              dipahrs_field_t *bad_field)
 {
     dipahrs_result_t r;
     if (bad_field) *bad_field = DIPAHRS_FIELD_NONE;
@@ -363,8 +363,8 @@ dipahrs_result_t dipahrs_set_settings(dipahrs_state_t *st, const dipahrs_setting
     return DIPAHRS_OK;
 }
 
-dipahrs_result_t dipahrs_set_calibration(dipahrs_state_t *st, dipahrs_sensor_t sensor,
-                                         const dipahrs_calibration_t *cal, dipahrs_field_t *bad_field)
+DQ_COLD dipahrs_result_t dipahrs_set_calibration(dipahrs_state_t *st, dipahrs_sensor_t sensor,
+                                                 const dipahrs_calibration_t *cal, dipahrs_field_t *bad_field)
 {
     unsigned idx;
     if (bad_field) *bad_field = DIPAHRS_FIELD_NONE;
@@ -401,7 +401,7 @@ dipahrs_result_t dipahrs_run_block(dipahrs_state_t *st, const dipahrs_raw_t *raw
     return DIPAHRS_OK;
 }
 
-dipahrs_result_t dipahrs_calibrate(dipahrs_state_t *st)
+DQ_COLD dipahrs_result_t dipahrs_calibrate(dipahrs_state_t *st)
 {
     if (st == NULL) return DIPAHRS_ERROR_NULL;
     if (st->magic != DIPAHRS_MAGIC) return DIPAHRS_ERROR_STATE;
@@ -412,14 +412,14 @@ dipahrs_result_t dipahrs_calibrate(dipahrs_state_t *st)
 
 static bool valid(const dipahrs_state_t *st) { return st != NULL && st->magic == DIPAHRS_MAGIC; }
 
-dipahrs_quaternion_t dipahrs_get_quaternion(const dipahrs_state_t *st)
+DQ_COLD dipahrs_quaternion_t dipahrs_get_quaternion(const dipahrs_state_t *st)
 {
     dipahrs_quaternion_t q = {DQ_ONE_Q30, 0, 0, 0};
     if (valid(st)) { q.w = st->out.q[0]; q.x = st->out.q[1]; q.y = st->out.q[2]; q.z = st->out.q[3]; }
     return q;
 }
 
-dipahrs_flags_t dipahrs_get_flags(const dipahrs_state_t *st)
+DQ_COLD dipahrs_flags_t dipahrs_get_flags(const dipahrs_state_t *st)
 {
     dipahrs_flags_t f = {false, DIPAHRS_FIRED_NONE, false, true};
     if (valid(st)) {
@@ -431,7 +431,7 @@ dipahrs_flags_t dipahrs_get_flags(const dipahrs_state_t *st)
     return f;
 }
 
-dipahrs_internal_t dipahrs_get_internal(const dipahrs_state_t *st)
+DQ_COLD dipahrs_internal_t dipahrs_get_internal(const dipahrs_state_t *st)
 {
     dipahrs_internal_t v = {DQ_ONE_Q30, 0, 0, 0};
     if (valid(st)) {
@@ -443,7 +443,7 @@ dipahrs_internal_t dipahrs_get_internal(const dipahrs_state_t *st)
     return v;
 }
 
-dipahrs_output_t dipahrs_get_output(const dipahrs_state_t *st)
+DQ_COLD dipahrs_output_t dipahrs_get_output(const dipahrs_state_t *st)
 {
     dipahrs_output_t o;
     unsigned i;

@@ -42,7 +42,7 @@ void calib_identity(dipahrs_sensor_cal_t *out, unsigned q_out);
 void calib_apply(const dipahrs_sensor_cal_t *c, const int16_t counts[3], int32_t out[3]);
 void calib_reset(dipahrs_state_t *st);
 void calib_accumulate(dipahrs_state_t *st, const int32_t gyr[3], const int32_t acc[3],
-                      const int32_t mag[3], uint32_t dt_us);
+                      const int32_t mag[3], const int32_t au[3], int32_t na, uint32_t dt_us);
 void calib_finish(dipahrs_state_t *st);
 void calib_triad64(const int64_t acc[3], const int64_t mag[3], int32_t q[4]);
 void triad(const int32_t acc[3], const int32_t mag[3], int32_t q[4]);

@@ -19,7 +19,7 @@ uint32_t dq_udiv32(uint32_t n, uint32_t d)
     return q;
 }
 
-uint64_t dq_udiv64_32(uint64_t n, uint32_t d)
+DQ_COLD uint64_t dq_udiv64_32(uint64_t n, uint32_t d)
 {
     uint64_t q = 0, r = 0;
     int i;
@@ -31,14 +31,14 @@ uint64_t dq_udiv64_32(uint64_t n, uint32_t d)
     return q;
 }
 
-int64_t dq_sdiv64_32_round(int64_t n, uint32_t d)
+DQ_COLD int64_t dq_sdiv64_32_round(int64_t n, uint32_t d)
 {
     uint64_t a = (n < 0) ? (0u - (uint64_t)n) : (uint64_t)n;
     uint64_t q = dq_udiv64_32(a + (uint64_t)(d >> 1), d);
     return (n < 0) ? -(int64_t)q : (int64_t)q;
 }
 
-uint32_t dq_isqrt64(uint64_t x)
+DQ_COLD uint32_t dq_isqrt64(uint64_t x)
 {
     uint64_t res = 0, bit = (uint64_t)1u << 62;
     while (bit > x) bit >>= 2;

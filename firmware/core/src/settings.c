@@ -39,7 +39,7 @@ const dipahrs_settings_t dipahrs_default_settings = {
 };
 
 /* Every numeric field within its range; returns 0 or DIPAHRS_ERROR_RANGE with the field. */
-int dipahrs_validate_settings_(const dipahrs_settings_t *s, dipahrs_field_t *bad_field)
+DQ_COLD int dipahrs_validate_settings_(const dipahrs_settings_t *s, dipahrs_field_t *bad_field)
 {
     if (s->calib_ms < DIPAHRS_LO_CALIB_MS || s->calib_ms > DIPAHRS_HI_CALIB_MS) {
         if (bad_field) *bad_field = DIPAHRS_FIELD_CALIB_MS;

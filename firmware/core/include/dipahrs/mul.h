@@ -102,6 +102,20 @@
 #define DQ_FORCE_INLINE static inline
 #endif
 
+/* DQ_COLD: set-up, rest-calibration, validation and API functions (run once per
+ * configuration or outside the per-sample path). On the MSP430 they are optimised for size
+ * (clang: minsize + cold; GCC: cold, which implies -Os for the function) while the per-sample
+ * path keeps the build's -Os and forced inlining; nothing on the host. Results are the same
+ * either way (an optimisation attribute, no change of arithmetic). -DDIPAHRS_NO_COLD turns it
+ * off. */
+#if defined(__MSP430__) && !defined(DIPAHRS_NO_COLD) && defined(__clang__)
+#define DQ_COLD __attribute__((minsize, cold))
+#elif defined(__MSP430__) && !defined(DIPAHRS_NO_COLD) && defined(__GNUC__)
+#define DQ_COLD __attribute__((cold))
+#else
+#define DQ_COLD
+#endif
+
 #ifndef DIPAHRS_MUL_IRQ_SAFE
 #define DIPAHRS_MUL_IRQ_SAFE 0
 #endif
