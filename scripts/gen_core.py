@@ -79,28 +79,52 @@ def qconst_h() -> str:
 def settings_c() -> str:
     rng = fx.c_ranges(10 ** 9)
     lines = [HEADER.format(src="dipahrs.reference.PARAMS + dipahrs.fixedpoint.SETTINGS_MAP"),
-             '#include "internal.h"', "",
+             '#include <stddef.h>', '#include "internal.h"', "",
              "const dipahrs_settings_t dipahrs_default_settings = {"]
     for f in fx.SETTINGS_MAP:
         lines.append(f"    DIPAHRS_DEFAULT_{f.c_name.upper()},")
+    kinds = {"uint32_t": "DQ_RANGE_U32", "int32_t": "DQ_RANGE_S32", "uint16_t": "DQ_RANGE_U16"}
     lines += ["};", "",
-              "/* Every numeric field within its range; returns 0 or DIPAHRS_ERROR_RANGE with the field. */",
-              "DQ_COLD int dipahrs_validate_settings_(const dipahrs_settings_t *s, dipahrs_field_t *bad_field)", "{"]
+              "/* The range table: one row per numeric field, in field order (the first field out of",
+              "   range is the one reported). lo/hi inclusive; an int32 field is compared as",
+              "   uint32 with its sign bit flipped (an order-preserving map), so one unsigned compare",
+              "   serves every kind. A table instead of code per field: about a quarter of the flash. */",
+              "enum { DQ_RANGE_U32 = 0, DQ_RANGE_S32 = 1, DQ_RANGE_U16 = 2 };",
+              "#define DQ_RANGE_BIAS(x) ((uint32_t)(x) ^ 0x80000000u)",
+              "typedef struct { uint32_t lo, hi; uint8_t off, kind, field; } dq_range_t;",
+              "typedef char dq_range_off_fits_[(sizeof(dipahrs_settings_t) <= 255u) ? 1 : -1];",
+              "static const dq_range_t dq_ranges[] = {"]
     for f in fx.SETTINGS_MAP:
         if f.c_name not in rng:
             continue
-        lo, hi = rng[f.c_name]
+        if f.ctype not in kinds:
+            raise SystemExit(f"gen_core: no range kind for {f.c_name} ({f.ctype})")
         up = f.c_name.upper()
-        conds = []
-        if not (f.ctype.startswith("uint") and lo == 0):
-            conds.append(f"s->{f.c_name} < DIPAHRS_LO_{up}")
-        conds.append(f"s->{f.c_name} > DIPAHRS_HI_{up}")
+        lo, hi = f"DIPAHRS_LO_{up}", f"DIPAHRS_HI_{up}"
         if f.c_name == "particles":
-            conds.append("s->particles > DIPAHRS_MAX_PARTICLES")
-        lines += [f"    if ({' || '.join(conds)}) {{",
-                  f"        if (bad_field) *bad_field = DIPAHRS_FIELD_{up};",
-                  "        return (int)DIPAHRS_ERROR_RANGE;", "    }"]
-    lines += ["    return (int)DIPAHRS_OK;", "}", ""]
+            hi = f"(({hi} < DIPAHRS_MAX_PARTICLES) ? {hi} : DIPAHRS_MAX_PARTICLES)"
+        if f.ctype == "int32_t":
+            lo, hi = f"DQ_RANGE_BIAS({lo})", f"DQ_RANGE_BIAS({hi})"
+        lines.append(f"    {{{lo}, {hi}, (uint8_t)offsetof(dipahrs_settings_t, {f.c_name}), "
+                     f"{kinds[f.ctype]}, DIPAHRS_FIELD_{up}}},")
+    lines += ["};", "",
+              "/* Every numeric field within its range; returns 0 or DIPAHRS_ERROR_RANGE with the field. */",
+              "DQ_COLD int dipahrs_validate_settings_(const dipahrs_settings_t *s, dipahrs_field_t *bad_field)",
+              "{",
+              "    unsigned i;",
+              "    for (i = 0; i < sizeof dq_ranges / sizeof dq_ranges[0]; i++) {",
+              "        const dq_range_t *r = &dq_ranges[i];",
+              "        const unsigned char *p = (const unsigned char *)s + r->off;",
+              "        uint32_t v;",
+              "        if (r->kind == DQ_RANGE_U16) v = *(const uint16_t *)(const void *)p;",
+              "        else v = *(const uint32_t *)(const void *)p;   /* int32 read as its uint32 bits */",
+              "        if (r->kind == DQ_RANGE_S32) v ^= 0x80000000u;",
+              "        if (v < r->lo || v > r->hi) {",
+              "            if (bad_field) *bad_field = (dipahrs_field_t)r->field;",
+              "            return (int)DIPAHRS_ERROR_RANGE;",
+              "        }",
+              "    }",
+              "    return (int)DIPAHRS_OK;", "}", ""]
     return "\n".join(lines)
 
 
