@@ -6,29 +6,39 @@
 
 #define BA_PI_16       ((int32_t)1 << 27)
 
-uint32_t dq_udiv32(uint32_t n, uint32_t d)
+/* One 32-bit digit of a long division: floor((r·2^32 + n) / d) for r < d, d > 0, remainder to
+ * *rem. 32 shift-and-subtract steps on a 33-bit remainder (its top bit kept in `carry`), only
+ * shifts by one: no variable shift, no 64-bit arithmetic. */
+static uint32_t dq__shsub32(uint32_t r, uint32_t n, uint32_t d, uint32_t *rem)
 {
-    uint32_t q = 0, r = 0;
-    int i;
-    if (d == 0u) return UINT32_MAX;
-    for (i = 31; i >= 0; i--) {
+    uint32_t q = 0;
+    unsigned i;
+    for (i = 0; i < 32u; i++) {
         bool carry = (r & 0x80000000u) != 0u;
-        r = (r << 1) | ((n >> (unsigned)i) & 1u);
-        if (carry || r >= d) { r -= d; q |= (uint32_t)1u << (unsigned)i; }
+        r = (r << 1) | (n >> 31);
+        n <<= 1;
+        q <<= 1;
+        if (carry || r >= d) { r -= d; q |= 1u; }   /* carry: r·2 + bit >= 2^32 > d; wraps right */
     }
+    *rem = r;
     return q;
 }
 
+uint32_t dq_udiv32(uint32_t n, uint32_t d)
+{
+    uint32_t r;
+    if (d == 0u) return UINT32_MAX;
+    return dq__shsub32(0u, n, d, &r);
+}
+
+/* two 32-bit digits: the high word, then the low word with the high word's remainder */
 DQ_COLD uint64_t dq_udiv64_32(uint64_t n, uint32_t d)
 {
-    uint64_t q = 0, r = 0;
-    int i;
+    uint32_t r, qh, ql;
     if (d == 0u) return UINT64_MAX;
-    for (i = 63; i >= 0; i--) {
-        r = (r << 1) | ((n >> (unsigned)i) & 1u);   /* r < 2^33: no overflow */
-        if (r >= d) { r -= d; q |= (uint64_t)1u << (unsigned)i; }
-    }
-    return q;
+    qh = dq__shsub32(0u, (uint32_t)(n >> 32), d, &r);
+    ql = dq__shsub32(r, (uint32_t)n, d, &r);
+    return ((uint64_t)qh << 32) | ql;
 }
 
 DQ_COLD int64_t dq_sdiv64_32_round(int64_t n, uint32_t d)
@@ -38,16 +48,23 @@ DQ_COLD int64_t dq_sdiv64_32_round(int64_t n, uint32_t d)
     return (n < 0) ? -(int64_t)q : (int64_t)q;
 }
 
+/* floor(sqrt(x)) bit by bit on the 32-bit root: r | b is kept when (r | b)² <= x. The square
+ * from three 16×16 products, assembled and compared in 32-bit words (no 64-bit shifts). */
 DQ_COLD uint32_t dq_isqrt64(uint64_t x)
 {
-    uint64_t res = 0, bit = (uint64_t)1u << 62;
-    while (bit > x) bit >>= 2;
-    while (bit != 0u) {
-        if (x >= res + bit) { x -= res + bit; res = (res >> 1) + bit; }
-        else res >>= 1;
-        bit >>= 2;
+    uint32_t r = 0, b, xh = (uint32_t)(x >> 32), xl = (uint32_t)x;
+    for (b = 0x80000000u; b != 0u; b >>= 1) {
+        uint32_t t = r | b;
+        uint16_t h = (uint16_t)(t >> 16), l = (uint16_t)t;
+        uint32_t hl = dq_mul_u16(h, l);
+        uint32_t sh = dq_mul_u16(h, h) + (hl >> 15);      /* t² = sh·2^32 + sl, < 2^64 */
+        uint32_t sl = hl << 17;
+        uint32_t ll = dq_mul_u16(l, l);
+        sl += ll;
+        if (sl < ll) sh++;
+        if (sh < xh || (sh == xh && sl <= xl)) r = t;
     }
-    return (uint32_t)res;
+    return r;
 }
 
 int32_t dq_invsqrt_q30(int32_t x)

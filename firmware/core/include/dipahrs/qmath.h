@@ -217,13 +217,16 @@ unsigned dq_bitlen32(uint32_t x);
 
 /* ---- division, square roots (set-up time and rare paths) -------------------------------- */
 
-/* floor(n / d) for d > 0 by shift-and-subtract (no library division helper); d == 0 → UINT32_MAX. */
+/* floor(n / d) for d > 0 by shift-and-subtract (no library division helper); d == 0 → UINT32_MAX.
+ * 32 steps of shifts by one (dq__shsub32 in qmath.c, shared with dq_udiv64_32). */
 uint32_t dq_udiv32(uint32_t n, uint32_t d);
-/* floor(n / d) of a 64-bit unsigned by a 32-bit divisor, d > 0 (d == 0 → UINT64_MAX). */
+/* floor(n / d) of a 64-bit unsigned by a 32-bit divisor, d > 0 (d == 0 → UINT64_MAX): two
+ * 32-bit long-division digits (no 64-bit shifts). Set-up only. */
 uint64_t dq_udiv64_32(uint64_t n, uint32_t d);
 /* Signed 64 / unsigned 32, rounded to nearest (half away from zero). */
 int64_t dq_sdiv64_32_round(int64_t n, uint32_t d);
-/* floor(sqrt(x)) of a uint64 (bit by bit). */
+/* floor(sqrt(x)) of a uint64, exact: bit by bit on the 32-bit root, each trial square from three
+ * 16x16 products compared in 32-bit words. Set-up only. */
 uint32_t dq_isqrt64(uint64_t x);
 
 /* Inverse square root, Q30: x in [2^28, 2^30) (value in [0.25, 1)); returns z = 1/(2·√x) in
