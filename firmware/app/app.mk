@@ -19,11 +19,13 @@ MSP430MCU_DIR ?= /usr/msp430
 APP_PERIPH := $(MSP430MCU_DIR)/lib/ldscripts/$(APP_MCU)/periph.x
 
 # Code size decides: the F1611 has 48 KB of flash. The core at -Os is 83 KB for the MSP430
-# (clang 14: mul.h's static inline primitives inlined everywhere), at -Oz 46 KB, at
-# -Oz -fno-inline small enough for the whole node image to fit (48.5 KB of 49,120 B).
-# DIPAHRS_NO_FORCE_INLINE: the core's switch for its forced-inline helpers, where it has one.
+# (clang 14: mul.h's static inline primitives inlined everywhere). The core is built as in the
+# filter bench image (-Os -fno-inline, mul.h's forced inlines kept: the fast per-sample path,
+# the same cycles as `make mcu-bench`); since the set-up code shrank (wip/cold) the node image
+# fits with it: 45.8 KB of 49,120 B. The smallest build, 4.5 KB smaller and ~1.7x slower per
+# sample: APP_CORE_OPT='-Oz -fno-inline -DDIPAHRS_NO_FORCE_INLINE'.
 APP_OPT      ?= -Oz
-APP_CORE_OPT ?= -Oz -fno-inline -DDIPAHRS_NO_FORCE_INLINE
+APP_CORE_OPT ?= -Os -fno-inline
 APP_INC    := -Ifirmware/link/include -I$(APP_DIR)/include
 APP_HW_INC := $(APP_INC) -I$(MSP430MCU_DIR)/include
 APP_HDRS   := $(wildcard firmware/core/include/dipahrs/*.h firmware/core/src/*.h \

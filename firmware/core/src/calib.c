@@ -233,6 +233,42 @@ void calib_triad64(const int64_t acc[3], const int64_t mag[3], int32_t q[4])
     triad(a, m, q);
 }
 
+/* The output during the rest calibration: TRIAD of the sums (the reference's qmath.triad of
+ * Σacc, Σmag every sample), computed like triad() except the heading's tilt-compensated field:
+ * instead of the rotation matrix of q_t and a 3×3 product, e = (1 + u_z)/2 · R(q_t)·m directly
+ * from u (Rodrigues for the rotation taking u to e_z: v = u × e_z = (u_y, −u_x, 0),
+ * R·m = m + v×m + v×(v×m)/(1 + u_z)), whose x and y need six Q30 products:
+ *   e_x = h·(m_x + v_y·m_z) + ½·v_y·w,   e_y = h·(m_y − v_x·m_z) − ½·v_x·w,
+ *   w = v_x·m_y − v_y·m_x,  h = (1 + u_z)/2 (Q30),  m halved (|·| < 2^29: no sum overflows).
+ * atan2 needs e only up to the positive factor h. Same rotation as triad(), different roundings
+ * (a few Q30 LSB in e, well below the output's resolution); near upside down (h < 1/16, where e
+ * loses bits) it is triad() itself. The final calibration (calib_finish) uses calib_triad64. */
+void calib_output(const int64_t acc[3], const int64_t mag[3], int32_t q[4])
+{
+    int32_t a[3], m[3], u[3], qt[4], h, vx, vy, w, ex, ey, ang = 0;
+    unsigned i;
+    reduce64(acc, a);
+    reduce64(mag, m);
+    if (dq_vec3_unit(a, u) == 0) {
+        q[0] = DQ_ONE_Q30; q[1] = 0; q[2] = 0; q[3] = 0;
+        return;
+    }
+    h = ((int32_t)1 << 29) + dq_asr32(u[2], 1u);
+    if (h < ((int32_t)1 << 26)) {
+        triad(a, m, q);
+        return;
+    }
+    quat_from_up_to_z(u, qt);
+    for (i = 0; i < 3u; i++) m[i] = dq_asr32(m[i], 1u);
+    vx = u[1];
+    vy = -u[0];
+    w = dq_mul_s32_s32_q30(vx, m[1]) - dq_mul_s32_s32_q30(vy, m[0]);
+    ex = dq_mul_s32_s32_q30(h, m[0] + dq_mul_s32_s32_q30(vy, m[2])) + dq_asr32(dq_mul_s32_s32_q30(vy, w), 1u);
+    ey = dq_mul_s32_s32_q30(h, m[1] - dq_mul_s32_s32_q30(vx, m[2])) - dq_asr32(dq_mul_s32_s32_q30(vx, w), 1u);
+    if (ex != 0 || ey != 0) ang = dq_atan2_ba(ex, ey);
+    quat_rot_z_mul(ang, qt, q);
+}
+
 /* mean and standard deviation of shifted sums: x0 + Σd/n, √(Σd²/n − (Σd/n)²) */
 DQ_COLD static void mean_std(int32_t x0, int64_t sd, int64_t sd2, uint32_t n, int32_t *mean, int32_t *sd_out)
 {

@@ -220,7 +220,7 @@ static void update_one(dipahrs_state_t *st, const dipahrs_raw_t *raw, uint32_t d
     if (st->phase == PHASE_CALIBRATING) {
         int32_t q[4];
         calib_accumulate(st, gyr_raw, acc, mag, unit, an, dt_us);
-        calib_triad64(st->sum_acc, st->sum_mag, q);
+        calib_output(st->sum_acc, st->sum_mag, q);
         /* t_cal >= calib − dt/2, in integers */
         if ((uint64_t)st->t_cal_us * 2u + dt_us >= (uint64_t)st->cfg.calib_us * 2u) {
             calib_finish(st);

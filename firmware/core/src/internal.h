@@ -45,6 +45,7 @@ void calib_accumulate(dipahrs_state_t *st, const int32_t gyr[3], const int32_t a
                       const int32_t mag[3], const int32_t au[3], int32_t na, uint32_t dt_us);
 void calib_finish(dipahrs_state_t *st);
 void calib_triad64(const int64_t acc[3], const int64_t mag[3], int32_t q[4]);
+void calib_output(const int64_t acc[3], const int64_t mag[3], int32_t q[4]);
 void triad(const int32_t acc[3], const int32_t mag[3], int32_t q[4]);
 void quat_from_up_to_z(const int32_t u[3], int32_t q[4]);
 
