@@ -237,35 +237,47 @@ void calib_triad64(const int64_t acc[3], const int64_t mag[3], int32_t q[4])
  * Σacc, Σmag every sample), computed like triad() except the heading's tilt-compensated field:
  * instead of the rotation matrix of q_t and a 3×3 product, e = (1 + u_z)/2 · R(q_t)·m directly
  * from u (Rodrigues for the rotation taking u to e_z: v = u × e_z = (u_y, −u_x, 0),
- * R·m = m + v×m + v×(v×m)/(1 + u_z)), whose x and y need six Q30 products:
- *   e_x = h·(m_x + v_y·m_z) + ½·v_y·w,   e_y = h·(m_y − v_x·m_z) − ½·v_x·w,
- *   w = v_x·m_y − v_y·m_x,  h = (1 + u_z)/2 (Q30),  m halved (|·| < 2^29: no sum overflows).
- * atan2 needs e only up to the positive factor h. Same rotation as triad(), different roundings
- * (a few Q30 LSB in e, well below the output's resolution); near upside down (h < 1/16, where e
- * loses bits) it is triad() itself. The final calibration (calib_finish) uses calib_triad64. */
+ * R·m = m + v×m + v×(v×m)/(1 + u_z)), whose x and y components need six Q30 products:
+ *   e_j = h·(m_j − u_j·m_z) − ½·u_j·w   (j = x, y),   w = u_x·m_x + u_y·m_y,
+ *   h = (1 + u_z)/2 in Q30, m scaled first to max |m_j| in [2^28, 2^29) (magnitudes shifted left, or
+ *   halved; atan2's resolution is that of its integer inputs; no sum overflows), w halved.
+ * atan2 needs e only up to the positive factor h. Same rotation as triad(), other roundings
+ * (a few Q30 LSB in e, far below the output's resolution: tests/test_core_calib.py bounds the
+ * output against the float reference); near upside down (h < 1/16, where e loses bits) it is
+ * triad() itself. The final calibration (calib_finish) uses calib_triad64, unchanged. */
 void calib_output(const int64_t acc[3], const int64_t mag[3], int32_t q[4])
 {
-    int32_t a[3], m[3], u[3], qt[4], h, vx, vy, w, ex, ey, ang = 0;
-    unsigned i;
+    int32_t a[3], m[3], u[3], qt[4], e[2], h, w = 0, ang = 0;
+    unsigned j;
     reduce64(acc, a);
     reduce64(mag, m);
     if (dq_vec3_unit(a, u) == 0) {
         q[0] = DQ_ONE_Q30; q[1] = 0; q[2] = 0; q[3] = 0;
         return;
     }
-    h = ((int32_t)1 << 29) + dq_asr32(u[2], 1u);
+    h = ((int32_t)1 << 29) + u[2] / 2;    /* (1 + u_z)/2; |u_z| may exceed 2^30 by an LSB: h may be < 0 */
     if (h < ((int32_t)1 << 26)) {
         triad(a, m, q);
         return;
     }
     quat_from_up_to_z(u, qt);
-    for (i = 0; i < 3u; i++) m[i] = dq_asr32(m[i], 1u);
-    vx = u[1];
-    vy = -u[0];
-    w = dq_mul_s32_s32_q30(vx, m[1]) - dq_mul_s32_s32_q30(vy, m[0]);
-    ex = dq_mul_s32_s32_q30(h, m[0] + dq_mul_s32_s32_q30(vy, m[2])) + dq_asr32(dq_mul_s32_s32_q30(vy, w), 1u);
-    ey = dq_mul_s32_s32_q30(h, m[1] - dq_mul_s32_s32_q30(vx, m[2])) - dq_asr32(dq_mul_s32_s32_q30(vx, w), 1u);
-    if (ex != 0 || ey != 0) ang = dq_atan2_ba(ex, ey);
+    {   /* scale m so max |m_j| is in [2^28, 2^29): full resolution for atan2, no sum overflows */
+        uint32_t mx = 0;
+        unsigned nb;
+        for (j = 0; j < 3u; j++) if (dq_abs32(m[j]) > mx) mx = dq_abs32(m[j]);
+        nb = dq_bitlen32(mx);
+        if (nb == 0u) { quat_rot_z_mul(0, qt, q); return; }
+        for (j = 0; j < 3u; j++) {
+            uint32_t a = (nb < 29u) ? dq_abs32(m[j]) << (29u - nb) : dq_abs32(m[j]) >> 1;   /* < 2^29 */
+            m[j] = (m[j] < 0) ? -(int32_t)a : (int32_t)a;
+        }
+    }
+    for (j = 0; j < 2u; j++) w += dq_mul_s32_s32_q30(u[j], m[j]);
+    w /= 2;
+    for (j = 0; j < 2u; j++) {
+        e[j] = dq_mul_s32_s32_q30(h, m[j] - dq_mul_s32_s32_q30(u[j], m[2])) - dq_mul_s32_s32_q30(u[j], w);
+    }
+    if (e[0] != 0 || e[1] != 0) ang = dq_atan2_ba(e[0], e[1]);
     quat_rot_z_mul(ang, qt, q);
 }
 

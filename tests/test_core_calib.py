@@ -1,0 +1,245 @@
+"""Set-up code and the rest calibration of the fixed-point core (engineer D, wip/cold).
+
+* The settings validator (generated, table-driven: scripts/gen_core.py → src/settings.c) against a
+  Python model: the FIRST field out of its range (in dipahrs_settings_t order) is the one named,
+  for any mix of good and bad fields, and valid settings pass.
+* The output during the rest calibration (calib.c: calib_output, TRIAD of the sums with the
+  heading field from u by Rodrigues instead of a rotation matrix) against the float reference's
+  TRIAD of the float sums, at random orientations including upside down and near it (where
+  calib_output falls back to triad()), and the calibration's end (calib_finish, unchanged).
+* The 64-bit set-up helpers' rewrites (dq_udiv64_32 as two 32-bit long-division digits,
+  dq_isqrt64 on the 32-bit root) at the edges of their domains (random cases:
+  tests/test_core_primitives.py).
+"""
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings as hsettings, strategies as st
+
+from dipahrs import fixedpoint as fx
+from dipahrs.compare import angle_deg
+from dipahrs.reference import Filter, Settings
+
+fw = pytest.importorskip("dipahrs.firmware")
+FFI, LIB = fw.load()
+
+_CTYPE_RANGE = {"uint32_t": (0, 2 ** 32 - 1), "int32_t": (-(2 ** 31), 2 ** 31 - 1), "uint16_t": (0, 2 ** 16 - 1)}
+
+
+def _ranges():
+    return fx.c_ranges(LIB.dipahrs_max_particles())
+
+
+def _numeric():
+    rng = _ranges()
+    return [f for f in fx.SETTINGS_MAP if f.c_name in rng]
+
+
+@st.composite
+def _settings_with_some_bad_fields(draw):
+    """A dict field → value: each numeric field in range, at an edge, or out of range (when its
+    C type can hold such a value)."""
+    rng = _ranges()
+    vals = {}
+    for f in _numeric():
+        lo, hi = rng[f.c_name]
+        tmin, tmax = _CTYPE_RANGE[f.ctype]
+        kind = draw(st.sampled_from(["default", "default", "lo", "hi", "in", "below", "above"]))
+        if kind == "lo":
+            vals[f.c_name] = lo
+        elif kind == "hi":
+            vals[f.c_name] = hi
+        elif kind == "in":
+            vals[f.c_name] = draw(st.integers(lo, hi))
+        elif kind == "below" and lo > tmin:
+            vals[f.c_name] = draw(st.one_of(st.just(lo - 1), st.integers(tmin, lo - 1)))
+        elif kind == "above" and hi < tmax:
+            vals[f.c_name] = draw(st.one_of(st.just(hi + 1), st.integers(hi + 1, tmax)))
+    return vals
+
+
+def _model_first_bad(vals):
+    rng = _ranges()
+    for f in _numeric():
+        v = vals.get(f.c_name)
+        if v is None:
+            continue
+        lo, hi = rng[f.c_name]
+        if not lo <= v <= hi:
+            return f.c_name
+    return None
+
+
+@hsettings(max_examples=300)
+@given(_settings_with_some_bad_fields())
+def test_validator_names_the_first_bad_field_like_the_model(vals):
+    s = FFI.new("dipahrs_settings_t *", LIB.dipahrs_default_settings)
+    for k, v in vals.items():
+        setattr(s, k, v)
+    bad = FFI.new("dipahrs_field_t *")
+    st_ = FFI.new("dipahrs_state_t *")
+    assert LIB.dipahrs_init(st_) == 0
+    rc_api = LIB.dipahrs_set_settings(st_, s, bad)
+    want = _model_first_bad(vals)
+    if want is None:
+        assert rc_api == 0 and bad[0] == 0
+    else:
+        assert rc_api == -2
+        assert fw.FIELD_NAMES[bad[0]] == want
+
+
+def test_validator_checks_every_numeric_field_at_both_type_limits():
+    # the table's int32 rows compare with the sign bit flipped: INT32_MIN / MAX are the extremes
+    rng = _ranges()
+    st_ = FFI.new("dipahrs_state_t *")
+    assert LIB.dipahrs_init(st_) == 0
+    bad = FFI.new("dipahrs_field_t *")
+    checked = 0
+    for f in _numeric():
+        lo, hi = rng[f.c_name]
+        for v in _CTYPE_RANGE[f.ctype]:
+            s = FFI.new("dipahrs_settings_t *", LIB.dipahrs_default_settings)
+            setattr(s, f.c_name, v)
+            rc = LIB.dipahrs_set_settings(st_, s, bad)
+            if lo <= v <= hi:
+                assert rc == 0, (f.c_name, v)
+            else:
+                assert rc == -2 and fw.FIELD_NAMES[bad[0]] == f.c_name, (f.c_name, v)
+                checked += 1
+    assert checked >= len(_numeric())
+
+
+# ----------------------------------------------------------------------------- rest calibration
+
+G_K, A_K, M_K = 1000.0, 1000.0, 500.0        # counts per rad/s, m/s², field unit
+
+
+def _cal(k):
+    return fw.CCalibration((0, 0, 0), (int(k * 65536),) * 3, (16384, 0, 0, 0, 16384, 0, 0, 0, 16384))
+
+
+def _rot(q):
+    w, x, y, z = q
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+
+def _rest_counts(seed, tilt_deg, n):
+    """n samples at rest (seeded noise) in the orientation tilted by tilt_deg about a random
+    horizontal axis and turned by a random heading; int16 counts for the identity calibrations."""
+    rng = np.random.default_rng(seed)
+    ax = rng.normal(size=2)
+    ax /= np.linalg.norm(ax)
+    t = math.radians(tilt_deg) / 2
+    qt = np.array([math.cos(t), ax[0] * math.sin(t), ax[1] * math.sin(t), 0.0])
+    h = rng.uniform(-math.pi, math.pi) / 2
+    qh = np.array([math.cos(h), 0, 0, math.sin(h)])
+    w1, x1, y1, z1 = qh
+    w2, x2, y2, z2 = qt
+    q = np.array([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+                  w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
+    R = _rot(q)                                   # sensor → earth
+    g_e = np.array([0.0, 0.0, 9.81])              # specific force at rest points up
+    m_e = np.array([0.0, 22.0, -38.0]) * rng.uniform(0.5, 1.0)   # µT-like: |m| ~ 2^21 in Q16
+    acc = (R.T @ g_e) * A_K + rng.normal(0, 8.0, (n, 3))
+    mag = (R.T @ m_e) * M_K + rng.normal(0, 2.0, (n, 3))
+    gyr = rng.normal(0, 3.0, (n, 3)) + rng.integers(-20, 21, 3)
+    cnt = [np.clip(np.rint(v), -32768, 32767).astype(np.int16) for v in (gyr, acc, mag)]
+    return cnt
+
+
+def _run_both(cnt, settings, dt_us=5000):
+    gyr, acc, mag = cnt
+    n = len(gyr)
+    core = fw.Core(settings, calibration={"gyr": _cal(G_K), "acc": _cal(A_K), "mag": _cal(M_K)})
+    out = core.run_counts(gyr, acc, mag, np.full(n, dt_us, np.uint32))
+    ref = Filter(settings).run(gyr / G_K, acc / A_K, mag / M_K, np.full(n, dt_us * 1e-6))
+    return out, ref
+
+
+# calibration-phase bound: both sides see the same counts; the fixed TRIAD differs from the float
+# one by the Q16 resolution of the calibrated samples (relative ~1e-7 here), the Q30 roundings of
+# the unit vector, the tilt quaternion, the heading field and the product (a few 2^-30 each) and
+# the int64 → int32 reduction of the sums (relative 2^-29): measured worst 2e-4° over 350
+# seeded cases; 2e-3° leaves a factor 10 and is 60 times below this branch's equivalence budget
+# (max 0.12°). Exactly upside down TRIAD itself is ill-conditioned (the tilt axis is the noise's
+# direction; fixed and float triad() alike): there only the tilt is compared (next test).
+CAL_MAX_DEG = 2e-3
+
+
+@hsettings(max_examples=12)
+@given(seed=st.integers(1, 2 ** 31),
+       tilt=st.one_of(st.floats(0.0, 179.5), st.sampled_from([0.0, 90.0, 151.0, 165.0, 172.0, 176.0, 179.5])))
+def test_calibration_output_is_the_triad_of_the_sums(seed, tilt):
+    settings = Settings(calib_s=0.5)
+    cnt = _rest_counts(seed, tilt, 140)
+    out, ref = _run_both(cnt, settings)
+    cal = out.calibrating
+    assert cal[0] and not cal[-1] and np.array_equal(cal, ref.calibrating)
+    n_cal = int(cal.sum())
+    assert n_cal == 100
+    # every calibration sample, and the first filter update (the end of the calibration: its
+    # output is calib_finish's TRIAD, the initial orientation)
+    err = angle_deg(out.q[:n_cal + 1], ref.q[:n_cal + 1])
+    assert err.max() <= CAL_MAX_DEG, (tilt, err.max(), int(err.argmax()))
+    assert np.all(np.abs(np.linalg.norm(out.q[:n_cal], axis=1) - 1) < 1e-8)
+
+
+def _up_in_sensor(q):
+    return np.array([_rot(qi).T @ np.array([0.0, 0.0, 1.0]) for qi in q])
+
+
+@pytest.mark.parametrize("seed", [2, 12, 26])
+def test_calibration_output_upside_down_keeps_the_tilt(seed):
+    # 180° tilt: calib_output takes triad() itself (h < 1/16); the heading is the noise's, the
+    # tilt is well defined and must agree with the float reference. quat_from_up_to_z's halved
+    # (1 + u_z, u_y, −u_x) has only ~|u_xy|·2^29 significant counts there, so the fixed tilt is
+    # coarse: measured up to 0.21° (seed 26; main's triad() gives the same outputs: a finding for
+    # quat_from_up_to_z, not this branch's); bound: the issue's 0.5°.
+    cnt = _rest_counts(seed, 180.0, 140)
+    out, ref = _run_both(cnt, Settings(calib_s=0.5))
+    n_cal = int(out.calibrating.sum())
+    assert n_cal == 100
+    ua, ub = _up_in_sensor(out.q[:n_cal + 1]), _up_in_sensor(ref.q[:n_cal + 1])
+    tilt_err = np.degrees(np.arccos(np.clip(np.sum(ua * ub, 1), -1, 1)))
+    assert tilt_err.max() <= 0.5, tilt_err.max()
+    assert np.all(np.abs(np.linalg.norm(out.q[:n_cal], axis=1) - 1) < 1e-8)
+
+
+def test_calibration_end_state_drives_the_filter_like_the_reference():
+    # after the calibration both integrate the same residual gyro (bias removed from the same
+    # sums): the orientation stays within the equivalence budget for a second of rest
+    settings = Settings(calib_s=0.5)
+    cnt = _rest_counts(7, 35.0, 300)
+    out, ref = _run_both(cnt, settings)
+    err = angle_deg(out.q, ref.q)
+    assert err.max() <= 0.05, err.max()
+    assert not out.calibrating[-1] and np.array_equal(out.quasistatic, ref.quasistatic)
+
+
+# ----------------------------------------------------------------------------- 64-bit helpers
+
+@pytest.mark.parametrize("n,d", [(0, 1), (2 ** 64 - 1, 1), (2 ** 64 - 1, 2 ** 32 - 1), (2 ** 64 - 1, 2 ** 31),
+                                 (2 ** 63, 3), ((2 ** 32 - 2) * 2 ** 32 + 2 ** 32 - 1, 2 ** 32 - 1),
+                                 (2 ** 32 - 1, 2 ** 32 - 1), (2 ** 32, 2 ** 32 - 1), (12345, 2 ** 32 - 1)])
+def test_udiv64_32_edges(n, d):
+    assert LIB.dq_udiv64_32(n, d) == n // d
+    assert LIB.dq_udiv64_32(n, 0) == 2 ** 64 - 1
+
+
+@pytest.mark.parametrize("d", [1, 2, 3, 2 ** 31 - 1, 2 ** 31, 2 ** 31 + 1, 2 ** 32 - 1])
+def test_udiv32_edges(d):
+    for n in (0, 1, d - 1, d, 2 ** 31, 2 ** 32 - 1):
+        n %= 2 ** 32
+        assert LIB.dq_udiv32(n, d) == n // d
+    assert LIB.dq_udiv32(5, 0) == 2 ** 32 - 1
+
+
+@pytest.mark.parametrize("r", [0, 1, 2, 3, 65535, 65536, 2 ** 31 - 1, 2 ** 31, 2 ** 32 - 2, 2 ** 32 - 1])
+def test_isqrt64_at_perfect_squares_and_neighbours(r):
+    for x in (r * r - 1, r * r, r * r + 1, (r + 1) ** 2 - 1):
+        if 0 <= x < 2 ** 64:
+            assert LIB.dq_isqrt64(x) == math.isqrt(x), x
+    assert LIB.dq_isqrt64(2 ** 64 - 1) == 2 ** 32 - 1
