@@ -133,6 +133,12 @@ static int64_t sq64(int32_t d)
     return dq_mul_s32_s32_s64(d, d);
 }
 
+/* *s += x (the calibration sums; one out-of-line copy of the 64-bit add instead of eleven). */
+static void add64(int64_t *s, int32_t x)
+{
+    *s += x;
+}
+
 /* One rest-calibration sample. au, na: the accelerometer's unit vector and norm as
  * dq_vec3_unit(acc) returned them (update_one has computed them already). */
 void calib_accumulate(dipahrs_state_t *st, const int32_t gyr[3], const int32_t acc[3],
@@ -141,15 +147,15 @@ void calib_accumulate(dipahrs_state_t *st, const int32_t gyr[3], const int32_t a
     int32_t mu[3], n;
     unsigned i;
     for (i = 0; i < 3u; i++) {
-        st->sum_acc[i] += acc[i];           /* |x| < 2^29 per sample: no overflow in 2^34 samples */
-        st->sum_mag[i] += mag[i];
-        st->sum_gyr[i] += gyr[i];
+        add64(&st->sum_acc[i], acc[i]);     /* |x| < 2^29 per sample: no overflow in 2^34 samples */
+        add64(&st->sum_mag[i], mag[i]);
+        add64(&st->sum_gyr[i], gyr[i]);
     }
     n = dq_vec3_unit(mag, mu);
     if (st->n_cal == 0u) st->norm0_q16 = n;
     {
         int32_t d = n - st->norm0_q16;
-        st->sum_dnorm += d;
+        add64(&st->sum_dnorm, d);
         st->sum_dnorm2 = add_sat64_nonneg(st->sum_dnorm2, sq64(d));
     }
     if (n > 0 && na > 0) {
@@ -159,7 +165,7 @@ void calib_accumulate(dipahrs_state_t *st, const int32_t gyr[3], const int32_t a
         int32_t d;
         if (st->n_dip == 0u) st->dip0_ba = dip;
         d = dip - st->dip0_ba;               /* both in [−2^30, 2^30] */
-        st->sum_ddip += d;
+        add64(&st->sum_ddip, d);
         st->sum_ddip2 = add_sat64_nonneg(st->sum_ddip2, sq64(d));
         st->n_dip++;
     }
@@ -284,12 +290,11 @@ void calib_output(const int64_t acc[3], const int64_t mag[3], int32_t q[4])
 /* mean and standard deviation of shifted sums: x0 + Σd/n, √(Σd²/n − (Σd/n)²) */
 DQ_COLD static void mean_std(int32_t x0, int64_t sd, int64_t sd2, uint32_t n, int32_t *mean, int32_t *sd_out)
 {
-    int64_t md = dq_sdiv64_32_round(sd, n);
+    int32_t md = dq_sat32(dq_sdiv64_32_round(sd, n));       /* clamped to ±(2^31 − 1) */
     int64_t e2 = (int64_t)dq_udiv64_32((uint64_t)sd2, n);
     int64_t var;
-    if (md > INT32_MAX) md = INT32_MAX;
-    if (md < -(int64_t)INT32_MAX) md = -(int64_t)INT32_MAX;
-    var = e2 - md * md;
+    if (md == INT32_MIN) md = -INT32_MAX;
+    var = e2 - dq_mul_s32_s32_s64(md, md);
     *mean = dq_sat32((int64_t)x0 + md);
     *sd_out = (var > 0) ? (int32_t)dq_isqrt64((uint64_t)var) : 0;
 }
