@@ -7,13 +7,24 @@
 #define BA_PI_16       ((int32_t)1 << 27)
 
 /* One 32-bit digit of a long division: floor((r·2^32 + n) / d) for r < d, d > 0, remainder to
- * *rem. 32 shift-and-subtract steps on a 33-bit remainder (its top bit kept in `carry`), only
- * shifts by one: no variable shift, no 64-bit arithmetic. */
+ * *rem. 32 shift-and-subtract steps on a 33-bit remainder (its top bit kept in `carry`), shifts by
+ * one only, no 64-bit arithmetic; with r = 0 the leading zero bits of n are skipped (one shift)
+ * and n < d returns at once. */
 static uint32_t dq__shsub32(uint32_t r, uint32_t n, uint32_t d, uint32_t *rem)
 {
     uint32_t q = 0;
     unsigned i;
-    for (i = 0; i < 32u; i++) {
+    if (r == 0u) {
+        if (n < d) {                      /* the quotient digit is 0 (often the high word) */
+            *rem = n;
+            return 0u;
+        }
+        i = 32u - dq_bitlen32(n);         /* leading zero bits of n: steps that only shift */
+        n <<= i;
+    } else {
+        i = 0;
+    }
+    for (; i < 32u; i++) {
         bool carry = (r & 0x80000000u) != 0u;
         r = (r << 1) | (n >> 31);
         n <<= 1;
