@@ -249,7 +249,7 @@ void calib_triad64(const int64_t acc[3], const int64_t mag[3], int32_t q[4])
  *   halved; atan2's resolution is that of its integer inputs; no sum overflows), w halved.
  * atan2 needs e only up to the positive factor h. Same rotation as triad(), other roundings
  * (a few Q30 LSB in e, far below the output's resolution: tests/test_core_calib.py bounds the
- * output against the float reference); near upside down (h < 1/16, where e loses bits) it is
+ * output against the reference's); near upside down (h < 1/16, where e loses bits) it is
  * triad() itself. The final calibration (calib_finish) uses calib_triad64, unchanged. */
 void calib_output(const int64_t acc[3], const int64_t mag[3], int32_t q[4])
 {
