@@ -266,7 +266,16 @@ void calib_output(const int64_t acc[3], const int64_t mag[3], int32_t q[4])
         triad(a, m, q);
         return;
     }
-    quat_from_up_to_z(u, qt);
+    /* q_t = normalise(1 + u_z, u_y, −u_x, 0) as quat_from_up_to_z builds it, without its
+     * upside-down test (n² >= h² >= 2^52 here) */
+    {
+        int32_t v[4];
+        v[0] = h;               /* (1 + u_z, u_y, −u_x, 0)/2, halves truncated: a scale */
+        v[1] = u[1] / 2;
+        v[2] = -(u[0] / 2);
+        v[3] = 0;
+        dq_quat_normalize(v, qt);
+    }
     {   /* scale m so max |m_j| is in [2^28, 2^29): full resolution for atan2, no sum overflows */
         uint32_t mx = 0;
         unsigned nb;
@@ -274,8 +283,8 @@ void calib_output(const int64_t acc[3], const int64_t mag[3], int32_t q[4])
         nb = dq_bitlen32(mx);
         if (nb == 0u) { quat_rot_z_mul(0, qt, q); return; }
         for (j = 0; j < 3u; j++) {
-            uint32_t a = (nb < 29u) ? dq_abs32(m[j]) << (29u - nb) : dq_abs32(m[j]) >> 1;   /* < 2^29 */
-            m[j] = (m[j] < 0) ? -(int32_t)a : (int32_t)a;
+            uint32_t mj = (nb < 29u) ? dq_abs32(m[j]) << (29u - nb) : dq_abs32(m[j]) >> 1;   /* < 2^29 */
+            m[j] = (m[j] < 0) ? -(int32_t)mj : (int32_t)mj;
         }
     }
     for (j = 0; j < 2u; j++) w += dq_mul_s32_s32_q30(u[j], m[j]);
