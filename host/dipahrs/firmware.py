@@ -112,6 +112,7 @@ void dq_quat_normalize(const int32_t in[4], int32_t out[4]);
 void dq_quat_mul(const int32_t a[4], const int32_t b[4], int32_t out[4]);
 int32_t dq_atan2_ba(int32_t y, int32_t x);
 int32_t dq_asin_ba(int32_t s);
+int32_t dq_atan2_fast_ba(int32_t y, int32_t x);   /* measurement (engineer C) */
 void dq_sincos_ba(int32_t a, int32_t *c, int32_t *s);
 uint32_t dq_xorshift32(uint32_t x);
 int16_t dq_gauss(uint32_t *lane);

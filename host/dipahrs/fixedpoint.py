@@ -312,7 +312,7 @@ def asin_ba(s: int) -> int:
             sh += 1
         z = invsqrt_q30(t)
         c = shift(mul_q(t, z, 29), -sh)
-    return atan2_ba(s, c)
+    return atan2_fast_ba(s, c)
 
 
 def sincos_ba(a: int):
@@ -338,3 +338,45 @@ def sincos_ba(a: int):
 
 def isqrt64(x: int) -> int:
     return math.isqrt(x)
+
+
+# ---------------------------------------------------------------------------- measurement (engineer C)
+ATF_A = (-357906014, 214386406, -147829618, 82962426)   # P(u) ≈ (atan(t)/t − 1)/u, Q30: a0..a3
+
+
+def atan2_fast_ba(y: int, x: int) -> int:
+    """Model of dq_atan2_fast_ba: fold, scale den into [2^27, 2^28), π/4 rotation when
+    5·num > 2·den, t = floor(num·2^24/den), θ = t + t·u·P(u) (u = t² in Q17), BA."""
+    ax, ay = abs(x), abs(y)
+    if ax == 0 and ay == 0:
+        return 0
+    swap = ay > ax
+    num, den = (ax, ay) if swap else (ay, ax)
+    sh = 28 - den.bit_length()
+    if sh >= 0:
+        num, den = num << sh, den << sh
+    else:
+        num, den = num >> -sh, den >> -sh
+    rot = num * 5 > den * 2
+    if rot:
+        num, den = den - num, den + num
+    t = (num << 24) // den
+    t17 = t >> 7
+    u17 = (t17 * t17) >> 17
+    p = ATF_A[3]
+    for k in range(4):
+        p = rshr(mul_q(p, u17, 15), 2)
+        if k < 3:
+            p += ATF_A[2 - k]
+    t30 = t << 6
+    r30 = t30 + mul_q(t30, p, 30)
+    th = mul_q(r30, C["DQ_TWO_OVER_PI_Q31"], 31)
+    if rot:
+        th = (1 << 29) - th
+    if swap:
+        th = (1 << 30) - th
+    if x < 0:
+        th = (1 << 31) - th
+    if y < 0:
+        th = -th
+    return u2s(th)

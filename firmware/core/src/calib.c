@@ -205,7 +205,7 @@ void triad(const int32_t acc[3], const int32_t mag[3], int32_t q[4])
     quat_from_up_to_z(u, qt);
     dq_rotmat(qt, r);
     dq_rotate(r, mag, me);
-    if (me[0] != 0 || me[1] != 0) ang = dq_atan2_ba(me[0], me[1]);
+    if (me[0] != 0 || me[1] != 0) ang = dq_atan2_fast_ba(me[0], me[1]);
     quat_rot_z_mul(ang, qt, q);
 }
 

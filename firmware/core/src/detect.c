@@ -12,12 +12,12 @@ bool detect_quasistatic(const dipahrs_config_t *cfg, int32_t acc_norm_q16)
     return acc_norm_q16 >= cfg->qs_lo_q16 && acc_norm_q16 <= cfg->qs_hi_q16;
 }
 
-detect_result_t detect_distortion(dipahrs_state_t *st, const int32_t mag[3], const int32_t down[3],
-                                  uint32_t dt_us)
+detect_result_t detect_distortion(dipahrs_state_t *st, const int32_t m_w[3], uint32_t dt_us)
 {
+    /* strength |m_w| and dip asin(down·m̂) = atan2(−m_z, |m_xy|) in the tilt-corrected frame
+     * (down = −e_z there): one unit vector, no rotation of 'down' */
     detect_result_t r;
-    int32_t mu[3];
-    int32_t n = dq_vec3_unit(mag, mu);
+    int32_t u[3], n = dq_vec3_unit(m_w, u);
     uint32_t adev, adip = 0;
     bool soft;
     r.fired = DIPAHRS_FIRED_NONE;
@@ -25,8 +25,8 @@ detect_result_t detect_distortion(dipahrs_state_t *st, const int32_t mag[3], con
     r.norm_dev_q16 = n - st->norm_ref_q16;
     r.dip_dev_ba = INT32_MIN;
     if (n > 0) {
-        int32_t s = dq_dot3_q30(down, mu);
-        r.dip_dev_ba = dq_asin_ba(s) - st->dip_ref_ba;
+        int32_t sd = (u[2] == INT32_MIN) ? INT32_MAX : -u[2];       /* down·m̂ = −m̂_z */
+        r.dip_dev_ba = dq_asin_ba(sd) - st->dip_ref_ba;
     }
     if (!st->settings.detection) return r;
     adev = dq_abs32(r.norm_dev_q16);

@@ -205,7 +205,7 @@ static void set_out(dipahrs_state_t *st, const int32_t q[4], bool distorted, uin
 static void update_one(dipahrs_state_t *st, const dipahrs_raw_t *raw, uint32_t dt_us)
 {
     const dipahrs_settings_t *s = &st->settings;
-    int32_t gyr_raw[3], acc[3], mag[3], gyr[3], unit[3], q_prior[4], r[9], a_w[3], up_e[3], down[3];
+    int32_t gyr_raw[3], acc[3], mag[3], gyr[3], unit[3], q_prior[4], r[9], a_w[3], up_e[3];
     int32_t q_tilt[4], m_w[3], q_meas[4], q_post[4], up_s[3], an, dpsi_inst, dpsi, k, shrink;
     detect_result_t det;
     bool quasi;
@@ -252,7 +252,7 @@ static void update_one(dipahrs_state_t *st, const dipahrs_raw_t *raw, uint32_t d
         lowpass(st->acc_e_q16, st->acc_e_lo, a_w, st->alpha_acc);
     }
 
-    /* 'up' in the earth frame (tilt) and 'down' in the sensor frame (dip), same source */
+    /* 'up' in the earth frame (tilt); 'down' for the dip is −e_z of the tilt-corrected frame */
     up_e[0] = 0; up_e[1] = 0; up_e[2] = DQ_ONE_Q30;
     if (s->tilt_lowpass) {
         int32_t u[3];
@@ -261,8 +261,6 @@ static void update_one(dipahrs_state_t *st, const dipahrs_raw_t *raw, uint32_t d
         int32_t u[3];
         if (dq_vec3_unit(a_w, u) > 0) for (i = 0; i < 3u; i++) up_e[i] = u[i];
     }
-    dq_rotate_t(r, up_e, down);
-    for (i = 0; i < 3u; i++) down[i] = -down[i];
     for (i = 0; i < 3u; i++) up_s[i] = r[6u + i];      /* R(q⁻)ᵀ·e_z for the particle filter */
 
     measure_tilt(q_prior, up_e, q_tilt);
@@ -273,7 +271,7 @@ static void update_one(dipahrs_state_t *st, const dipahrs_raw_t *raw, uint32_t d
                               + (uint32_t)dq_mul_s32_s32_q30(dq_u2s32((uint32_t)dpsi_inst - (uint32_t)st->dpsi_lp_ba),
                                                              st->alpha_psi));
 
-    det = detect_distortion(st, mag, down, dt_us);
+    det = detect_distortion(st, m_w, dt_us);
     k = distortion_weight_q30(det.fired, det.ratio_n);
 
     if (st->cfg.inv_tau_mag != 0u) {

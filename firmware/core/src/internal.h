@@ -56,8 +56,9 @@ typedef struct {
     int32_t norm_dev_q16;
     int32_t dip_dev_ba;      /* INT32_MIN: no dip (zero field) */
 } detect_result_t;
-detect_result_t detect_distortion(dipahrs_state_t *st, const int32_t mag[3], const int32_t down[3],
-                                  uint32_t dt_us);
+/* m_w: the field in the tilt-corrected earth frame (R(q_tilt)·m), where 'down' is −e_z: the
+ * dip is atan2(−m_z, |m_xy|), the strength |m_w| = |m| */
+detect_result_t detect_distortion(dipahrs_state_t *st, const int32_t m_w[3], uint32_t dt_us);
 int32_t distortion_weight_q30(uint8_t fired, uint32_t ratio_n);
 
 /* measure.c */

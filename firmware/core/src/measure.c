@@ -26,7 +26,7 @@ void measure_tilt(const int32_t q_prior[4], const int32_t up_e[3], int32_t q_til
 
 int32_t measure_heading_ba(const int32_t m_e[3])
 {
-    return dq_atan2_ba(m_e[0], m_e[1]);      /* (0, 0) → 0 */
+    return dq_atan2_fast_ba(m_e[0], m_e[1]);      /* (0, 0) → 0; error <= 2e-6 rad */
 }
 
 void measure_quat(const dipahrs_state_t *st, const int32_t q_prior[4], const int32_t q_tilt[4],
@@ -36,7 +36,8 @@ void measure_quat(const dipahrs_state_t *st, const int32_t q_prior[4], const int
     int64_t d;
     unsigned i;
     if (st->settings.k_heading) {
-        quat_rot_z_mul(dq_mul_s32_s32_q30(dpsi_ba, k_q30), q_tilt, q_meas);
+        /* k = 1 (no distortion): the Q30 product would return dpsi_ba unchanged */
+        quat_rot_z_mul((k_q30 == DQ_ONE_Q30) ? dpsi_ba : dq_mul_s32_s32_q30(dpsi_ba, k_q30), q_tilt, q_meas);
         return;
     }
     quat_rot_z_mul(dpsi_ba, q_tilt, qf);

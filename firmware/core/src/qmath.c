@@ -270,7 +270,7 @@ int32_t dq_asin_ba(int32_t s)
         c = dq_mul_s32_s32_shr(t, z, 29);                    /* √t (Q30) */
         c = dq_shift32(c, -(int)sh);
     }
-    return dq_atan2_ba(s, c);
+    return dq_atan2_fast_ba(s, c);      /* the runtime dip's atan2 (detect.c): same errors */
 }
 
 void dq_sincos_ba(int32_t a, int32_t *c_q30, int32_t *s_q30)
@@ -293,4 +293,73 @@ void dq_sincos_ba(int32_t a, int32_t *c_q30, int32_t *s_q30)
     cr = dq_mul_s32_s32_q30(p, r2) + DQ_ONE_Q30;
     *c_q30 = dq_mul_s32_s32_q30(cr, dq_cos_pi8[n]) - dq_mul_s32_s32_q30(sr, dq_sin_pi8[n]);
     *s_q30 = dq_mul_s32_s32_q30(sr, dq_cos_pi8[n]) + dq_mul_s32_s32_q30(cr, dq_sin_pi8[n]);
+}
+
+/* ---- measurement: fast trigonometry (engineer C) ----------------------------------------- */
+
+/* floor(n·2^24 / d) for 0 <= n < d < 2^30: restoring division, 24 quotient bits (the
+ * remainder stays below d, so 2·n never overflows). */
+static uint32_t frac24(uint32_t n, uint32_t d)
+{
+    uint32_t q = 0;
+    unsigned i;
+    for (i = 0; i < 24u; i++) {
+        n <<= 1;
+        q <<= 1;
+        if (n >= d) { n -= d; q |= 1u; }
+    }
+    return q;
+}
+
+/* P(u) ≈ (atan(t)/t − 1)/u on u = t² in [0, 9/49], Q30 (weighted fit, max |t·u·ΔP| 7e-9) */
+#define ATF_A0 (-357906014L)
+#define ATF_A1 214386406L
+#define ATF_A2 (-147829618L)
+#define ATF_A3 82962426L
+
+/* Q30 × Q17 (int16) → Q30: mul_s32_s16_q15 gives Q32, rounded again by 4 */
+static int32_t mul_u17(int32_t p, int16_t u) { return dq_rshr32(dq_mul_s32_s16_q15(p, u), 2u); }
+
+static const int32_t atf_a[3] = {ATF_A2, ATF_A1, ATF_A0};
+
+int32_t dq_atan2_fast_ba(int32_t y, int32_t x)
+{
+    unsigned k;
+    uint32_t ax = dq_abs32(x), ay = dq_abs32(y), num, den, t, th;
+    bool swap, rot = false;
+    int sh;
+    int16_t u17;
+    int32_t p, t30, r30;
+    if (ax == 0u && ay == 0u) return 0;
+    swap = ay > ax;
+    num = swap ? ax : ay;
+    den = swap ? ay : ax;                           /* 0 <= num <= den, den > 0 */
+    sh = 28 - (int)dq_bitlen32(den);                /* den in [2^27, 2^28) */
+    if (sh >= 0) { num <<= (unsigned)sh; den <<= (unsigned)sh; }
+    else { num >>= (unsigned)(-sh); den >>= (unsigned)(-sh); }
+    if (num * 5u > den * 2u) {                      /* atan(n/d) = π/4 − atan((d−n)/(d+n)) */
+        uint32_t n2 = den - num;
+        den += num;                                 /* < 2^29 */
+        num = n2;
+        rot = true;
+    }
+    t = frac24(num, den);                           /* Q24, < 3/7 */
+    {
+        uint16_t t17 = (uint16_t)(t >> 7);          /* Q17, < 2^16 */
+        u17 = (int16_t)(dq_mul_u16(t17, t17) >> 17);   /* u = t², Q17 (< 2^15) */
+    }
+    /* Horner: p ← p·u + a_k, each p·u = mul_s32_s16_q15(p, u17) / 4 (Q30 × Q17 → Q32 → Q30) */
+    p = (int32_t)ATF_A3;
+    for (k = 0; k < 4u; k++) {
+        p = mul_u17(p, u17);
+        if (k < 3u) p += atf_a[k];
+    }
+    t30 = (int32_t)(t << 6);
+    r30 = t30 + dq_mul_s32_s32_q30(t30, p);                     /* atan, Q30 rad */
+    th = (uint32_t)dq_mul_s32_s32_q31(r30, DQ_TWO_OVER_PI_Q31);  /* BA, in [0, 2^29] */
+    if (rot) th = ((uint32_t)1 << 29) - th;
+    if (swap) th = ((uint32_t)1 << 30) - th;
+    if (x < 0) th = 0x80000000u - th;
+    if (y < 0) th = 0u - th;
+    return dq_u2s32(th);
 }

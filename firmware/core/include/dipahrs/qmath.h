@@ -301,4 +301,16 @@ extern const int32_t dq_cos_pi8[16];
 extern const int32_t dq_sin_pi8[16];
 extern const uint32_t dq_recip_q30[65];   /* round(2^30 / n), n = 1..64 (index 0 unused) */
 
+
+/* ---- measurement: fast trigonometry (engineer C) ----------------------------------------- */
+
+/* Fast atan2(y, x) as a binary angle in [−2^31, 2^31) (π is returned as −2^31 ≡ −π);
+ * (0, 0) → 0. Fold into 0 <= num <= den (|y|, |x| swapped when |y| > |x|), scale both so den
+ * is in [2^27, 2^28) (left shift exact, right shift floor), and if 5·num > 2·den rotate by
+ * π/4: (num, den) ← (den − num, den + num). t = floor(num·2^24 / den) (restoring division,
+ * t/2^24 in [0, 3/7)); θ = t + t·u·P(u), u = t², P a degree-3 fit of (atan(t)/t − 1)/u
+ * (Horner in 32×16 products, u as Q17 from t's Q17 square; t·(u·P) one Q30 product), θ in
+ * Q30 rad → BA by one Q31 product with 2/π. Max error 2e-6 rad (tested). No normalisation. */
+int32_t dq_atan2_fast_ba(int32_t y, int32_t x);
+
 #endif /* DIPAHRS_QMATH_H */
