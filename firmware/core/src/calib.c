@@ -197,7 +197,7 @@ void quat_from_up_to_z(const int32_t u[3], int32_t q[4])
 void triad(const int32_t acc[3], const int32_t mag[3], int32_t q[4])
 {
     int32_t u[3], qt[4], r[9], me[3];
-    int32_t ang = 0;
+    int32_t ang;
     if (dq_vec3_unit(acc, u) == 0) {
         q[0] = DQ_ONE_Q30; q[1] = 0; q[2] = 0; q[3] = 0;
         return;
@@ -205,7 +205,7 @@ void triad(const int32_t acc[3], const int32_t mag[3], int32_t q[4])
     quat_from_up_to_z(u, qt);
     dq_rotmat(qt, r);
     dq_rotate(r, mag, me);
-    if (me[0] != 0 || me[1] != 0) ang = dq_atan2_fast_ba(me[0], me[1]);
+    ang = dq_atan2_fast_ba(me[0], me[1]);           /* (0, 0) → 0 */
     quat_rot_z_mul(ang, qt, q);
 }
 

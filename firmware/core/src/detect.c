@@ -25,8 +25,7 @@ detect_result_t detect_distortion(dipahrs_state_t *st, const int32_t m_w[3], uin
     r.norm_dev_q16 = n - st->norm_ref_q16;
     r.dip_dev_ba = INT32_MIN;
     if (n > 0) {
-        int32_t sd = (u[2] == INT32_MIN) ? INT32_MAX : -u[2];       /* down·m̂ = −m̂_z */
-        r.dip_dev_ba = dq_asin_ba(sd) - st->dip_ref_ba;
+        r.dip_dev_ba = dq_asin_ba(-u[2]) - st->dip_ref_ba;     /* down·m̂ = −m̂_z (|u_z| <= 2^30) */
     }
     if (!st->settings.detection) return r;
     adev = dq_abs32(r.norm_dev_q16);

@@ -254,12 +254,9 @@ static void update_one(dipahrs_state_t *st, const dipahrs_raw_t *raw, uint32_t d
 
     /* 'up' in the earth frame (tilt); 'down' for the dip is −e_z of the tilt-corrected frame */
     up_e[0] = 0; up_e[1] = 0; up_e[2] = DQ_ONE_Q30;
-    if (s->tilt_lowpass) {
+    if (s->tilt_lowpass || quasi) {
         int32_t u[3];
-        if (dq_vec3_unit(st->acc_e_q16, u) > 0) for (i = 0; i < 3u; i++) up_e[i] = u[i];
-    } else if (quasi) {
-        int32_t u[3];
-        if (dq_vec3_unit(a_w, u) > 0) for (i = 0; i < 3u; i++) up_e[i] = u[i];
+        if (dq_vec3_unit(s->tilt_lowpass ? st->acc_e_q16 : a_w, u) > 0) for (i = 0; i < 3u; i++) up_e[i] = u[i];
     }
     for (i = 0; i < 3u; i++) up_s[i] = r[6u + i];      /* R(q⁻)ᵀ·e_z for the particle filter */
 

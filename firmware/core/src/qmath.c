@@ -298,9 +298,22 @@ void dq_sincos_ba(int32_t a, int32_t *c_q30, int32_t *s_q30)
 /* ---- measurement: fast trigonometry (engineer C) ----------------------------------------- */
 
 /* floor(n·2^24 / d) for 0 <= n < d < 2^30: restoring division, 24 quotient bits (the
- * remainder stays below d, so 2·n never overflows). */
+ * remainder stays below d, so 2·n never overflows). On the MSP430 the same loop in a few
+ * instructions per bit (clang 14's 32-bit compare-and-shift code took ~85 cycles a bit). */
 static uint32_t frac24(uint32_t n, uint32_t d)
 {
+#if defined(__MSP430__)
+    uint16_t nl = (uint16_t)n, nh = (uint16_t)(n >> 16), ql = 0u, qh = 0u, cnt = 24u;
+    const uint16_t dl = (uint16_t)d, dh = (uint16_t)(d >> 16);
+    __asm__("1:\n\t"
+            "rla %0\n\trlc %1\n\trla %2\n\trlc %3\n\t"
+            "cmp %6, %1\n\tjlo 3f\n\tjne 2f\n\tcmp %5, %0\n\tjlo 3f\n"
+            "2:\n\tsub %5, %0\n\tsubc %6, %1\n\tbis #1, %2\n"
+            "3:\n\tdec %4\n\tjnz 1b"
+            : "+r"(nl), "+r"(nh), "+r"(ql), "+r"(qh), "+r"(cnt)
+            : "r"(dl), "r"(dh));
+    return ((uint32_t)qh << 16) | ql;
+#else
     uint32_t q = 0;
     unsigned i;
     for (i = 0; i < 24u; i++) {
@@ -309,6 +322,7 @@ static uint32_t frac24(uint32_t n, uint32_t d)
         if (n >= d) { n -= d; q |= 1u; }
     }
     return q;
+#endif
 }
 
 /* P(u) ≈ (atan(t)/t − 1)/u on u = t² in [0, 9/49], Q30 (weighted fit, max |t·u·ΔP| 7e-9) */
@@ -318,7 +332,7 @@ static uint32_t frac24(uint32_t n, uint32_t d)
 #define ATF_A3 82962426L
 
 /* Q30 × Q17 (int16) → Q30: mul_s32_s16_q15 gives Q32, rounded again by 4 */
-static int32_t mul_u17(int32_t p, int16_t u) { return dq_rshr32(dq_mul_s32_s16_q15(p, u), 2u); }
+static int32_t mul_u17(int32_t p, int16_t u) { return dq_shift32(dq_mul_s32_s16_q15(p, u), -2); }
 
 static const int32_t atf_a[3] = {ATF_A2, ATF_A1, ATF_A0};
 
@@ -337,7 +351,7 @@ int32_t dq_atan2_fast_ba(int32_t y, int32_t x)
     sh = 28 - (int)dq_bitlen32(den);                /* den in [2^27, 2^28) */
     if (sh >= 0) { num <<= (unsigned)sh; den <<= (unsigned)sh; }
     else { num >>= (unsigned)(-sh); den >>= (unsigned)(-sh); }
-    if (num * 5u > den * 2u) {                      /* atan(n/d) = π/4 − atan((d−n)/(d+n)) */
+    if ((num << 2) + num > (den << 1)) {          /* 5·num > 2·den (< 2^31) */                      /* atan(n/d) = π/4 − atan((d−n)/(d+n)) */
         uint32_t n2 = den - num;
         den += num;                                 /* < 2^29 */
         num = n2;
