@@ -95,3 +95,147 @@ def test_asin_on_fast_atan2_bit_exact_and_error_bound(s):
     sc = max(-1.0, min(1.0, s / 2 ** 30))
     bound = 5e-5 if abs(s) > 2 ** 30 - 2 ** 12 else 3e-6
     assert abs(_ba_to_rad(a) - math.asin(sc)) < bound
+
+
+# ---------------------------------------------------------------- quaternion helpers (float)
+def _qmul(a, b):
+    w1, x1, y1, z1 = a
+    w2, x2, y2, z2 = b
+    return [w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2]
+
+
+def _unit_q(rng_vals):
+    n = math.sqrt(sum(v * v for v in rng_vals))
+    return [int(round(v / n * 2 ** 30)) for v in rng_vals]
+
+
+def _qdist(a_int, b_float):
+    """Largest component difference between a Q30 quaternion and a float one (sign-aligned)."""
+    a = [v / 2 ** 30 for v in a_int]
+    if sum(x * y for x, y in zip(a, b_float)) < 0:
+        b_float = [-v for v in b_float]
+    return max(abs(x - y) for x, y in zip(a, b_float))
+
+
+QUAT = st.lists(st.floats(-1, 1), min_size=4, max_size=4).filter(lambda v: sum(x * x for x in v) > 0.01)
+
+
+# ---------------------------------------------------------------- quat_rot_z_mul
+@given(st.one_of(st.integers(-(2 ** 24), 2 ** 24), I32, st.sampled_from([0, 1, -1, 2 ** 31 - 1, -(2 ** 31)])), QUAT)
+def test_rot_z_bit_exact_and_error_bound(angle, qv):
+    q = _unit_q(qv)
+    out = FFI.new("int32_t[4]")
+    LIB.quat_rot_z_mul(angle, q, out)
+    assert list(out) == fx.quat_rot_z_mul(angle, q)
+    h = _ba_to_rad(angle) / 2
+    want = _qmul([math.cos(h), 0.0, 0.0, math.sin(h)], [v / 2 ** 30 for v in q])
+    # series only (|½angle| < 2^-5 rad): 1e-8; halvings and doublings (large angles): 3e-7
+    bound = 1e-8 if abs(h) < 2 ** -5 else 3e-7
+    assert _qdist(list(out), want) < bound
+
+
+def test_rot_z_zero_angle_is_identity_and_pi_wraps():
+    q = _unit_q([0.3, -0.5, 0.7, 0.1])
+    out = FFI.new("int32_t[4]")
+    LIB.quat_rot_z_mul(0, q, out)
+    assert all(abs(a - b) <= 1 for a, b in zip(out, q))
+    # ±π (the most negative BA) is a half turn: (0, 0, 0, ∓1) ⊗ q
+    LIB.quat_rot_z_mul(-(2 ** 31), q, out)
+    want = _qmul([0.0, 0.0, 0.0, -1.0], [v / 2 ** 30 for v in q])
+    assert _qdist(list(out), want) < 2e-7
+
+
+# ---------------------------------------------------------------- measure_tilt (small tilt)
+def _exact_tilt(q, up):
+    u = [v / 2 ** 30 for v in up]
+    n = math.sqrt(sum(v * v for v in u))
+    u = [v / n for v in u]
+    t = [1 + u[2], u[1], -u[0], 0.0]
+    tn = math.sqrt(sum(v * v for v in t))
+    return _qmul([v / tn for v in t], [v / 2 ** 30 for v in q])
+
+
+SMALLU = st.integers(-(2 ** 25) + 1, 2 ** 25 - 1)
+
+
+@given(SMALLU, SMALLU, QUAT)
+def test_tilt_small_bit_exact_and_error_bound(ux, uy, qv):
+    uz = int(round(math.sqrt(2 ** 60 - ux * ux - uy * uy)))      # unit 'up' near e_z
+    q = _unit_q(qv)
+    out = FFI.new("int32_t[4]")
+    LIB.measure_tilt(q, [ux, uy, uz], out)
+    assert list(out) == fx.measure_tilt_small(q, [ux, uy, uz])
+    assert _qdist(list(out), _exact_tilt(q, [ux, uy, uz])) < 1e-8
+
+
+@pytest.mark.parametrize("ux,uy", [(2 ** 25 - 1, 0), (0, -(2 ** 25) + 1), (2 ** 25 - 1, 2 ** 25 - 1),
+                                   (2 ** 25, 0), (0, 2 ** 25 + 7), (3 * 2 ** 26, -(2 ** 27))])
+def test_tilt_small_and_exact_paths_agree_at_the_bound(ux, uy):
+    # just inside (small-angle series) and just outside (exact normalisation) the bound
+    q = _unit_q([0.9, 0.1, -0.3, 0.2])
+    uz = int(round(math.sqrt(2 ** 60 - ux * ux - uy * uy)))
+    out = FFI.new("int32_t[4]")
+    LIB.measure_tilt(q, [ux, uy, uz], out)
+    small = fx.measure_tilt_small(q, [ux, uy, uz])
+    if abs(ux) < 2 ** 25 and abs(uy) < 2 ** 25:
+        assert list(out) == small
+    else:
+        assert small is None
+    assert _qdist(list(out), _exact_tilt(q, [ux, uy, uz])) < 1e-8
+
+
+def test_tilt_upside_down_and_horizontal_take_the_exact_path():
+    q = _unit_q([1.0, 0.0, 0.0, 0.0])
+    out = FFI.new("int32_t[4]")
+    LIB.measure_tilt(q, [0, 0, -(2 ** 30)], out)               # u_z <= 0: exact (upside down)
+    assert fx.measure_tilt_small(q, [0, 0, -(2 ** 30)]) is None
+    assert [abs(v) for v in out] == [0, 2 ** 30, 0, 0]
+    LIB.measure_tilt(q, [0, 2 ** 30, 0], out)                   # horizontal unit up: 90° tilt
+    assert _qdist(list(out), _exact_tilt(q, [0, 2 ** 30, 0])) < 1e-8
+
+
+# ---------------------------------------------------------------- dq_quat_normalize fast path
+@given(QUAT, st.integers(-65535, 65535))
+def test_quat_normalize_near_unit_newton_step(qv, dn):
+    q = _unit_q(qv)
+    s = 1 + dn / 2 ** 31                    # |q|² within ±2^-15 of 1: the Newton branch
+    qs = [int(round(v * s)) for v in q]
+    out = FFI.new("int32_t[4]")
+    LIB.dq_quat_normalize(qs, out)
+    assert list(out) == fx.quat_normalize(qs)
+    norm = math.sqrt(sum(float(v) ** 2 for v in out)) / 2 ** 30
+    assert abs(norm - 1) < 3e-9
+    assert _qdist(list(out), [v / math.sqrt(sum(float(x) ** 2 for x in qs)) for v in qs]) < 5e-9
+
+
+@pytest.mark.parametrize("scale", [1 - 2 ** -13, 1 + 2 ** -13, 0.3, 0.7, 1.9, 1e-6])
+def test_quat_normalize_fallback_outside_the_newton_band(scale):
+    # |x − 1| >= 2^-14 takes the full block-normalised path (unit_n), bit-exact to its model
+    q = [int(round(v * scale)) for v in _unit_q([0.5, 0.5, -0.5, 0.5])]
+    out = FFI.new("int32_t[4]")
+    LIB.dq_quat_normalize(q, out)
+    u, _ = fx.unit_n(q)
+    assert list(out) == u == fx.quat_normalize(q)
+    assert abs(math.sqrt(sum(float(v) ** 2 for v in out)) / 2 ** 30 - 1) < 1e-8
+
+
+def test_quat_normalize_zero_and_saturating_inputs():
+    out = FFI.new("int32_t[4]")
+    LIB.dq_quat_normalize([0, 0, 0, 0], out)
+    assert list(out) == [2 ** 30, 0, 0, 0]
+    big = [2 ** 31 - 1, -(2 ** 31), 2 ** 31 - 1, -(2 ** 31)]   # |q|² saturates: full path
+    LIB.dq_quat_normalize(big, out)
+    assert list(out) == fx.quat_normalize(big)
+
+
+@given(QUAT, st.integers(-4000, 4000), st.sampled_from([1, 2]))
+def test_quat_normalize_newton_step_for_power_of_four_scales(qv, dn, k):
+    # propagate normalises q ⊗ p with p in Q28 (|q| ≈ 1/4): x·4^k is near 1, same Newton step
+    q = _unit_q(qv)
+    qs = [int(round(v * (1 + dn / 2 ** 31) / 2 ** k)) for v in q]
+    out = FFI.new("int32_t[4]")
+    LIB.dq_quat_normalize(qs, out)
+    assert list(out) == fx.quat_normalize(qs)
+    assert abs(math.sqrt(sum(float(v) ** 2 for v in out)) / 2 ** 30 - 1) < 1e-8
+    assert _qdist(list(out), [v / math.sqrt(sum(float(x) ** 2 for x in qs)) for v in qs]) < 2e-8

@@ -380,3 +380,73 @@ def atan2_fast_ba(y: int, x: int) -> int:
     if y < 0:
         th = -th
     return u2s(th)
+
+
+def quat_mul(a, b):
+    """dq_quat_mul: four 4-term dq_sum_q30 sums (b permuted per output, signs as masks)."""
+    p1 = [b[1], b[0], b[3], b[2]]
+    p2 = [b[2], b[3], b[0], b[1]]
+    p3 = [b[3], b[2], b[1], b[0]]
+    return [sum_q30(a, b, 0x0E), sum_q30(a, p1, 0x08), sum_q30(a, p2, 0x02), sum_q30(a, p3, 0x04)]
+
+
+def quat_normalize(q):
+    """dq_quat_normalize: Newton step for |q| near 2^-k (k <= 2), else unit_n (zero → identity)."""
+    x = sum_q30(q[:3], q[:3]) + mul_q(q[3], q[3], 30)
+    k = 0
+    while x < (1 << 29) and k < 2:
+        x, k = x << 2, k + 1
+    if (1 << 30) - 65535 <= x <= (1 << 30) + 65535:
+        z = (1 << 30) + shift((1 << 30) - x, -1)
+        return [mul_q(v << k, z, 30) for v in q]
+    u, n = unit_n(q)
+    if n == 0 and not any(u):
+        return [1 << 30, 0, 0, 0]
+    return u
+
+
+def quat_rot_z_mul(angle_ba: int, q):
+    """quat_rot_z_mul (measure.c): (cos ½a, 0, 0, sin ½a) ⊗ q by the halved series and
+    doublings."""
+    a = mul_q(angle_ba >> 1, C["DQ_PI_OVER_2_Q30"], 30)
+    k = 0
+    while abs(a) >= 1 << 25:
+        a = shift(a, -1)
+        k += 1
+    a2 = mul_q(a, a, 30)
+    a2s = mul_q(a2, C["DQ_ASIN_C3"], 30)
+    p = mul_q(a2, a2s, 30)
+    c = (1 << 30) - shift(a2, -1) + shift(p, -2)
+    s = a - mul_q(a, a2s, 30)
+    for _ in range(k):
+        s2 = mul_q(c, s, 30)
+        ss = mul_q(s, s, 30)
+        c = (1 << 30) - ss - ss
+        s = 2 * s2
+    out = []
+    for i in range(4):
+        t = mul_q(s, q[3 - i], 30)
+        out.append(mul_q(c, q[i], 30) + (-t if i < 2 else t))
+    return out
+
+
+TILT_SMALL = 1 << 25
+
+
+def tilt_small_T(up):
+    """measure_tilt's small-tilt T = (t0, t1, t2, 0) (Q30), or None outside its bound."""
+    ux, uy, uz = up
+    if not (uz > 0 and abs(ux) < TILT_SMALL and abs(uy) < TILT_SMALL):
+        return None
+    g = (1 << 30) + shift(mul_q(ux, ux, 30) + mul_q(uy, uy, 30), -3)
+    t1 = mul_q(uy, g, 31)
+    t2 = -mul_q(ux, g, 31)
+    x = mul_q(t1, t1, 30) + mul_q(t2, t2, 30)
+    t0 = (1 << 30) - shift(x, -1) - shift(mul_q(x, x, 30), -3)
+    return [t0, t1, t2, 0]
+
+
+def measure_tilt_small(q_prior, up):
+    """measure_tilt on its small-tilt path: T ⊗ q⁻ (None outside the bound)."""
+    t = tilt_small_T(up)
+    return None if t is None else quat_mul(t, q_prior)

@@ -254,9 +254,8 @@ static void update_one(dipahrs_state_t *st, const dipahrs_raw_t *raw, uint32_t d
 
     /* 'up' in the earth frame (tilt); 'down' for the dip is −e_z of the tilt-corrected frame */
     up_e[0] = 0; up_e[1] = 0; up_e[2] = DQ_ONE_Q30;
-    if (s->tilt_lowpass || quasi) {
-        int32_t u[3];
-        if (dq_vec3_unit(s->tilt_lowpass ? st->acc_e_q16 : a_w, u) > 0) for (i = 0; i < 3u; i++) up_e[i] = u[i];
+    if ((s->tilt_lowpass || quasi) && dq_vec3_unit(s->tilt_lowpass ? st->acc_e_q16 : a_w, up_e) == 0) {
+        up_e[2] = DQ_ONE_Q30;                           /* zero vector (u = 0): keep e_z */
     }
     for (i = 0; i < 3u; i++) up_s[i] = r[6u + i];      /* R(q⁻)ᵀ·e_z for the particle filter */
 

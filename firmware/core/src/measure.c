@@ -6,17 +6,34 @@
  */
 #include "internal.h"
 
+#define ROTZ_SERIES_Q30 ((int32_t)1 << 25)      /* series for |a| < 2^-5 rad */
+
 void quat_rot_z_mul(int32_t angle_ba, const int32_t q[4], int32_t out[4])
 {
-    /* (cos ½a, 0, 0, sin ½a) ⊗ q: eight Q30 products */
-    int32_t c, s, h = dq_asr32(angle_ba, 1u);
-    int32_t o[4];
-    unsigned i;
-    dq_sincos_ba(h, &c, &s);
-    /* w, x take −s·q_{3−i}, y, z +s·q_{3−i} (one loop: flash) */
+    /* (cos ½a, 0, 0, sin ½a) ⊗ q, eight Q30 products. cos and sin of a = ½angle (rad Q30,
+     * |a| <= π/2): a ← a/2^k (rounded) until |a| < 2^-5, cos a = 1 − a²/2 + a⁴/24 (dropped
+     * a⁶/720 < 2e-12), sin a = a − a³/6 (dropped a⁵/120 < 3e-10), then k doublings
+     * c ← 1 − 2s², s ← 2cs (k <= 6; errors grow by 2^k: < 2e-7 at k = 6). The heading step's
+     * angles are small (k = 0: five Q30 products instead of dq_sincos_ba's eighteen). */
+    int32_t a = dq_mul_s32_s32_q30(dq_asr32(angle_ba, 1u), DQ_PI_OVER_2_Q30);
+    int32_t a2, a2s, p, c, s, o[4];
+    unsigned i, k = 0;
+    while (dq_abs32(a) >= (uint32_t)ROTZ_SERIES_Q30) { a = dq_shift32(a, -1); k++; }
+    a2 = dq_mul_s32_s32_q30(a, a);
+    a2s = dq_mul_s32_s32_q30(a2, DQ_ASIN_C3);                   /* a²/6 */
+    p = dq_mul_s32_s32_q30(a2, a2s);                            /* a⁴/6 */
+    c = DQ_ONE_Q30 - dq_shift32(a2, -1) + dq_shift32(p, -2);
+    s = a - dq_mul_s32_s32_q30(a, a2s);
+    for (; k > 0u; k--) {
+        int32_t s2 = dq_mul_s32_s32_q30(c, s);
+        int32_t ss = dq_mul_s32_s32_q30(s, s);
+        c = DQ_ONE_Q30 - ss - ss;                                 /* no overflow at s = ±1 */
+        s = 2 * s2;
+    }
+    /* w, x take −s·q_{3−i}, y, z +s·q_{3−i} */
     for (i = 0; i < 4u; i++) {
-        int32_t p = dq_mul_s32_s32_q30(s, q[3u - i]);
-        o[i] = dq_mul_s32_s32_q30(c, q[i]) + ((i < 2u) ? -p : p);
+        int32_t t = dq_mul_s32_s32_q30(s, q[3u - i]);
+        o[i] = dq_mul_s32_s32_q30(c, q[i]) + ((i < 2u) ? -t : t);
     }
     for (i = 0; i < 4u; i++) out[i] = o[i];
 }

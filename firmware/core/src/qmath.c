@@ -132,8 +132,22 @@ int32_t dq_vec2_unit(int32_t x, int32_t y, int32_t *ux, int32_t *uy)
     return r;
 }
 
+/* Near-unit fast path (engineer C): x = |q|² = dot3(q_0..2) + q_3² (Q30, two roundings, as
+ * uint32: both terms are >= 0), scaled by 4^k (k <= 2) while below 2^29 — propagate hands over
+ * q ⊗ p with p in Q28 (|q| ≈ 1/4); if then |x − 1| < 2^-14, one Newton step of 1/√x from 1:
+ * z = 1 + (1 − x)/2 (Q30, rounded), out_i = (q_i·2^k)·z (Q30 products). The step leaves
+ * | |out| − 1 | <= (3/8)(x − 1)² + rounding (x's LSB is 4^k/2^30) < 1e-8; every other input
+ * takes the full block-normalised path (unit_n). */
 void dq_quat_normalize(const int32_t in[4], int32_t out[4])
 {
+    uint32_t x = (uint32_t)dq_dot3_q30(in, in) + (uint32_t)dq_mul_s32_s32_q30(in[3], in[3]);
+    unsigned i, k = 0;
+    while (x < ((uint32_t)1 << 29) && k < 2u) { x <<= 2; k++; }
+    if (x - (uint32_t)(DQ_ONE_Q30 - 65535) < 131071u) {       /* x in [2^30 − 65535, 2^30 + 65535] */
+        int32_t z = DQ_ONE_Q30 + dq_shift32(DQ_ONE_Q30 - (int32_t)x, -1);
+        for (i = 0; i < 4u; i++) out[i] = dq_mul_s32_s32_q30(dq_u2s32((uint32_t)in[i] << k), z);   /* in == out is fine */
+        return;
+    }
     if (unit_n(in, out, 4u) == 0 && out[0] == 0 && out[1] == 0 && out[2] == 0 && out[3] == 0) {
         out[0] = DQ_ONE_Q30;
     }
