@@ -345,18 +345,15 @@ ATF_A = (-357906014, 214386406, -147829618, 82962426)   # P(u) ≈ (atan(t)/t �
 
 
 def atan2_fast_ba(y: int, x: int) -> int:
-    """Model of dq_atan2_fast_ba: fold, scale den into [2^27, 2^28), π/4 rotation when
+    """Model of dq_atan2_fast_ba: fold, halve while den >= 2^28, π/4 rotation when
     5·num > 2·den, t = floor(num·2^24/den), θ = t + t·u·P(u) (u = t² in Q17), BA."""
     ax, ay = abs(x), abs(y)
     if ax == 0 and ay == 0:
         return 0
     swap = ay > ax
     num, den = (ax, ay) if swap else (ay, ax)
-    sh = 28 - den.bit_length()
-    if sh >= 0:
-        num, den = num << sh, den << sh
-    else:
-        num, den = num >> -sh, den >> -sh
+    while den >= 1 << 28:
+        num, den = num >> 1, den >> 1
     rot = num * 5 > den * 2
     if rot:
         num, den = den - num, den + num

@@ -14,50 +14,36 @@ bool detect_quasistatic(const dipahrs_config_t *cfg, int32_t acc_norm_q16)
 
 detect_result_t detect_distortion(dipahrs_state_t *st, const int32_t m_w[3], uint32_t dt_us)
 {
-    /* strength |m_w| and dip asin(down·m̂) = atan2(−m_z, |m_xy|) in the tilt-corrected frame
-     * (down = −e_z there): one unit vector, no rotation of 'down' */
+    /* strength |m_w| and dip asin(down·m̂) = asin(−û_z) in the tilt-corrected frame (down =
+     * −e_z there): one unit vector, no rotation of 'down'. One division site for the ratio of
+     * whichever test fired (same values as one per test, less flash). */
     detect_result_t r;
     int32_t u[3], n = dq_vec3_unit(m_w, u);
-    uint32_t adev, adip = 0;
-    bool soft;
+    uint32_t adev, adip = 0, dev = 0, unit = 1;
     r.fired = DIPAHRS_FIRED_NONE;
     r.ratio_n = 0;
     r.norm_dev_q16 = n - st->norm_ref_q16;
     r.dip_dev_ba = INT32_MIN;
     if (n > 0) {
-        r.dip_dev_ba = dq_asin_ba(-u[2]) - st->dip_ref_ba;     /* down·m̂ = −m̂_z (|u_z| <= 2^30) */
+        r.dip_dev_ba = dq_asin_ba(-u[2]) - st->dip_ref_ba;     /* |u_z| <= 2^30: no overflow */
+        adip = dq_abs32(r.dip_dev_ba);
     }
     if (!st->settings.detection) return r;
     adev = dq_abs32(r.norm_dev_q16);
     if (adev > (uint32_t)st->nthr_norm_q16) {                 /* strength (primary) */
-        st->reject_us = 0;
-        r.fired = DIPAHRS_FIRED_STRENGTH;
-        r.ratio_n = dq_udiv32(adev, (uint32_t)st->thr_norm_q16);
-        return r;
-    }
-    if (n > 0) {
-        adip = dq_abs32(r.dip_dev_ba);
-        if (adip > (uint32_t)st->nthr_dip_ba) {               /* dip */
-            st->reject_us = 0;
-            r.fired = DIPAHRS_FIRED_DIP;
-            r.ratio_n = dq_udiv32(adip, (uint32_t)st->thr_dip_ba);
-            return r;
-        }
-    }
-    soft = adev > (uint32_t)st->soft_norm_q16 || (n > 0 && adip > (uint32_t)st->soft_dip_ba);
-    if (st->cfg.gate_ba > 0 && soft) {
-        uint32_t a = dq_abs32(st->dpsi_lp_ba);
+        r.fired = DIPAHRS_FIRED_STRENGTH; dev = adev; unit = (uint32_t)st->thr_norm_q16;
+    } else if (n > 0 && adip > (uint32_t)st->nthr_dip_ba) {   /* dip */
+        r.fired = DIPAHRS_FIRED_DIP; dev = adip; unit = (uint32_t)st->thr_dip_ba;
+    } else if (st->cfg.gate_ba > 0 && (adev > (uint32_t)st->soft_norm_q16 || adip > (uint32_t)st->soft_dip_ba)) {
+        uint32_t a = dq_abs32(st->dpsi_lp_ba);                /* adip = 0 when n = 0 */
         if (a > (uint32_t)st->cfg.gate_ba) {
-            if (st->reject_us < st->cfg.max_reject_us) {
-                st->reject_us = (st->reject_us > UINT32_MAX - dt_us) ? UINT32_MAX : st->reject_us + dt_us;
-                r.fired = DIPAHRS_FIRED_HEADING;
-                r.ratio_n = dq_udiv32(a, (uint32_t)st->cfg.gate_unit_ba);
-                return r;
-            }
-            return r;                        /* held too long: trust the field again */
+            if (st->reject_us >= st->cfg.max_reject_us) return r;   /* held too long: trust the field */
+            st->reject_us = (st->reject_us > UINT32_MAX - dt_us) ? UINT32_MAX : st->reject_us + dt_us;
+            r.fired = DIPAHRS_FIRED_HEADING; dev = a; unit = (uint32_t)st->cfg.gate_unit_ba;
         }
     }
-    st->reject_us = 0;
+    if (r.fired != DIPAHRS_FIRED_HEADING) st->reject_us = 0;
+    if (r.fired != DIPAHRS_FIRED_NONE) r.ratio_n = dq_udiv32(dev, unit);
     return r;
 }
 

@@ -346,7 +346,7 @@ static uint32_t frac24(uint32_t n, uint32_t d)
 #define ATF_A3 82962426L
 
 /* Q30 × Q17 (int16) → Q30: mul_s32_s16_q15 gives Q32, rounded again by 4 */
-static int32_t mul_u17(int32_t p, int16_t u) { return dq_shift32(dq_mul_s32_s16_q15(p, u), -2); }
+static int32_t mul_u17(int32_t p, int16_t u) { return dq_asr32(dq_mul_s32_s16_q15(p, u) + 2, 2u); }   /* = rshr by 2: |·| < 2^29 */
 
 static const int32_t atf_a[3] = {ATF_A2, ATF_A1, ATF_A0};
 
@@ -355,16 +355,13 @@ int32_t dq_atan2_fast_ba(int32_t y, int32_t x)
     unsigned k;
     uint32_t ax = dq_abs32(x), ay = dq_abs32(y), num, den, t, th;
     bool swap, rot = false;
-    int sh;
     int16_t u17;
     int32_t p, t30, r30;
     if (ax == 0u && ay == 0u) return 0;
     swap = ay > ax;
     num = swap ? ax : ay;
     den = swap ? ay : ax;                           /* 0 <= num <= den, den > 0 */
-    sh = 28 - (int)dq_bitlen32(den);                /* den in [2^27, 2^28) */
-    if (sh >= 0) { num <<= (unsigned)sh; den <<= (unsigned)sh; }
-    else { num >>= (unsigned)(-sh); den >>= (unsigned)(-sh); }
+    while (den >= ((uint32_t)1 << 28)) { num >>= 1; den >>= 1; }     /* den < 2^28 (floor) */
     if ((num << 2) + num > (den << 1)) {          /* 5·num > 2·den (< 2^31) */                      /* atan(n/d) = π/4 − atan((d−n)/(d+n)) */
         uint32_t n2 = den - num;
         den += num;                                 /* < 2^29 */

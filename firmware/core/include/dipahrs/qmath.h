@@ -305,8 +305,8 @@ extern const uint32_t dq_recip_q30[65];   /* round(2^30 / n), n = 1..64 (index 0
 /* ---- measurement: fast trigonometry (engineer C) ----------------------------------------- */
 
 /* Fast atan2(y, x) as a binary angle in [−2^31, 2^31) (π is returned as −2^31 ≡ −π);
- * (0, 0) → 0. Fold into 0 <= num <= den (|y|, |x| swapped when |y| > |x|), scale both so den
- * is in [2^27, 2^28) (left shift exact, right shift floor), and if 5·num > 2·den rotate by
+ * (0, 0) → 0. Fold into 0 <= num <= den (|y|, |x| swapped when |y| > |x|), halve both (floor)
+ * while den >= 2^28 (the ratio needs no upscaling: the division is exact), if 5·num > 2·den rotate by
  * π/4: (num, den) ← (den − num, den + num). t = floor(num·2^24 / den) (restoring division,
  * t/2^24 in [0, 3/7)); θ = t + t·u·P(u), u = t², P a degree-3 fit of (atan(t)/t − 1)/u
  * (Horner in 32×16 products, u as Q17 from t's Q17 square; t·(u·P) one Q30 product), θ in
