@@ -81,6 +81,7 @@ def test_core_tests_pass_under_ubsan():
     env = dict(os.environ, DIPAHRS_CORE_VARIANT="ubsan", UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1")
     r = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-x",
                         str(ROOT / "tests" / "test_core_primitives.py"),
+                        str(ROOT / "tests" / "test_core_meas.py"),
                         str(ROOT / "tests" / "test_core_filter.py")],
                        capture_output=True, text=True, env=env, cwd=str(ROOT), timeout=900)
     out = r.stdout + r.stderr
