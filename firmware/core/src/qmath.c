@@ -160,8 +160,22 @@ int32_t dq_vec2_unit(int32_t x, int32_t y, int32_t *ux, int32_t *uy)
     return r;
 }
 
+/* Near-unit fast path (engineer C): x = |q|² = dot3(q_0..2) + q_3² (Q30, two roundings, as
+ * uint32: both terms are >= 0), scaled by 4^k (k <= 2) while below 2^29 — propagate hands over
+ * q ⊗ p with p in Q28 (|q| ≈ 1/4); if then |x − 1| < 2^-14, one Newton step of 1/√x from 1:
+ * z = 1 + (1 − x)/2 (Q30, rounded), out_i = (q_i·2^k)·z (Q30 products). The step leaves
+ * | |out| − 1 | <= (3/8)(x − 1)² + rounding (x's LSB is 4^k/2^30) < 1e-8; every other input
+ * takes the full block-normalised path (unit_n). */
 void dq_quat_normalize(const int32_t in[4], int32_t out[4])
 {
+    uint32_t x = (uint32_t)dq_dot3_q30(in, in) + (uint32_t)dq_mul_s32_s32_q30(in[3], in[3]);
+    unsigned i, k = 0;
+    while (x < ((uint32_t)1 << 29) && k < 2u) { x <<= 2; k++; }
+    if (x - (uint32_t)(DQ_ONE_Q30 - 65535) < 131071u) {       /* x in [2^30 − 65535, 2^30 + 65535] */
+        int32_t z = DQ_ONE_Q30 + dq_shift32(DQ_ONE_Q30 - (int32_t)x, -1);
+        for (i = 0; i < 4u; i++) out[i] = dq_mul_s32_s32_q30(dq_u2s32((uint32_t)in[i] << k), z);   /* in == out is fine */
+        return;
+    }
     if (unit_n(in, out, 4u) == 0 && out[0] == 0 && out[1] == 0 && out[2] == 0 && out[3] == 0) {
         out[0] = DQ_ONE_Q30;
     }
@@ -298,7 +312,7 @@ int32_t dq_asin_ba(int32_t s)
         c = dq_mul_s32_s32_shr(t, z, 29);                    /* √t (Q30) */
         c = dq_shift32(c, -(int)sh);
     }
-    return dq_atan2_ba(s, c);
+    return dq_atan2_fast_ba(s, c);      /* the runtime dip's atan2 (detect.c): same errors */
 }
 
 void dq_sincos_ba(int32_t a, int32_t *c_q30, int32_t *s_q30)
@@ -321,4 +335,84 @@ void dq_sincos_ba(int32_t a, int32_t *c_q30, int32_t *s_q30)
     cr = dq_mul_s32_s32_q30(p, r2) + DQ_ONE_Q30;
     *c_q30 = dq_mul_s32_s32_q30(cr, dq_cos_pi8[n]) - dq_mul_s32_s32_q30(sr, dq_sin_pi8[n]);
     *s_q30 = dq_mul_s32_s32_q30(sr, dq_cos_pi8[n]) + dq_mul_s32_s32_q30(cr, dq_sin_pi8[n]);
+}
+
+/* ---- measurement: fast trigonometry (engineer C) ----------------------------------------- */
+
+/* floor(n·2^24 / d) for 0 <= n < d < 2^30: restoring division, 24 quotient bits (the
+ * remainder stays below d, so 2·n never overflows). On the MSP430 the same loop in a few
+ * instructions per bit (clang 14's 32-bit compare-and-shift code took ~85 cycles a bit). */
+static uint32_t frac24(uint32_t n, uint32_t d)
+{
+#if defined(__MSP430__)
+    uint16_t nl = (uint16_t)n, nh = (uint16_t)(n >> 16), ql = 0u, qh = 0u, cnt = 24u;
+    const uint16_t dl = (uint16_t)d, dh = (uint16_t)(d >> 16);
+    __asm__("1:\n\t"
+            "rla %0\n\trlc %1\n\trla %2\n\trlc %3\n\t"
+            "cmp %6, %1\n\tjlo 3f\n\tjne 2f\n\tcmp %5, %0\n\tjlo 3f\n"
+            "2:\n\tsub %5, %0\n\tsubc %6, %1\n\tbis #1, %2\n"
+            "3:\n\tdec %4\n\tjnz 1b"
+            : "+r"(nl), "+r"(nh), "+r"(ql), "+r"(qh), "+r"(cnt)
+            : "r"(dl), "r"(dh));
+    return ((uint32_t)qh << 16) | ql;
+#else
+    uint32_t q = 0;
+    unsigned i;
+    for (i = 0; i < 24u; i++) {
+        n <<= 1;
+        q <<= 1;
+        if (n >= d) { n -= d; q |= 1u; }
+    }
+    return q;
+#endif
+}
+
+/* P(u) ≈ (atan(t)/t − 1)/u on u = t² in [0, 9/49], Q30 (weighted fit, max |t·u·ΔP| 7e-9) */
+#define ATF_A0 (-357906014L)
+#define ATF_A1 214386406L
+#define ATF_A2 (-147829618L)
+#define ATF_A3 82962426L
+
+/* Q30 × Q17 (int16) → Q30: mul_s32_s16_q15 gives Q32, rounded again by 4 */
+static int32_t mul_u17(int32_t p, int16_t u) { return dq_asr32(dq_mul_s32_s16_q15(p, u) + 2, 2u); }   /* = rshr by 2: |·| < 2^29 */
+
+static const int32_t atf_a[3] = {ATF_A2, ATF_A1, ATF_A0};
+
+int32_t dq_atan2_fast_ba(int32_t y, int32_t x)
+{
+    unsigned k;
+    uint32_t ax = dq_abs32(x), ay = dq_abs32(y), num, den, t, th;
+    bool swap, rot = false;
+    int16_t u17;
+    int32_t p, t30, r30;
+    if (ax == 0u && ay == 0u) return 0;
+    swap = ay > ax;
+    num = swap ? ax : ay;
+    den = swap ? ay : ax;                           /* 0 <= num <= den, den > 0 */
+    while (den >= ((uint32_t)1 << 28)) { num >>= 1; den >>= 1; }     /* den < 2^28 (floor) */
+    if ((num << 2) + num > (den << 1)) {          /* 5·num > 2·den (< 2^31) */                      /* atan(n/d) = π/4 − atan((d−n)/(d+n)) */
+        uint32_t n2 = den - num;
+        den += num;                                 /* < 2^29 */
+        num = n2;
+        rot = true;
+    }
+    t = frac24(num, den);                           /* Q24, < 3/7 */
+    {
+        uint16_t t17 = (uint16_t)(t >> 7);          /* Q17, < 2^16 */
+        u17 = (int16_t)(dq_mul_u16(t17, t17) >> 17);   /* u = t², Q17 (< 2^15) */
+    }
+    /* Horner: p ← p·u + a_k, each p·u = mul_s32_s16_q15(p, u17) / 4 (Q30 × Q17 → Q32 → Q30) */
+    p = (int32_t)ATF_A3;
+    for (k = 0; k < 4u; k++) {
+        p = mul_u17(p, u17);
+        if (k < 3u) p += atf_a[k];
+    }
+    t30 = (int32_t)(t << 6);
+    r30 = t30 + dq_mul_s32_s32_q30(t30, p);                     /* atan, Q30 rad */
+    th = (uint32_t)dq_mul_s32_s32_q31(r30, DQ_TWO_OVER_PI_Q31);  /* BA, in [0, 2^29] */
+    if (rot) th = ((uint32_t)1 << 29) - th;
+    if (swap) th = ((uint32_t)1 << 30) - th;
+    if (x < 0) th = 0x80000000u - th;
+    if (y < 0) th = 0u - th;
+    return dq_u2s32(th);
 }
