@@ -3,18 +3,34 @@
  * Particles q_j = q⁻ ⊗ (1, d_j), d_j = δ_j/2 a body-frame half-angle perturbation. With
  * e = q̃* ⊗ q⁻ computed once, f_j = e ⊗ p_j has vector part f_v = e_v + e_w·d + e_v × d.
  *
+ * Everything per particle is linear in the three Gaussians g_j (int16, |g| <= 510):
+ *   d_j = M·g_j,  M = a_t·I + a_h·u uᵀ                 (the anisotropic spread, per sample)
+ *   f_j = e_v + K·d_j = e_v + G·g_j,  K = e_w·I + [e_v]×,  G = K·M   (per sample)
+ * so a particle costs three draws, 9 + 3 products of 16×16 for f and its squares, the three
+ * factor mantissas, two mantissa products and a 16-bit 1/√.
+ *
  * 16-bit particle arithmetic: a per-sample block exponent E (mantissa unit 2^−E) is chosen so
- * that |f_i| <= max|e_i| + 1.75·max|d_i| < 2^15 for every possible draw; d_j, e_v and f_j are
- * then int16 mantissas and every product in the loop is 16×16 → 32 (about 30 per particle).
- * A = f_y²+f_z², B = f_x²+f_z², C = f_x²+f_y² are exact uint32; each gets the regulariser ε₁
- * (exact uint64 sum), is normalised to a 16-bit mantissa and exponent (truncating), c = A'·B'·C'
- * likewise, and L = 1/√c comes from dq_invsqrt_u16 (mantissa + exponent). A second pass aligns all L_j
- * to the largest exponent and accumulates W = ΣL_j (uint32) and S = ΣL_j·d_j (products
- * pre-shifted by ceil(log2 N), from the used count N so every build gives the same bits). q⁺ = normalise(q⁻ ⊗ (W, S)) — no division.
+ * that |f_i| <= max|e_i| + 1.75·max|d_i| < 2^15 for every possible draw; e_v, f_j are int16
+ * mantissas, M and G int16 in Q9 of the mantissa unit (d = M·g / 2^9). A = f_y²+f_z²,
+ * B = f_x²+f_z², C = f_x²+f_y² are exact uint32; each gets the regulariser ε₁ (exact), is
+ * normalised to a 16-bit mantissa and exponent (truncating), c = A'·B'·C' likewise, and
+ * L = 1/√c comes from the 16-bit table-and-Newton inverse square root (mantissa + exponent).
+ * A second pass aligns every L_j to the largest exponent (one 16×16 product by 2^(16−k)) and
+ * accumulates W = ΣL_j (uint32) and Γ = ΣL_j·g_j (int32, exact). The weighted mean of the
+ * draws ḡ = Γ/W (Q6, through 1/W from the same inverse square root squared) gives the mean
+ * half-angle v = M·ḡ; the posterior normalise(q⁻ ⊗ (1, v)) is, for |v| < 2^−10,
+ * q⁻ + q⁻ ⊗ (0, v) − q⁻·|v|²/2 (16×16 products; the dropped terms are O(|v|³) < 2^−30),
+ * otherwise the full Q30 product and normalisation. No division, no variable 32-bit shift
+ * inside the particle loops.
  */
 #include "internal.h"
 
-#define L_INF_EXP INT16_MAX              /* L = ∞ (c + ε = 0): dominates every finite weight */
+#define L_INF_EXP 16383                 /* L = ∞ (c + ε = 0): dominates every finite weight */
+#define L_EXP_LIM 16000                 /* finite exponents are clamped to ±L_EXP_LIM: the
+                                         * differences stay inside a 16-bit int */
+/* the |f| bound factors (qconst.h, Q24) in Q12, rounded up */
+#define PF_K1_Q12 ((DQ_FBOUND_K1_Q24 + 4095) >> 12)
+#define PF_K2_Q12 ((DQ_FBOUND_K2_Q24 + 4095) >> 12)
 
 DQ_FORCE_INLINE int16_t sat16(int32_t x)
 {
@@ -33,13 +49,18 @@ DQ_FORCE_INLINE uint16_t shr32_to16(uint32_t v, unsigned k)
 }
 
 /* v > 0 → v ≈ m · 2^x with m in [2^15, 2^16) (truncating): m = the top 16 bits, found by
- * left-normalising in 16-bit halves (one RLA/RLC step per leading zero; the squares here
- * have few) instead of a bit length and two variable shifts. */
+ * left-normalising in 16-bit halves: a word step, a byte step, then one RLA/RLC step per
+ * remaining leading zero (at most 7). */
 DQ_FORCE_INLINE uint16_t norm16(uint32_t v, int *x)
 {
     uint16_t hi = (uint16_t)(v >> 16), lo = (uint16_t)v;
     int e = 16;
     if (hi == 0u) { hi = lo; lo = 0u; e = 0; }
+    if (hi < 0x100u) {
+        hi = (uint16_t)((uint16_t)(hi << 8) | (uint16_t)(lo >> 8));
+        lo = (uint16_t)(lo << 8);
+        e -= 8;
+    }
     while ((hi & 0x8000u) == 0u) {
         hi = (uint16_t)((uint16_t)(hi << 1) | (uint16_t)(lo >> 15));
         lo = (uint16_t)(lo << 1);
@@ -50,7 +71,7 @@ DQ_FORCE_INLINE uint16_t norm16(uint32_t v, int *x)
 }
 
 /* v > 0 (uint64) → m · 2^x, m in [2^15, 2^16) (truncating). */
-static inline uint16_t norm16_64(uint64_t v, int *x)
+static uint16_t norm16_64(uint64_t v, int *x)
 {
     uint32_t hi = (uint32_t)(v >> 32);
     if (hi != 0u) {
@@ -72,23 +93,106 @@ DQ_FORCE_INLINE uint16_t renorm_prod(uint32_t p, int *x)
     return shr32_to16(p, 15u);
 }
 
+/* dq_invsqrt_u16 (qmath.h, same values), forced inline: it runs once per particle. */
+DQ_FORCE_INLINE uint16_t pf_invsqrt_u16(uint16_t m)
+{
+    uint16_t i = (uint16_t)(m >> 8), z0;
+    uint32_t zz, xzz, z1;
+    int32_t h;
+    i = (i < 64u) ? 0u : (uint16_t)(i - 64u);
+    z0 = dq_invsqrt_seed[i];
+    zz = (dq_mul_u16(z0, z0) + 16384u) >> 15;
+    xzz = (dq_mul_u16(m, (uint16_t)zz) + 32768u) >> 16;
+    h = (int32_t)3 * 16384 - 2 * (int32_t)xzz;
+    if (h < 0) h = 0;
+    z1 = (dq_mul_u16(z0, (uint16_t)h) + 16384u) >> 15;
+    return (uint16_t)((z1 > 32768u) ? 32768u : z1);
+}
+
+/* 2^(16−k), k = 1..15: (l · 2^(16−k)) / 2^16 = floor(l / 2^k) on the multiplier */
+static const uint16_t pf_pow2[16] = {0u, 32768u, 16384u, 8192u, 4096u, 2048u, 1024u, 512u,
+                                     256u, 128u, 64u, 32u, 16u, 8u, 4u, 2u};
+
+/* floor((x + 2^(k−1)) / 2^k) for a variable k in [1, 31] (= dq_rshr32): on the MSP430
+ * y = floor(x / 2^(k−1)) by one-bit RRA/RRC steps on the halves (no helper call), then
+ * floor((y + 1) / 2) — the same value, no overflow. */
+DQ_FORCE_INLINE int32_t pf_rshr_var(int32_t x, unsigned k)
+{
+#if defined(__MSP430__)
+    uint16_t lo = (uint16_t)(uint32_t)x, hi = (uint16_t)((uint32_t)x >> 16);
+    for (k--; k != 0u; k--) __asm__("rra %1\n\trrc %0" : "+r"(lo), "+r"(hi));
+    __asm__("add #1, %0\n\tadc %1\n\trra %1\n\trrc %0" : "+r"(lo), "+r"(hi));
+    return (int32_t)(((uint32_t)hi << 16) | lo);      /* two's complement on this target */
+#else
+    return dq_rshr32(x, k);
+#endif
+}
+
+/* x · 2^s (s >= 0, no saturation needed: |x · 2^s| < 2^31 by the caller) or the rounded right
+ * shift (s < 0), as dq_shift32 for |x| < 2^30. */
+DQ_FORCE_INLINE int32_t pf_shift(int32_t x, int s)
+{
+    if (s >= 0) return (int32_t)((uint32_t)x << (unsigned)s);
+    if (s < -31) return 0;                            /* |x| < 2^30: rounds to 0 */
+    return pf_rshr_var(x, (unsigned)(-s));
+}
+
+#if defined(__MSP430__)
+/* dq_gauss (internal.h, the same numbers) on 16-bit halves: x << 13 is the low 32 bits of the
+ * 48-bit word hi:lo:0 shifted right by 3, x >> 17 is hi >> 1 into lo, x << 5 five RLA/RLC
+ * pairs; the byte sum with SWPB and byte moves. Bit-identity with the host build: the
+ * simulator tests (tests/test_msp430_filter.py) run whole filters on both. */
+DQ_FORCE_INLINE int16_t pf_gauss(uint32_t *lane)
+{
+    uint16_t lo = (uint16_t)*lane, hi = (uint16_t)(*lane >> 16), a, b, c;
+    a = hi; b = lo; c = 0u;
+    __asm__("rra %0\n\trrc %1\n\trrc %2\n\trra %0\n\trrc %1\n\trrc %2\n\trra %0\n\trrc %1\n\trrc %2"
+            : "+r"(a), "+r"(b), "+r"(c));
+    hi ^= b;
+    lo ^= c;
+    lo ^= (uint16_t)(hi >> 1);
+    b = hi; c = lo;
+    __asm__("rla %1\n\trlc %0\n\trla %1\n\trlc %0\n\trla %1\n\trlc %0\n\trla %1\n\trlc %0\n\t"
+            "rla %1\n\trlc %0" : "+r"(b), "+r"(c));
+    hi ^= b;
+    lo ^= c;
+    *lane = ((uint32_t)hi << 16) | lo;
+    return (int16_t)((int16_t)(lo & 0xFFu) + (int16_t)(lo >> 8) + (int16_t)(hi & 0xFFu)
+                     + (int16_t)(hi >> 8) - 510);
+}
+#else
+#define pf_gauss dq_gauss
+#endif
+
+/* c + a0·b0 + a1·b1 + a2·b2 of int16 pairs, exact (every partial sum < 2^31 by the caller). */
+DQ_FORCE_INLINE int32_t dot3_s16(int16_t a0, int16_t b0, int16_t a1, int16_t b1, int16_t a2, int16_t b2,
+                                 int32_t c)
+{
+    return c + dq_mul_s16(a0, b0) + dq_mul_s16(a1, b1) + dq_mul_s16(a2, b2);
+}
+
+/* a0·b0 + a1·b1 − a2·b2, exact (a cross-product row; partial sums < 2^31 by the caller). */
+DQ_FORCE_INLINE int32_t cross3_s16(int16_t a0, int16_t b0, int16_t a1, int16_t b1, int16_t a2, int16_t b2)
+{
+    return dq_mul_s16(a0, b0) + dq_mul_s16(a1, b1) - dq_mul_s16(a2, b2);
+}
+
 void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], const int32_t up[3],
                int32_t shrink_q30, int32_t q_post[4])
 {
     const dipahrs_settings_t *set = &st->settings;
     unsigned n = set->particles, j, i;
-    int16_t dj[DIPAHRS_MAX_PARTICLES][3];
+    int16_t gj[DIPAHRS_MAX_PARTICLES][3];
     uint16_t lm[DIPAHRS_MAX_PARTICLES];
     int16_t lx[DIPAHRS_MAX_PARTICLES];
-    int32_t s_t = st->s_t_q30, s_h, ds, e[4], P[4];
-    int16_t u16[3], ev[3], ew, ex, ey, ez, at, ah;
-    uint32_t einf = 0, w_sum = 0;
-    uint64_t b64;
-    uint32_t bq;
-    int ep, a, xmax = INT16_MIN, eps_x = 0;
+    int32_t s_t = st->s_t_q30, s_h, ds, e[4];
+    int16_t u16[3], ew, ek[3], at, ah, w16[3], M[9], G[9];
+    int32_t ev9[3];
+    uint32_t einf = 0, w_sum = 0, bq, eps32 = 0u;
+    int ep, xmax = INT16_MIN, eps_x = 0;
     uint64_t eps1 = 0u;
-    int32_t s_acc[3] = {0, 0, 0};
-    bool aniso = set->anisotropic, eps_small;
+    int32_t gam[3] = {0, 0, 0};
+    bool aniso = set->anisotropic, eps_small = true;
 
     if (aniso) {
         s_h = dq_mul_s32_s32_q30(st->s_h_q30, shrink_q30);
@@ -100,66 +204,74 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
 
     /* u = R(q⁻)ᵀ·e_z, the earth vertical in the sensor frame (the caller's rotation matrix
      * row: 2(xz − wy), 2(yz + wx), 1 − 2(x² + y²)), Q15 */
-    for (i = 0; i < 3u; i++) u16[i] = dq_q30_to_q15(up[i]);
+    for (i = 0; i < 3u; i++) u16[i] = sat16(dq_rshr32(up[i], 15u));
 
     dq_quat_conj_mul(qm, qp, e);                 /* f_j = e ⊗ p_j */
     if (e[0] < 0) for (i = 0; i < 4u; i++) e[i] = (e[i] == INT32_MIN) ? INT32_MAX : -e[i];
     for (i = 1; i < 4u; i++) if (dq_abs32(e[i]) > einf) einf = dq_abs32(e[i]);
 
-    /* Block exponent: B (Q26) bounds max|e_i| + 1.75·max|d_i| over every possible draw */
-    b64 = (uint64_t)(einf >> 4)
-        + (((uint64_t)(uint32_t)s_t * (uint32_t)DQ_FBOUND_K1_Q24) >> 28)
-        + (((uint64_t)dq_abs32(ds) * (uint32_t)DQ_FBOUND_K2_Q24) >> 28) + 2u;
-    bq = (b64 > 0x7FFFFFFFu) ? 0x7FFFFFFFu : (uint32_t)b64;
+    /* Block exponent: B (Q26) bounds max|e_i| + 1.75·max|d_i| over every possible draw:
+     * s_t·K1 and |ds|·K2 from the top 15 bits, rounded up (K in Q12, ceil) */
+    {
+        uint16_t st15 = (uint16_t)((uint32_t)s_t >> 16), ds15 = (uint16_t)(dq_abs32(ds) >> 16);
+        bq = (einf >> 4) + dq_mul_u16((uint16_t)(st15 + 1u), (uint16_t)PF_K1_Q12)
+             + dq_mul_u16((uint16_t)(ds15 + 1u), (uint16_t)PF_K2_Q12) + 2u;   /* < 2^31 */
+    }
     bq += bq >> 7;                               /* margin for the roundings */
     ep = 41 - (int)dq_bitlen32(bq);              /* B · 2^ep < 2^15 */
     at = sat16(dq_mul_s32_s32_shr(s_t, DQ_INV_2SG_Q38, (unsigned)(59 - ep)));   /* Q9 */
     ah = aniso ? sat16(dq_mul_s32_s32_shr(ds, DQ_INV_2SG_Q38, (unsigned)(59 - ep))) : 0;
-    for (i = 0; i < 3u; i++) ev[i] = sat16(dq_shift32(e[i + 1u], ep - 30));
-    ew = dq_q30_to_q15(e[0]);
-    ex = dq_q30_to_q15(e[1]);
-    ey = dq_q30_to_q15(e[2]);
-    ez = dq_q30_to_q15(e[3]);
-    /* ε₁ in units of mantissa² (uint64, exact or truncated) */
-    if (st->eps_m != 0u) {
-        eps_x = st->eps_x + 2 * ep;
-        if (eps_x >= 40) eps1 = (uint64_t)1 << 56;             /* ε₁ swamps every A (< 2^32) */
-        else if (eps_x >= 0) eps1 = (uint64_t)st->eps_m << (unsigned)eps_x;
-        else if (eps_x > -16) eps1 = (uint64_t)(st->eps_m >> (unsigned)(-eps_x));
-        else eps1 = 0u;
+    for (i = 0; i < 3u; i++) ev9[i] = (int32_t)sat16(dq_shift32(e[i + 1u], ep - 30)) * 512;
+    ew = sat16(dq_rshr32(e[0], 15u));
+    for (i = 0; i < 3u; i++) ek[i] = sat16(dq_rshr32(e[i + 1u], 15u));
+
+    /* M = a_t·I + a_h·u uᵀ (Q9), G = (e_w·I + [e_v]×)·M (Q9) */
+    for (i = 0; i < 3u; i++) w16[i] = sat16(dq_rshr32(dq_mul_s16(ah, u16[i]), 15u));
+    for (i = 0; i < 3u; i++) {
+        unsigned k;
+        for (k = 0; k < 3u; k++) {
+            int32_t m = dq_rshr32(dq_mul_s16(w16[i], u16[k]), 15u);
+            if (i == k) m += at;
+            M[3u * i + k] = sat16(m);
+        }
+    }
+    for (i = 0; i < 3u; i++) {
+        /* column i of M: m0, m1, m2 → rows of (K·M)[:, i] */
+        int16_t m0 = M[i], m1 = M[3u + i], m2 = M[6u + i];
+        G[i] = sat16(dq_rshr32(cross3_s16(ew, m0, ek[1], m2, ek[2], m1), 15u));
+        G[3u + i] = sat16(dq_rshr32(cross3_s16(ew, m1, ek[2], m0, ek[0], m2), 15u));
+        G[6u + i] = sat16(dq_rshr32(cross3_s16(ew, m2, ek[0], m1, ek[1], m0), 15u));
     }
 
-    eps_small = eps1 < ((uint64_t)1 << 31);
+    /* ε₁ in units of mantissa² (exact or truncated) */
+    if (st->eps_m != 0u) {
+        eps_x = st->eps_x + 2 * ep;
+        if (eps_x >= 0 && eps_x < 16) {
+            eps32 = (uint32_t)st->eps_m << (unsigned)eps_x;           /* < 2^31 */
+        } else if (eps_x < 0) {
+            eps32 = (eps_x > -16) ? (uint32_t)(st->eps_m >> (unsigned)(-eps_x)) : 0u;
+        } else {
+            eps_small = false;
+            eps1 = (eps_x >= 40) ? ((uint64_t)1 << 56)                /* ε₁ swamps every A (< 2^32) */
+                                 : (uint64_t)st->eps_m << (unsigned)eps_x;
+        }
+    }
+
     for (j = 0; j < n; j++) {
-        int16_t g0 = dq_gauss(&st->lanes[j]);
-        int16_t g1 = dq_gauss(&st->lanes[j]);
-        int16_t g2 = dq_gauss(&st->lanes[j]);
-        int16_t d0, d1, d2, fx, fy, fz;
+        int16_t g0 = pf_gauss(&st->lanes[j]);
+        int16_t g1 = pf_gauss(&st->lanes[j]);
+        int16_t g2 = pf_gauss(&st->lanes[j]);
+        int16_t fx, fy, fz;
         uint32_t xx, yy, zz;
         uint16_t mc = 0, m;
         int xc = 0, xe;
-        d0 = sat16(dq_rshr32(dq_mul_s16(at, g0), 9u));
-        d1 = sat16(dq_rshr32(dq_mul_s16(at, g1), 9u));
-        d2 = sat16(dq_rshr32(dq_mul_s16(at, g2), 9u));
-        if (aniso) {
-            /* vertical part: ((σ_h − σ_t)·(n·u)) u */
-            int32_t t = dq_mul_s16(g0, u16[0]) + dq_mul_s16(g1, u16[1]) + dq_mul_s16(g2, u16[2]);
-            int16_t t16 = (int16_t)dq_rshr32(t, 10u);                  /* Q5, |t16| < 2^15 */
-            int16_t w = sat16(dq_rshr32(dq_mul_s16(ah, t16), 14u));
-            d0 = sat16((int32_t)d0 + dq_rshr32(dq_mul_s16(w, u16[0]), 15u));
-            d1 = sat16((int32_t)d1 + dq_rshr32(dq_mul_s16(w, u16[1]), 15u));
-            d2 = sat16((int32_t)d2 + dq_rshr32(dq_mul_s16(w, u16[2]), 15u));
-        }
-        dj[j][0] = d0;
-        dj[j][1] = d1;
-        dj[j][2] = d2;
-        /* f_v = e_v + e_w·d + e_v × d */
-        fx = sat16((int32_t)ev[0] + dq_rshr32(dq_mul_s16(ew, d0), 15u)
-                   + dq_rshr32(dq_mul_s16(ey, d2) - dq_mul_s16(ez, d1), 15u));
-        fy = sat16((int32_t)ev[1] + dq_rshr32(dq_mul_s16(ew, d1), 15u)
-                   + dq_rshr32(dq_mul_s16(ez, d0) - dq_mul_s16(ex, d2), 15u));
-        fz = sat16((int32_t)ev[2] + dq_rshr32(dq_mul_s16(ew, d2), 15u)
-                   + dq_rshr32(dq_mul_s16(ex, d1) - dq_mul_s16(ey, d0), 15u));
+        gj[j][0] = g0;
+        gj[j][1] = g1;
+        gj[j][2] = g2;
+        /* f = e_v + G·g, rounded once */
+        fx = sat16(dq_rshr32(dot3_s16(G[0], g0, G[1], g1, G[2], g2, ev9[0]), 9u));
+        fy = sat16(dq_rshr32(dot3_s16(G[3], g0, G[4], g1, G[5], g2, ev9[1]), 9u));
+        fz = sat16(dq_rshr32(dot3_s16(G[6], g0, G[7], g1, G[8], g2, ev9[2]), 9u));
         xx = (uint32_t)dq_mul_s16(fx, fx);
         yy = (uint32_t)dq_mul_s16(fy, fy);
         zz = (uint32_t)dq_mul_s16(fz, fz);
@@ -168,16 +280,13 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
             uint16_t ma = 0u, mb = 0u, mcc = 0u;
             if (eps_small) {
                 /* ε₁ < 2^31 and every square <= 2^30: the sums fit 32 bits (same values) */
-                uint32_t e32 = (uint32_t)eps1;
-                uint32_t A = yy + zz + e32, B = xx + zz + e32, C = xx + yy + e32;
+                uint32_t A = yy + zz + eps32, B = xx + zz + eps32, C = xx + yy + eps32;
                 if (A != 0u && B != 0u && C != 0u) {
                     ma = norm16(A, &xa); mb = norm16(B, &xb); mcc = norm16(C, &xcc);
                 }
             } else {
                 uint64_t A = (uint64_t)yy + zz + eps1, B = (uint64_t)xx + zz + eps1, C = (uint64_t)xx + yy + eps1;
-                if (A != 0u && B != 0u && C != 0u) {
-                    ma = norm16_64(A, &xa); mb = norm16_64(B, &xb); mcc = norm16_64(C, &xcc);
-                }
+                ma = norm16_64(A, &xa); mb = norm16_64(B, &xb); mcc = norm16_64(C, &xcc);
             }
             if (ma != 0u) {
                 xc = xa + xb + xcc;
@@ -196,28 +305,84 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
             uint16_t ms = mc;
             if (ee & 1) { ms = (uint16_t)(mc >> 1); ee++; }
             xe = -22 - ee / 2;
-            lm[j] = dq_invsqrt_u16(ms);
-            lx[j] = (int16_t)((xe > INT16_MAX - 1) ? INT16_MAX - 1 : ((xe < INT16_MIN) ? INT16_MIN : xe));
+            lm[j] = pf_invsqrt_u16(ms);
+            lx[j] = (int16_t)((xe > L_EXP_LIM) ? L_EXP_LIM : ((xe < -L_EXP_LIM) ? -L_EXP_LIM : xe));
         }
         if (lx[j] > xmax) xmax = lx[j];
     }
 
-    /* second pass: common exponent, W = ΣL, S = ΣL·d */
+    /* second pass: common exponent, W = ΣL, Γ = ΣL·g (exact: |L·g| < 2^24, N <= 64) */
     for (j = 0; j < n; j++) {
         int diff = xmax - lx[j];
-        uint16_t l = (diff >= 16) ? 0u : (uint16_t)(lm[j] >> (unsigned)diff);
+        uint16_t l = lm[j];
+        if (diff != 0) l = (diff >= 16) ? 0u : (uint16_t)(dq_mul_u16(l, pf_pow2[diff]) >> 16);
         w_sum += l;
-        for (i = 0; i < 3u; i++) s_acc[i] += dq_rshr32(dq_mul_s16_u16(dj[j][i], l), st->cfg.acc_shift);
+        gam[0] += dq_mul_s16_u16(gj[j][0], l);
+        gam[1] += dq_mul_s16_u16(gj[j][1], l);
+        gam[2] += dq_mul_s16_u16(gj[j][2], l);
     }
-    a = 29 - (int)dq_bitlen32(w_sum);           /* W · 2^a in [2^28, 2^29) */
-    P[0] = (int32_t)(w_sum << (unsigned)a);
-    for (i = 0; i < 3u; i++) {
-        int32_t v = dq_shift32(s_acc[i], a + (int)st->cfg.acc_shift - ep);
-        P[i + 1u] = (v > ((int32_t)1 << 29)) ? ((int32_t)1 << 29) : ((v < -((int32_t)1 << 29)) ? -((int32_t)1 << 29) : v);
-    }
+
     {
-        int32_t qq[4];
-        dq_quat_mul(qp, P, qq);
-        dq_quat_normalize(qq, q_post);
+        /* W in [2^14, 2^21) (the largest weight alone is > 2^14) = mw·2^xw, mw in [2^15, 2^16);
+         * z = 1/(2√(mw/2^16)) (Q15) → z² = 2^44/mw; r = z²/2^15 in (2^13, 2^15];
+         * ḡ·2^(14+xw) = Γ·r / 2^15 (|Γ/W| <= 510), then ḡ in Q6 */
+        int xw;
+        uint16_t mw = norm16(w_sum, &xw), z = pf_invsqrt_u16(mw);
+        uint32_t zz = dq_mul_u16(z, z);
+        int16_t r = (int16_t)((zz >= ((uint32_t)1 << 30)) ? INT16_MAX : (int32_t)(zz >> 15));
+        int16_t gm[3], v16[3];
+        int32_t v[3];
+        uint32_t vmax = 0u;
+        int bl = 0, sv = 0;
+        for (i = 0; i < 3u; i++) gm[i] = sat16(pf_rshr_var(dq_mul_s32_s16_q15(gam[i], r), (unsigned)(8 + xw)));
+        /* v = M·ḡ: the mean half-angle in units 2^−(E+15); |v| < 2^30 (|ḡ| <= 510 and the bound) */
+        for (i = 0; i < 3u; i++) {
+            v[i] = dot3_s16(M[3u * i], gm[0], M[3u * i + 1u], gm[1], M[3u * i + 2u], gm[2], 0);
+            if (dq_abs32(v[i]) > vmax) vmax = dq_abs32(v[i]);
+        }
+        if (vmax != 0u) {
+            (void)norm16(vmax, &bl);
+            bl += 16;                                      /* bit length of max|v_i| */
+        }
+        if (bl <= ep + 5) {
+            /* |v| < 2^−10: q⁺ = q⁻ + q⁻ ⊗ (0, v) − q⁻·|v|²/2. v as 14-bit mantissas (units
+             * 2^−(E+15−sv)), c = q16 ⊗ (0, v) with Q15 q⁻, shifted to Q30 once; h = |v|²/2
+             * in Q30 (< 2^11) */
+            int16_t q16[4];
+            int32_t c[4], h;
+            sv = (bl > 14) ? bl - 14 : 0;
+            for (i = 0; i < 3u; i++) v16[i] = (int16_t)((sv > 0) ? pf_rshr_var(v[i], (unsigned)sv) : v[i]);
+            for (i = 0; i < 4u; i++) q16[i] = sat16(dq_rshr32(qp[i], 15u));
+            c[0] = -dot3_s16(q16[1], v16[0], q16[2], v16[1], q16[3], v16[2], 0);
+            c[1] = cross3_s16(q16[0], v16[0], q16[2], v16[2], q16[3], v16[1]);
+            c[2] = cross3_s16(q16[0], v16[1], q16[3], v16[0], q16[1], v16[2]);
+            c[3] = cross3_s16(q16[0], v16[2], q16[1], v16[1], q16[2], v16[0]);
+            h = pf_shift(dot3_s16(v16[0], v16[0], v16[1], v16[1], v16[2], v16[2], 0), 2 * sv - 1 - 2 * ep);
+            /* q16·c = 0 exactly, so q⁻·c = δq·c with δq = q⁻ − q16·2^15 (the rounding
+             * residues, |δq| <= 2^14): removing that radial part as well keeps |q⁺| = 1 to
+             * ~2 LSB (c/2^7 < 2^14 as int16, four products < 2^30; δq·c/2^30 < 2^7) */
+            {
+                int32_t racc = 0;
+                for (i = 0; i < 4u; i++) {
+                    int16_t dq = (int16_t)((int16_t)(((uint16_t)qp[i] + 0x4000u) & 0x7FFFu) - 0x4000);
+                    c[i] = pf_shift(c[i], sv - ep);
+                    racc += dq_mul_s16(dq, (int16_t)dq_rshr32(c[i], 7u));
+                }
+                h += dq_rshr32(racc, 23u);
+            }
+            for (i = 0; i < 4u; i++) {
+                q_post[i] = qp[i] + c[i] - dq_rshr32(dq_mul_s16(q16[i], (int16_t)h), 15u);
+            }
+        } else {
+            /* the general case: P = (1, v) in Q29 (|v_i| clamped at 1), normalise(q⁻ ⊗ P) */
+            int32_t P[4], qq[4];
+            P[0] = (int32_t)1 << 29;
+            for (i = 0; i < 3u; i++) {
+                int32_t t = dq_shift32(v[i], 14 - ep);
+                P[i + 1u] = (t > ((int32_t)1 << 29)) ? ((int32_t)1 << 29) : ((t < -((int32_t)1 << 29)) ? -((int32_t)1 << 29) : t);
+            }
+            dq_quat_mul(qp, P, qq);
+            dq_quat_normalize(qq, q_post);
+        }
     }
 }
