@@ -32,9 +32,14 @@
 #define PF_K1_Q12 ((DQ_FBOUND_K1_Q24 + 4095) >> 12)
 #define PF_K2_Q12 ((DQ_FBOUND_K2_Q24 + 4095) >> 12)
 
+/* int32 → int16, saturated; tested on the 16-bit halves (x fits iff its high word is the
+ * sign extension of its low word: two compares instead of two 32-bit ones). */
 DQ_FORCE_INLINE int16_t sat16(int32_t x)
 {
-    return (int16_t)((x > INT16_MAX) ? INT16_MAX : ((x < INT16_MIN) ? INT16_MIN : x));
+    uint16_t lo = (uint16_t)(uint32_t)x, hi = (uint16_t)((uint32_t)x >> 16);
+    uint16_t ext = ((lo & 0x8000u) != 0u) ? 0xFFFFu : 0u;
+    if (hi == ext) return (int16_t)((lo <= 0x7FFFu) ? (int16_t)lo : -(int16_t)(uint16_t)~lo - 1);
+    return ((hi & 0x8000u) != 0u) ? INT16_MIN : INT16_MAX;
 }
 
 /* Right shift of a uint32 by k in [0, 16] to 16 bits, in 16-bit halves (the MSP430 has no
@@ -62,8 +67,12 @@ DQ_FORCE_INLINE uint16_t norm16(uint32_t v, int *x)
         e -= 8;
     }
     while ((hi & 0x8000u) == 0u) {
+#if defined(__MSP430__)
+        __asm__("rla %0\n\trlc %1" : "+r"(lo), "+r"(hi));
+#else
         hi = (uint16_t)((uint16_t)(hi << 1) | (uint16_t)(lo >> 15));
         lo = (uint16_t)(lo << 1);
+#endif
         e--;
     }
     *x = e;
@@ -164,17 +173,124 @@ DQ_FORCE_INLINE int16_t pf_gauss(uint32_t *lane)
 #define pf_gauss dq_gauss
 #endif
 
-/* c + a0·b0 + a1·b1 + a2·b2 of int16 pairs, exact (every partial sum < 2^31 by the caller). */
-DQ_FORCE_INLINE int32_t dot3_s16(int16_t a0, int16_t b0, int16_t a1, int16_t b1, int16_t a2, int16_t b2,
-                                 int32_t c)
+/* Sums of 16×16 products, exact (every partial sum fits the stated type by the caller):
+ *   dot3_s16  a0·b0 + a1·b1 + a2·b2            (int32)
+ *   dot3c_s16 c + a0·b0 + a1·b1 + a2·b2        (int32)
+ *   cross3_s16 a0·b0 + a1·b1 − a2·b2           (int32; a2 != −2^15)
+ *   sq2c_u32  c + a² + b²                      (uint32, c < 2^31, modulo 2^32 = exact here)
+ * On the MSP430 multiplier one MPYS/MACS chain accumulating in RESHI:RESLO (c preloaded),
+ * the 32-bit sum never leaves the peripheral; portable C elsewhere. */
+#if defined(__MSP430__) && DIPAHRS_MUL_IMPL != DIPAHRS_MUL_PORTABLE
+#if DIPAHRS_MUL_IRQ_SAFE      /* mul.h's interrupt-safe bracket (its macros are local to it) */
+#define DQ__IRQ_SAVE() dq__irqstate_t dq__sr = dq__irq_save()
+#define DQ__IRQ_RESTORE() dq__irq_restore(dq__sr)
+#else
+#define DQ__IRQ_SAVE() ((void)0)
+#define DQ__IRQ_RESTORE() ((void)0)
+#endif
+DQ_FORCE_INLINE int32_t dot3_s16(int16_t a0, int16_t b0, int16_t a1, int16_t b1, int16_t a2, int16_t b2)
+{
+    uint16_t lo, hi;
+    DQ__IRQ_SAVE();
+    DQ__MPYS = (uint16_t)a0; DQ__OP2 = (uint16_t)b0;
+    DQ__MACS = (uint16_t)a1; DQ__OP2 = (uint16_t)b1;
+    DQ__MACS = (uint16_t)a2; DQ__OP2 = (uint16_t)b2;
+    lo = DQ__RESLO; hi = DQ__RESHI;
+    DQ__IRQ_RESTORE();
+    return dq__join(hi, lo);
+}
+DQ_FORCE_INLINE int32_t dot3c_s16(int16_t a0, int16_t b0, int16_t a1, int16_t b1, int16_t a2, int16_t b2,
+                                  int32_t c)
+{
+    uint16_t lo, hi;
+    DQ__IRQ_SAVE();
+    DQ__RESLO = (uint16_t)(uint32_t)c; DQ__RESHI = (uint16_t)((uint32_t)c >> 16);
+    DQ__MACS = (uint16_t)a0; DQ__OP2 = (uint16_t)b0;
+    DQ__MACS = (uint16_t)a1; DQ__OP2 = (uint16_t)b1;
+    DQ__MACS = (uint16_t)a2; DQ__OP2 = (uint16_t)b2;
+    lo = DQ__RESLO; hi = DQ__RESHI;
+    DQ__IRQ_RESTORE();
+    return dq__join(hi, lo);
+}
+DQ_FORCE_INLINE uint32_t sq2c_u32(int16_t a, int16_t b, uint32_t c)
+{
+    uint16_t lo, hi;
+    DQ__IRQ_SAVE();
+    DQ__RESLO = (uint16_t)c; DQ__RESHI = (uint16_t)(c >> 16);
+    DQ__MACS = (uint16_t)a; DQ__OP2 = (uint16_t)a;
+    DQ__MACS = (uint16_t)b; DQ__OP2 = (uint16_t)b;
+    lo = DQ__RESLO; hi = DQ__RESHI;
+    DQ__IRQ_RESTORE();
+    return ((uint32_t)hi << 16) | lo;
+}
+#else
+DQ_FORCE_INLINE int32_t dot3_s16(int16_t a0, int16_t b0, int16_t a1, int16_t b1, int16_t a2, int16_t b2)
+{
+    return dq_mul_s16(a0, b0) + dq_mul_s16(a1, b1) + dq_mul_s16(a2, b2);
+}
+DQ_FORCE_INLINE int32_t dot3c_s16(int16_t a0, int16_t b0, int16_t a1, int16_t b1, int16_t a2, int16_t b2,
+                                  int32_t c)
 {
     return c + dq_mul_s16(a0, b0) + dq_mul_s16(a1, b1) + dq_mul_s16(a2, b2);
 }
-
-/* a0·b0 + a1·b1 − a2·b2, exact (a cross-product row; partial sums < 2^31 by the caller). */
+DQ_FORCE_INLINE uint32_t sq2c_u32(int16_t a, int16_t b, uint32_t c)
+{
+    return c + (uint32_t)dq_mul_s16(a, a) + (uint32_t)dq_mul_s16(b, b);
+}
+#endif
 DQ_FORCE_INLINE int32_t cross3_s16(int16_t a0, int16_t b0, int16_t a1, int16_t b1, int16_t a2, int16_t b2)
 {
-    return dq_mul_s16(a0, b0) + dq_mul_s16(a1, b1) - dq_mul_s16(a2, b2);
+    return dot3_s16(a0, b0, a1, b1, (int16_t)-a2, b2);
+}
+
+/* Σ_j g[3j]·l[j] for j < n, exact (|g| <= 510, l <= 2^15 − 1, n <= 64: < 2^31): one
+ * MPYS/MACS chain on the MSP430 multiplier. */
+static int32_t pf_macs_sum(const int16_t *g, const uint16_t *l, unsigned n)
+{
+#if defined(__MSP430__) && DIPAHRS_MUL_IMPL != DIPAHRS_MUL_PORTABLE
+    uint16_t lo, hi;
+    DQ__IRQ_SAVE();
+    DQ__RESLO = 0u;
+    DQ__RESHI = 0u;
+    for (; n != 0u; n--) {
+        DQ__MACS = (uint16_t)*g;
+        DQ__OP2 = *l++;
+        g += 3;
+    }
+    lo = DQ__RESLO; hi = DQ__RESHI;
+    DQ__IRQ_RESTORE();
+    return dq__join(hi, lo);
+#else
+    int32_t s = 0;
+    for (; n != 0u; n--) {
+        s += dq_mul_s16(*g, (int16_t)*l++);
+        g += 3;
+    }
+    return s;
+#endif
+}
+
+/* sat16(floor(y / 2^9)) (the rounding offset is in y already): on the MSP430 one RRA/RRC
+ * and a byte swap on the halves. */
+DQ_FORCE_INLINE int16_t asr9_sat16(int32_t y)
+{
+#if defined(__MSP430__)
+    uint16_t lo = (uint16_t)(uint32_t)y, hi = (uint16_t)((uint32_t)y >> 16), t;
+    __asm__("rra %1\n\trrc %0\n\tswpb %0\n\tmov.b %0, %0\n\tmov %1, %2\n\tswpb %2\n\t"
+            "and #0xff00, %2\n\tbis %2, %0\n\tmov.b %1, %2\n\tsxt %2"
+            : "+r"(lo), "+r"(hi), "=&r"(t));
+    /* lo = bits 9..24 of y; t = bits 17..24 sign-extended: it fits iff t equals hi */
+    if (t == hi) return (int16_t)lo;                  /* two's complement on this target */
+    return ((hi & 0x8000u) != 0u) ? INT16_MIN : INT16_MAX;
+#else
+    return sat16(dq_asr32(y, 9u));
+#endif
+}
+
+/* int32 → int16 saturated to ±(2^15 − 1) (operands that are negated) */
+DQ_FORCE_INLINE int16_t sym16(int32_t x)
+{
+    return (int16_t)((x > INT16_MAX) ? INT16_MAX : ((x < -INT16_MAX) ? -INT16_MAX : x));
 }
 
 void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], const int32_t up[3],
@@ -182,7 +298,7 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
 {
     const dipahrs_settings_t *set = &st->settings;
     unsigned n = set->particles, j, i;
-    int16_t gj[DIPAHRS_MAX_PARTICLES][3];
+    int16_t gj[3u * DIPAHRS_MAX_PARTICLES], *gp;
     uint16_t lm[DIPAHRS_MAX_PARTICLES];
     int16_t lx[DIPAHRS_MAX_PARTICLES];
     int32_t s_t = st->s_t_q30, s_h, ds, e[4];
@@ -221,9 +337,9 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
     ep = 41 - (int)dq_bitlen32(bq);              /* B · 2^ep < 2^15 */
     at = sat16(dq_mul_s32_s32_shr(s_t, DQ_INV_2SG_Q38, (unsigned)(59 - ep)));   /* Q9 */
     ah = aniso ? sat16(dq_mul_s32_s32_shr(ds, DQ_INV_2SG_Q38, (unsigned)(59 - ep))) : 0;
-    for (i = 0; i < 3u; i++) ev9[i] = (int32_t)sat16(dq_shift32(e[i + 1u], ep - 30)) * 512;
-    ew = sat16(dq_rshr32(e[0], 15u));
-    for (i = 0; i < 3u; i++) ek[i] = sat16(dq_rshr32(e[i + 1u], 15u));
+    for (i = 0; i < 3u; i++) ev9[i] = (int32_t)sat16(dq_shift32(e[i + 1u], ep - 30)) * 512 + 256;
+    ew = sym16(dq_rshr32(e[0], 15u));
+    for (i = 0; i < 3u; i++) ek[i] = sym16(dq_rshr32(e[i + 1u], 15u));
 
     /* M = a_t·I + a_h·u uᵀ (Q9), G = (e_w·I + [e_v]×)·M (Q9) */
     for (i = 0; i < 3u; i++) w16[i] = sat16(dq_rshr32(dq_mul_s16(ah, u16[i]), 15u));
@@ -257,34 +373,33 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
         }
     }
 
+    gp = gj;
     for (j = 0; j < n; j++) {
         int16_t g0 = pf_gauss(&st->lanes[j]);
         int16_t g1 = pf_gauss(&st->lanes[j]);
         int16_t g2 = pf_gauss(&st->lanes[j]);
         int16_t fx, fy, fz;
-        uint32_t xx, yy, zz;
         uint16_t mc = 0, m;
         int xc = 0, xe;
-        gj[j][0] = g0;
-        gj[j][1] = g1;
-        gj[j][2] = g2;
+        gp[0] = g0;
+        gp[1] = g1;
+        gp[2] = g2;
+        gp += 3;
         /* f = e_v + G·g, rounded once */
-        fx = sat16(dq_rshr32(dot3_s16(G[0], g0, G[1], g1, G[2], g2, ev9[0]), 9u));
-        fy = sat16(dq_rshr32(dot3_s16(G[3], g0, G[4], g1, G[5], g2, ev9[1]), 9u));
-        fz = sat16(dq_rshr32(dot3_s16(G[6], g0, G[7], g1, G[8], g2, ev9[2]), 9u));
-        xx = (uint32_t)dq_mul_s16(fx, fx);
-        yy = (uint32_t)dq_mul_s16(fy, fy);
-        zz = (uint32_t)dq_mul_s16(fz, fz);
+        fx = asr9_sat16(dot3c_s16(G[0], g0, G[1], g1, G[2], g2, ev9[0]));
+        fy = asr9_sat16(dot3c_s16(G[3], g0, G[4], g1, G[5], g2, ev9[1]));
+        fz = asr9_sat16(dot3c_s16(G[6], g0, G[7], g1, G[8], g2, ev9[2]));
         {
             int xa = 0, xb = 0, xcc = 0;
             uint16_t ma = 0u, mb = 0u, mcc = 0u;
             if (eps_small) {
                 /* ε₁ < 2^31 and every square <= 2^30: the sums fit 32 bits (same values) */
-                uint32_t A = yy + zz + eps32, B = xx + zz + eps32, C = xx + yy + eps32;
+                uint32_t A = sq2c_u32(fy, fz, eps32), B = sq2c_u32(fx, fz, eps32), C = sq2c_u32(fx, fy, eps32);
                 if (A != 0u && B != 0u && C != 0u) {
                     ma = norm16(A, &xa); mb = norm16(B, &xb); mcc = norm16(C, &xcc);
                 }
             } else {
+                uint32_t xx = (uint32_t)dq_mul_s16(fx, fx), yy = (uint32_t)dq_mul_s16(fy, fy), zz = (uint32_t)dq_mul_s16(fz, fz);
                 uint64_t A = (uint64_t)yy + zz + eps1, B = (uint64_t)xx + zz + eps1, C = (uint64_t)xx + yy + eps1;
                 ma = norm16_64(A, &xa); mb = norm16_64(B, &xb); mcc = norm16_64(C, &xcc);
             }
@@ -296,7 +411,7 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
         }
         /* L = 1/√c */
         if (mc == 0u) {
-            lm[j] = 32768u;                        /* c = 0 (paper mode, exact hit): L = ∞ */
+            lm[j] = 32767u;                        /* c = 0 (paper mode, exact hit): L = ∞ */
             lx[j] = L_INF_EXP;
         } else {
             /* S = mc·2^15 is in [2^30, 2^31) (mc in [2^15, 2^16)), so its bit length minus
@@ -306,21 +421,24 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
             if (ee & 1) { ms = (uint16_t)(mc >> 1); ee++; }
             xe = -22 - ee / 2;
             lm[j] = pf_invsqrt_u16(ms);
+            if (lm[j] > 32767u) lm[j] = 32767u;    /* 2^15 → 2^15 − 1: signed MACS operand */
             lx[j] = (int16_t)((xe > L_EXP_LIM) ? L_EXP_LIM : ((xe < -L_EXP_LIM) ? -L_EXP_LIM : xe));
         }
         if (lx[j] > xmax) xmax = lx[j];
     }
 
-    /* second pass: common exponent, W = ΣL, Γ = ΣL·g (exact: |L·g| < 2^24, N <= 64) */
+    /* second pass: common exponent (l_j = L_j aligned, in place), then W = ΣL and
+     * Γ = ΣL·g as four exact multiply-accumulate sums (|L·g| < 2^24, N <= 64) */
     for (j = 0; j < n; j++) {
         int diff = xmax - lx[j];
         uint16_t l = lm[j];
         if (diff != 0) l = (diff >= 16) ? 0u : (uint16_t)(dq_mul_u16(l, pf_pow2[diff]) >> 16);
+        lm[j] = l;
         w_sum += l;
-        gam[0] += dq_mul_s16_u16(gj[j][0], l);
-        gam[1] += dq_mul_s16_u16(gj[j][1], l);
-        gam[2] += dq_mul_s16_u16(gj[j][2], l);
     }
+    gam[0] = pf_macs_sum(gj, lm, n);
+    gam[1] = pf_macs_sum(gj + 1, lm, n);
+    gam[2] = pf_macs_sum(gj + 2, lm, n);
 
     {
         /* W in [2^14, 2^21) (the largest weight alone is > 2^14) = mw·2^xw, mw in [2^15, 2^16);
@@ -337,7 +455,7 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
         for (i = 0; i < 3u; i++) gm[i] = sat16(pf_rshr_var(dq_mul_s32_s16_q15(gam[i], r), (unsigned)(8 + xw)));
         /* v = M·ḡ: the mean half-angle in units 2^−(E+15); |v| < 2^30 (|ḡ| <= 510 and the bound) */
         for (i = 0; i < 3u; i++) {
-            v[i] = dot3_s16(M[3u * i], gm[0], M[3u * i + 1u], gm[1], M[3u * i + 2u], gm[2], 0);
+            v[i] = dot3_s16(M[3u * i], gm[0], M[3u * i + 1u], gm[1], M[3u * i + 2u], gm[2]);
             if (dq_abs32(v[i]) > vmax) vmax = dq_abs32(v[i]);
         }
         if (vmax != 0u) {
@@ -352,12 +470,12 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
             int32_t c[4], h;
             sv = (bl > 14) ? bl - 14 : 0;
             for (i = 0; i < 3u; i++) v16[i] = (int16_t)((sv > 0) ? pf_rshr_var(v[i], (unsigned)sv) : v[i]);
-            for (i = 0; i < 4u; i++) q16[i] = sat16(dq_rshr32(qp[i], 15u));
-            c[0] = -dot3_s16(q16[1], v16[0], q16[2], v16[1], q16[3], v16[2], 0);
+            for (i = 0; i < 4u; i++) q16[i] = sym16(dq_rshr32(qp[i], 15u));
+            c[0] = -dot3_s16(q16[1], v16[0], q16[2], v16[1], q16[3], v16[2]);
             c[1] = cross3_s16(q16[0], v16[0], q16[2], v16[2], q16[3], v16[1]);
             c[2] = cross3_s16(q16[0], v16[1], q16[3], v16[0], q16[1], v16[2]);
             c[3] = cross3_s16(q16[0], v16[2], q16[1], v16[1], q16[2], v16[0]);
-            h = pf_shift(dot3_s16(v16[0], v16[0], v16[1], v16[1], v16[2], v16[2], 0), 2 * sv - 1 - 2 * ep);
+            h = pf_shift(dot3_s16(v16[0], v16[0], v16[1], v16[1], v16[2], v16[2]), 2 * sv - 1 - 2 * ep);
             /* q16·c = 0 exactly, so q⁻·c = δq·c with δq = q⁻ − q16·2^15 (the rounding
              * residues, |δq| <= 2^14): removing that radial part as well keeps |q⁺| = 1 to
              * ~2 LSB (c/2^7 < 2^14 as int16, four products < 2^30; δq·c/2^30 < 2^7) */
