@@ -301,7 +301,10 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
     int16_t gj[3u * DIPAHRS_MAX_PARTICLES], *gp;
     uint16_t lm[DIPAHRS_MAX_PARTICLES];
     int16_t lx[DIPAHRS_MAX_PARTICLES];
-    int32_t s_t = st->s_t_q30, s_h, ds, e[4];
+    int32_t s_t = st->s_t_q30, s_h, ds, dl[4];
+    int16_t qm16[4], qp16[4];
+    uint32_t dmax = 0u;
+    bool neg;
     int16_t u16[3], ew, ek[3], at, ah, w16[3], M[9], G[9];
     int32_t ev9[3];
     uint32_t einf = 0, w_sum = 0, bq, eps32 = 0u;
@@ -322,24 +325,64 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
      * row: 2(xz − wy), 2(yz + wx), 1 − 2(x² + y²)), Q15 */
     for (i = 0; i < 3u; i++) u16[i] = sat16(dq_rshr32(up[i], 15u));
 
-    dq_quat_conj_mul(qm, qp, e);                 /* f_j = e ⊗ p_j */
-    if (e[0] < 0) for (i = 0; i < 4u; i++) e[i] = (e[i] == INT32_MIN) ? INT32_MAX : -e[i];
-    for (i = 1; i < 4u; i++) if (dq_abs32(e[i]) > einf) einf = dq_abs32(e[i]);
+    /* e = q̃* ⊗ q⁻ from the small difference Δ = q⁻ − σ·q̃ (σ = ±1, the sign of q̃·q⁻, so
+     * that e_w >= 0; the sign of e does not change |f|): σ·e = |q̃|²·(1, 0) + σ·q̃* ⊗ Δ, so
+     * the vector part is exactly σ·(q̃* ⊗ Δ)_v — computed below, after the block exponent,
+     * with Q15 q̃ and Δ as mantissas in units 2^−(E−1) (16×16 products). e_w and e_v for
+     * K = e_w·I + [e_v]× only need Q15: from the Q15 product q̃16* ⊗ q⁻16. */
+    for (i = 0; i < 4u; i++) {
+        qm16[i] = sym16(dq_rshr32(qm[i], 15u));
+        qp16[i] = sym16(dq_rshr32(qp[i], 15u));
+    }
+    {
+        int32_t dot = dot3c_s16(qm16[1], qp16[1], qm16[2], qp16[2], qm16[3], qp16[3],
+                                dq_mul_s16(qm16[0], qp16[0]));
+        neg = dot < 0;
+        ew = sym16(dq_rshr32(neg ? -dot : dot, 15u));
+        /* (q̃* ⊗ q⁻)_v = q̃_w q⁻_v − q⁻_w q̃_v − q̃_v × q⁻_v */
+        ek[0] = sym16(dq_rshr32(dot3c_s16(qm16[0], qp16[1], (int16_t)-qp16[0], qm16[1], (int16_t)-qm16[2], qp16[3],
+                                          dq_mul_s16(qm16[3], qp16[2])), 15u));
+        ek[1] = sym16(dq_rshr32(dot3c_s16(qm16[0], qp16[2], (int16_t)-qp16[0], qm16[2], (int16_t)-qm16[3], qp16[1],
+                                          dq_mul_s16(qm16[1], qp16[3])), 15u));
+        ek[2] = sym16(dq_rshr32(dot3c_s16(qm16[0], qp16[3], (int16_t)-qp16[0], qm16[3], (int16_t)-qm16[1], qp16[2],
+                                          dq_mul_s16(qm16[2], qp16[1])), 15u));
+        if (neg) for (i = 0; i < 3u; i++) ek[i] = (int16_t)-ek[i];
+        for (i = 0; i < 4u; i++) {
+            int32_t pa = dq_asr32(qp[i], 1u), pb = dq_asr32(qm[i], 1u);   /* Q29 */
+            dl[i] = neg ? pa + pb : pa - pb;
+            if (dq_abs32(dl[i]) > dmax) dmax = dq_abs32(dl[i]);
+        }
+        /* |e_v|∞ <= |Δ|₂ <= 2·max|Δ_i|: the e term of the bound, Q26 */
+        einf = (dmax >> 2) + 1u;
+    }
 
     /* Block exponent: B (Q26) bounds max|e_i| + 1.75·max|d_i| over every possible draw:
      * s_t·K1 and |ds|·K2 from the top 15 bits, rounded up (K in Q12, ceil) */
     {
         uint16_t st15 = (uint16_t)((uint32_t)s_t >> 16), ds15 = (uint16_t)(dq_abs32(ds) >> 16);
-        bq = (einf >> 4) + dq_mul_u16((uint16_t)(st15 + 1u), (uint16_t)PF_K1_Q12)
+        bq = einf + dq_mul_u16((uint16_t)(st15 + 1u), (uint16_t)PF_K1_Q12)
              + dq_mul_u16((uint16_t)(ds15 + 1u), (uint16_t)PF_K2_Q12) + 2u;   /* < 2^31 */
     }
     bq += bq >> 7;                               /* margin for the roundings */
     ep = 41 - (int)dq_bitlen32(bq);              /* B · 2^ep < 2^15 */
     at = sat16(dq_mul_s32_s32_shr(s_t, DQ_INV_2SG_Q38, (unsigned)(59 - ep)));   /* Q9 */
     ah = aniso ? sat16(dq_mul_s32_s32_shr(ds, DQ_INV_2SG_Q38, (unsigned)(59 - ep))) : 0;
-    for (i = 0; i < 3u; i++) ev9[i] = (int32_t)sat16(dq_shift32(e[i + 1u], ep - 30)) * 512 + 256;
-    ew = sym16(dq_rshr32(e[0], 15u));
-    for (i = 0; i < 3u; i++) ek[i] = sym16(dq_rshr32(e[i + 1u], 15u));
+    {
+        /* Δ in units 2^−(E−1): |Δ_i|·2^E < 2^14 by the bound; es = σ·(q̃16* ⊗ Δ)_v in units
+         * 2^−(E+14) (|es| < 2^30); ev9 = e_v·2^(E+9) (floor) + 2^8 (f's rounding) */
+        int16_t dm[4];
+        int32_t es;
+        for (i = 0; i < 4u; i++) dm[i] = (int16_t)pf_shift(dl[i], ep - 30);
+        for (i = 0; i < 3u; i++) {
+            static const uint8_t ix[3][3] = {{1u, 2u, 3u}, {2u, 3u, 1u}, {3u, 1u, 2u}};
+            unsigned a0 = ix[i][0], a1 = ix[i][1], a2 = ix[i][2];
+            /* x: q_w Δx − q_x Δw − q_y Δz + q_z Δy (and cyclic) */
+            es = dot3c_s16(qm16[0], dm[a0], (int16_t)-qm16[a0], dm[0], (int16_t)-qm16[a1], dm[a2],
+                           dq_mul_s16(qm16[a2], dm[a1]));
+            if (neg) es = -es;
+            ev9[i] = dq_asr32(es, 5u) + 256;
+        }
+    }
 
     /* M = a_t·I + a_h·u uᵀ (Q9), G = (e_w·I + [e_v]×)·M (Q9) */
     for (i = 0; i < 3u; i++) w16[i] = sat16(dq_rshr32(dq_mul_s16(ah, u16[i]), 15u));
