@@ -79,6 +79,12 @@ DQ_FORCE_INLINE uint16_t norm16(uint32_t v, int *x)
     return hi;
 }
 
+/* norm16 out of line (the uses outside the particle loop) */
+static uint16_t norm16_call(uint32_t v, int *x)
+{
+    return norm16(v, x);
+}
+
 /* v > 0 (uint64) → m · 2^x, m in [2^15, 2^16) (truncating). */
 static uint16_t norm16_64(uint64_t v, int *x)
 {
@@ -138,8 +144,8 @@ DQ_FORCE_INLINE int32_t pf_rshr_var(int32_t x, unsigned k)
 }
 
 /* x · 2^s (s >= 0, no saturation needed: |x · 2^s| < 2^31 by the caller) or the rounded right
- * shift (s < 0), as dq_shift32 for |x| < 2^30. */
-DQ_FORCE_INLINE int32_t pf_shift(int32_t x, int s)
+ * shift (s < 0), as dq_shift32 for |x| < 2^30. Out of line (used outside the particle loop). */
+static int32_t pf_shift(int32_t x, int s)
 {
     if (s >= 0) return (int32_t)((uint32_t)x << (unsigned)s);
     if (s < -31) return 0;                            /* |x| < 2^30: rounds to 0 */
@@ -328,7 +334,7 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
     /* e = q̃* ⊗ q⁻ from the small difference Δ = q⁻ − σ·q̃ (σ = ±1, the sign of q̃·q⁻, so
      * that e_w >= 0; the sign of e does not change |f|): σ·e = |q̃|²·(1, 0) + σ·q̃* ⊗ Δ, so
      * the vector part is exactly σ·(q̃* ⊗ Δ)_v — computed below, after the block exponent,
-     * with Q15 q̃ and Δ as mantissas in units 2^−(E−1) (16×16 products). e_w and e_v for
+     * with Q15 q̃ and Δ as mantissas in units 2^−(E−1) (Δ in Q30) (16×16 products). e_w and e_v for
      * K = e_w·I + [e_v]× only need Q15: from the Q15 product q̃16* ⊗ q⁻16. */
     for (i = 0; i < 4u; i++) {
         qm16[i] = sym16(dq_rshr32(qm[i], 15u));
@@ -348,12 +354,12 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
                                           dq_mul_s16(qm16[2], qp16[1])), 15u));
         if (neg) for (i = 0; i < 3u; i++) ek[i] = (int16_t)-ek[i];
         for (i = 0; i < 4u; i++) {
-            int32_t pa = dq_asr32(qp[i], 1u), pb = dq_asr32(qm[i], 1u);   /* Q29 */
-            dl[i] = neg ? pa + pb : pa - pb;
+            /* Q30; |Δ|₂ <= √2 for unit q⁻, q̃ (whichever σ): no overflow */
+            dl[i] = neg ? qp[i] + qm[i] : qp[i] - qm[i];
             if (dq_abs32(dl[i]) > dmax) dmax = dq_abs32(dl[i]);
         }
         /* |e_v|∞ <= |Δ|₂ <= 2·max|Δ_i|: the e term of the bound, Q26 */
-        einf = (dmax >> 2) + 1u;
+        einf = (dmax >> 3) + 1u;
     }
 
     /* Block exponent: B (Q26) bounds max|e_i| + 1.75·max|d_i| over every possible draw:
@@ -372,7 +378,7 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
          * 2^−(E+14) (|es| < 2^30); ev9 = e_v·2^(E+9) (floor) + 2^8 (f's rounding) */
         int16_t dm[4];
         int32_t es;
-        for (i = 0; i < 4u; i++) dm[i] = (int16_t)pf_shift(dl[i], ep - 30);
+        for (i = 0; i < 4u; i++) dm[i] = (int16_t)pf_shift(dl[i], ep - 31);
         for (i = 0; i < 3u; i++) {
             static const uint8_t ix[3][3] = {{1u, 2u, 3u}, {2u, 3u, 1u}, {3u, 1u, 2u}};
             unsigned a0 = ix[i][0], a1 = ix[i][1], a2 = ix[i][2];
@@ -488,21 +494,21 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
          * z = 1/(2√(mw/2^16)) (Q15) → z² = 2^44/mw; r = z²/2^15 in (2^13, 2^15];
          * ḡ·2^(14+xw) = Γ·r / 2^15 (|Γ/W| <= 510), then ḡ in Q6 */
         int xw;
-        uint16_t mw = norm16(w_sum, &xw), z = pf_invsqrt_u16(mw);
+        uint16_t mw = norm16_call(w_sum, &xw), z = pf_invsqrt_u16(mw);
         uint32_t zz = dq_mul_u16(z, z);
         int16_t r = (int16_t)((zz >= ((uint32_t)1 << 30)) ? INT16_MAX : (int32_t)(zz >> 15));
         int16_t gm[3], v16[3];
         int32_t v[3];
         uint32_t vmax = 0u;
         int bl = 0, sv = 0;
-        for (i = 0; i < 3u; i++) gm[i] = sat16(pf_rshr_var(dq_mul_s32_s16_q15(gam[i], r), (unsigned)(8 + xw)));
+        for (i = 0; i < 3u; i++) gm[i] = sat16(pf_shift(dq_mul_s32_s16_q15(gam[i], r), -(8 + xw)));
         /* v = M·ḡ: the mean half-angle in units 2^−(E+15); |v| < 2^30 (|ḡ| <= 510 and the bound) */
         for (i = 0; i < 3u; i++) {
             v[i] = dot3_s16(M[3u * i], gm[0], M[3u * i + 1u], gm[1], M[3u * i + 2u], gm[2]);
             if (dq_abs32(v[i]) > vmax) vmax = dq_abs32(v[i]);
         }
         if (vmax != 0u) {
-            (void)norm16(vmax, &bl);
+            (void)norm16_call(vmax, &bl);
             bl += 16;                                      /* bit length of max|v_i| */
         }
         if (bl <= ep + 5) {
@@ -512,7 +518,7 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
             int16_t q16[4];
             int32_t c[4], h;
             sv = (bl > 14) ? bl - 14 : 0;
-            for (i = 0; i < 3u; i++) v16[i] = (int16_t)((sv > 0) ? pf_rshr_var(v[i], (unsigned)sv) : v[i]);
+            for (i = 0; i < 3u; i++) v16[i] = (int16_t)pf_shift(v[i], -sv);
             for (i = 0; i < 4u; i++) q16[i] = sym16(dq_rshr32(qp[i], 15u));
             c[0] = -dot3_s16(q16[1], v16[0], q16[2], v16[1], q16[3], v16[2]);
             c[1] = cross3_s16(q16[0], v16[0], q16[2], v16[2], q16[3], v16[1]);
