@@ -31,6 +31,8 @@
 /* the |f| bound factors (qconst.h, Q24) in Q12, rounded up */
 #define PF_K1_Q12 ((DQ_FBOUND_K1_Q24 + 4095) >> 12)
 #define PF_K2_Q12 ((DQ_FBOUND_K2_Q24 + 4095) >> 12)
+/* 1/(2σ_g) (qconst.h, Q38) in Q22, rounded: 14189 */
+#define PF_INV_2SG_Q22 ((int16_t)((DQ_INV_2SG_Q38 + 32768) >> 16))
 
 /* int32 → int16, saturated; tested on the 16-bit halves (x fits iff its high word is the
  * sign extension of its low word: two compares instead of two 32-bit ones). */
@@ -85,19 +87,19 @@ static uint16_t norm16_call(uint32_t v, int *x)
     return norm16(v, x);
 }
 
-/* v > 0 (uint64) → m · 2^x, m in [2^15, 2^16) (truncating). */
-static uint16_t norm16_64(uint64_t v, int *x)
+/* The factor mantissas when ε₁ >= 2^31 (rare settings): A, B, C in units 2^sh, ε₁ = e32·2^sh
+ * exact (e32 < 2^31), the squares truncated (floor(x² / 2^sh)). */
+static void weights_big(int16_t fx, int16_t fy, int16_t fz, unsigned sh, uint32_t e32,
+                        uint16_t *ma, uint16_t *mb, uint16_t *mc, int *xa, int *xb, int *xc)
 {
-    uint32_t hi = (uint32_t)(v >> 32);
-    if (hi != 0u) {
-        unsigned nb = 32u + dq_bitlen32(hi);          /* > 32: shift right by nb − 16 */
-        *x = (int)nb - 16;
-        if (nb <= 48u) {                              /* bits nb−16 .. nb−1 of v: in the middle words */
-            return shr32_to16((uint32_t)(v >> 16), nb - 32u);
-        }
-        return shr32_to16(hi, nb - 48u);              /* in the high words */
-    }
-    return norm16((uint32_t)v, x);
+    uint32_t xx = (uint32_t)dq_mul_s16(fx, fx) >> sh, yy = (uint32_t)dq_mul_s16(fy, fy) >> sh;
+    uint32_t zz = (uint32_t)dq_mul_s16(fz, fz) >> sh;
+    *ma = norm16(yy + zz + e32, xa);
+    *mb = norm16(xx + zz + e32, xb);
+    *mc = norm16(xx + yy + e32, xc);
+    *xa += (int)sh;
+    *xb += (int)sh;
+    *xc += (int)sh;
 }
 
 /* p in [2^30, 2^32) (a product of two normalised mantissas) → 16-bit mantissa, exponent += */
@@ -293,10 +295,28 @@ DQ_FORCE_INLINE int16_t asr9_sat16(int32_t y)
 #endif
 }
 
-/* int32 → int16 saturated to ±(2^15 − 1) (operands that are negated) */
-DQ_FORCE_INLINE int16_t sym16(int32_t x)
+/* sat16(dq_rshr32(y, 15)) for |y| < 2^31 − 2^14 (Q30 → Q15, Q15·Q15 → Q15): round half up,
+ * saturate. On the MSP430 the carry chain and one RLA/RLC (as dq_mul_s16_q15). */
+DQ_FORCE_INLINE int16_t rshr15_sat16(int32_t y)
 {
-    return (int16_t)((x > INT16_MAX) ? INT16_MAX : ((x < -INT16_MAX) ? -INT16_MAX : x));
+#if defined(__MSP430__)
+    uint16_t lo = (uint16_t)(uint32_t)y, hi = (uint16_t)((uint32_t)y >> 16);
+    __asm__("add #0x4000, %0\n\tadc %1" : "+r"(lo), "+r"(hi));
+    if ((uint16_t)((hi ^ (uint16_t)(hi << 1)) & 0x8000u) != 0u) {     /* bits 31, 30 differ */
+        return ((hi & 0x8000u) != 0u) ? INT16_MIN : INT16_MAX;
+    }
+    __asm__("rla %0\n\trlc %1" : "+r"(lo), "+r"(hi));
+    return (int16_t)hi;                               /* two's complement on this target */
+#else
+    return sat16(dq_rshr32(y, 15u));
+#endif
+}
+
+/* The same, saturated to ±(2^15 − 1) (operands that are negated later). */
+DQ_FORCE_INLINE int16_t rshr15_sym16(int32_t y)
+{
+    int16_t r = rshr15_sat16(y);
+    return (r == INT16_MIN) ? (int16_t)-INT16_MAX : r;
 }
 
 void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], const int32_t up[3],
@@ -314,8 +334,7 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
     int16_t u16[3], ew, ek[3], at, ah, w16[3], M[9], G[9];
     int32_t ev9[3];
     uint32_t einf = 0, w_sum = 0, bq, eps32 = 0u;
-    int ep, xmax = INT16_MIN, eps_x = 0;
-    uint64_t eps1 = 0u;
+    int ep, xmax = INT16_MIN, eps_x = 0, eps_sh = 0;
     int32_t gam[3] = {0, 0, 0};
     bool aniso = set->anisotropic, eps_small = true;
 
@@ -329,7 +348,7 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
 
     /* u = R(q⁻)ᵀ·e_z, the earth vertical in the sensor frame (the caller's rotation matrix
      * row: 2(xz − wy), 2(yz + wx), 1 − 2(x² + y²)), Q15 */
-    for (i = 0; i < 3u; i++) u16[i] = sat16(dq_rshr32(up[i], 15u));
+    for (i = 0; i < 3u; i++) u16[i] = rshr15_sat16(up[i]);
 
     /* e = q̃* ⊗ q⁻ from the small difference Δ = q⁻ − σ·q̃ (σ = ±1, the sign of q̃·q⁻, so
      * that e_w >= 0; the sign of e does not change |f|): σ·e = |q̃|²·(1, 0) + σ·q̃* ⊗ Δ, so
@@ -337,21 +356,21 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
      * with Q15 q̃ and Δ as mantissas in units 2^−(E−1) (Δ in Q30) (16×16 products). e_w and e_v for
      * K = e_w·I + [e_v]× only need Q15: from the Q15 product q̃16* ⊗ q⁻16. */
     for (i = 0; i < 4u; i++) {
-        qm16[i] = sym16(dq_rshr32(qm[i], 15u));
-        qp16[i] = sym16(dq_rshr32(qp[i], 15u));
+        qm16[i] = rshr15_sym16(qm[i]);
+        qp16[i] = rshr15_sym16(qp[i]);
     }
     {
         int32_t dot = dot3c_s16(qm16[1], qp16[1], qm16[2], qp16[2], qm16[3], qp16[3],
                                 dq_mul_s16(qm16[0], qp16[0]));
         neg = dot < 0;
-        ew = sym16(dq_rshr32(neg ? -dot : dot, 15u));
+        ew = rshr15_sym16(neg ? -dot : dot);
         /* (q̃* ⊗ q⁻)_v = q̃_w q⁻_v − q⁻_w q̃_v − q̃_v × q⁻_v */
-        ek[0] = sym16(dq_rshr32(dot3c_s16(qm16[0], qp16[1], (int16_t)-qp16[0], qm16[1], (int16_t)-qm16[2], qp16[3],
-                                          dq_mul_s16(qm16[3], qp16[2])), 15u));
-        ek[1] = sym16(dq_rshr32(dot3c_s16(qm16[0], qp16[2], (int16_t)-qp16[0], qm16[2], (int16_t)-qm16[3], qp16[1],
-                                          dq_mul_s16(qm16[1], qp16[3])), 15u));
-        ek[2] = sym16(dq_rshr32(dot3c_s16(qm16[0], qp16[3], (int16_t)-qp16[0], qm16[3], (int16_t)-qm16[1], qp16[2],
-                                          dq_mul_s16(qm16[2], qp16[1])), 15u));
+        ek[0] = rshr15_sym16(dot3c_s16(qm16[0], qp16[1], (int16_t)-qp16[0], qm16[1], (int16_t)-qm16[2], qp16[3],
+                                          dq_mul_s16(qm16[3], qp16[2])));
+        ek[1] = rshr15_sym16(dot3c_s16(qm16[0], qp16[2], (int16_t)-qp16[0], qm16[2], (int16_t)-qm16[3], qp16[1],
+                                          dq_mul_s16(qm16[1], qp16[3])));
+        ek[2] = rshr15_sym16(dot3c_s16(qm16[0], qp16[3], (int16_t)-qp16[0], qm16[3], (int16_t)-qm16[1], qp16[2],
+                                          dq_mul_s16(qm16[2], qp16[1])));
         if (neg) for (i = 0; i < 3u; i++) ek[i] = (int16_t)-ek[i];
         for (i = 0; i < 4u; i++) {
             /* Q30; |Δ|₂ <= √2 for unit q⁻, q̃ (whichever σ): no overflow */
@@ -370,9 +389,14 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
              + dq_mul_u16((uint16_t)(ds15 + 1u), (uint16_t)PF_K2_Q12) + 2u;   /* < 2^31 */
     }
     bq += bq >> 7;                               /* margin for the roundings */
-    ep = 41 - (int)dq_bitlen32(bq);              /* B · 2^ep < 2^15 */
-    at = sat16(dq_mul_s32_s32_shr(s_t, DQ_INV_2SG_Q38, (unsigned)(59 - ep)));   /* Q9 */
-    ah = aniso ? sat16(dq_mul_s32_s32_shr(ds, DQ_INV_2SG_Q38, (unsigned)(59 - ep))) : 0;
+    {
+        int xb;
+        (void)norm16_call(bq, &xb);
+        ep = 25 - xb;                            /* 41 − bit length: B · 2^ep < 2^15 */
+    }
+    /* a = s/(2σ_g)·2^(ep+9) (Q9): s (Q30) × 1/(2σ_g) in Q22 (16 bits), then 2^(ep−28) */
+    at = sat16(pf_shift(dq_mul_s32_s16_q15(s_t, PF_INV_2SG_Q22), ep - 28));
+    ah = aniso ? sat16(pf_shift(dq_mul_s32_s16_q15(ds, PF_INV_2SG_Q22), ep - 28)) : 0;
     {
         /* Δ in units 2^−(E−1): |Δ_i|·2^E < 2^14 by the bound; es = σ·(q̃16* ⊗ Δ)_v in units
          * 2^−(E+14) (|es| < 2^30); ev9 = e_v·2^(E+9) (floor) + 2^8 (f's rounding) */
@@ -391,21 +415,24 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
     }
 
     /* M = a_t·I + a_h·u uᵀ (Q9), G = (e_w·I + [e_v]×)·M (Q9) */
-    for (i = 0; i < 3u; i++) w16[i] = sat16(dq_rshr32(dq_mul_s16(ah, u16[i]), 15u));
-    for (i = 0; i < 3u; i++) {
-        unsigned k;
-        for (k = 0; k < 3u; k++) {
-            int32_t m = dq_rshr32(dq_mul_s16(w16[i], u16[k]), 15u);
-            if (i == k) m += at;
-            M[3u * i + k] = sat16(m);
+    for (i = 0; i < 3u; i++) w16[i] = rshr15_sat16(dq_mul_s16(ah, u16[i]));
+    {
+        /* symmetric: M[i][k] = M[k][i] = a_t·δ_ik + w_i·u_k (rounded, saturated) */
+        static const uint8_t mi[6] = {0u, 0u, 0u, 1u, 1u, 2u}, mk[6] = {0u, 1u, 2u, 1u, 2u, 2u};
+        for (i = 0; i < 6u; i++) {
+            unsigned a = mi[i], k = mk[i];
+            int16_t m = rshr15_sat16(dq_mul_s16(w16[a], u16[k]));
+            if (a == k) m = sat16((int32_t)m + at);
+            M[3u * a + k] = m;
+            M[3u * k + a] = m;
         }
     }
     for (i = 0; i < 3u; i++) {
         /* column i of M: m0, m1, m2 → rows of (K·M)[:, i] */
         int16_t m0 = M[i], m1 = M[3u + i], m2 = M[6u + i];
-        G[i] = sat16(dq_rshr32(cross3_s16(ew, m0, ek[1], m2, ek[2], m1), 15u));
-        G[3u + i] = sat16(dq_rshr32(cross3_s16(ew, m1, ek[2], m0, ek[0], m2), 15u));
-        G[6u + i] = sat16(dq_rshr32(cross3_s16(ew, m2, ek[0], m1, ek[1], m0), 15u));
+        G[i] = rshr15_sat16(cross3_s16(ew, m0, ek[1], m2, ek[2], m1));
+        G[3u + i] = rshr15_sat16(cross3_s16(ew, m1, ek[2], m0, ek[0], m2));
+        G[6u + i] = rshr15_sat16(cross3_s16(ew, m2, ek[0], m1, ek[1], m0));
     }
 
     /* ε₁ in units of mantissa² (exact or truncated) */
@@ -416,9 +443,11 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
         } else if (eps_x < 0) {
             eps32 = (eps_x > -16) ? (uint32_t)(st->eps_m >> (unsigned)(-eps_x)) : 0u;
         } else {
+            /* ε₁ >= 2^31: A, B, C in units 2^eps_sh (ε₁ exact, the squares truncated: relative
+             * error < 2^−30 of A >= ε₁) */
             eps_small = false;
-            eps1 = (eps_x >= 40) ? ((uint64_t)1 << 56)                /* ε₁ swamps every A (< 2^32) */
-                                 : (uint64_t)st->eps_m << (unsigned)eps_x;
+            eps_sh = (eps_x - 15 > 31) ? 31 : eps_x - 15;
+            eps32 = (uint32_t)st->eps_m << 15;
         }
     }
 
@@ -448,9 +477,7 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
                     ma = norm16(A, &xa); mb = norm16(B, &xb); mcc = norm16(C, &xcc);
                 }
             } else {
-                uint32_t xx = (uint32_t)dq_mul_s16(fx, fx), yy = (uint32_t)dq_mul_s16(fy, fy), zz = (uint32_t)dq_mul_s16(fz, fz);
-                uint64_t A = (uint64_t)yy + zz + eps1, B = (uint64_t)xx + zz + eps1, C = (uint64_t)xx + yy + eps1;
-                ma = norm16_64(A, &xa); mb = norm16_64(B, &xb); mcc = norm16_64(C, &xcc);
+                weights_big(fx, fy, fz, (unsigned)eps_sh, eps32, &ma, &mb, &mcc, &xa, &xb, &xcc);
             }
             if (ma != 0u) {
                 xc = xa + xb + xcc;
@@ -519,7 +546,7 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
             int32_t c[4], h;
             sv = (bl > 14) ? bl - 14 : 0;
             for (i = 0; i < 3u; i++) v16[i] = (int16_t)pf_shift(v[i], -sv);
-            for (i = 0; i < 4u; i++) q16[i] = sym16(dq_rshr32(qp[i], 15u));
+            for (i = 0; i < 4u; i++) q16[i] = qp16[i];
             c[0] = -dot3_s16(q16[1], v16[0], q16[2], v16[1], q16[3], v16[2]);
             c[1] = cross3_s16(q16[0], v16[0], q16[2], v16[2], q16[3], v16[1]);
             c[2] = cross3_s16(q16[0], v16[1], q16[3], v16[0], q16[1], v16[2]);
