@@ -136,8 +136,26 @@ static const uint16_t pf_pow2[16] = {0u, 32768u, 16384u, 8192u, 4096u, 2048u, 10
 DQ_FORCE_INLINE int32_t pf_rshr_var(int32_t x, unsigned k)
 {
 #if defined(__MSP430__)
-    uint16_t lo = (uint16_t)(uint32_t)x, hi = (uint16_t)((uint32_t)x >> 16);
-    for (k--; k != 0u; k--) __asm__("rra %1\n\trrc %0" : "+r"(lo), "+r"(hi));
+    uint16_t lo = (uint16_t)(uint32_t)x, hi = (uint16_t)((uint32_t)x >> 16), t;
+    k--;
+    if (k >= 8u) {                                    /* 8 steps as byte moves */
+        __asm__("swpb %0\n\tmov.b %0, %0\n\tmov %1, %2\n\tswpb %2\n\tand #0xff00, %2\n\t"
+                "bis %2, %0\n\tswpb %1\n\tsxt %1" : "+r"(lo), "+r"(hi), "=&r"(t));
+        k -= 8u;
+    }
+    if (k >= 8u) {
+        __asm__("swpb %0\n\tmov.b %0, %0\n\tmov %1, %2\n\tswpb %2\n\tand #0xff00, %2\n\t"
+                "bis %2, %0\n\tswpb %1\n\tsxt %1" : "+r"(lo), "+r"(hi), "=&r"(t));
+        k -= 8u;
+    }
+    if (k >= 8u) {                                    /* (k = 25..31) */
+        __asm__("swpb %0\n\tmov.b %0, %0\n\tmov %1, %2\n\tswpb %2\n\tand #0xff00, %2\n\t"
+                "bis %2, %0\n\tswpb %1\n\tsxt %1" : "+r"(lo), "+r"(hi), "=&r"(t));
+        k -= 8u;
+    }
+    if (k != 0u) {
+        __asm__("1:\n\trra %1\n\trrc %0\n\tdec %2\n\tjnz 1b" : "+r"(lo), "+r"(hi), "+r"(k));
+    }
     __asm__("add #1, %0\n\tadc %1\n\trra %1\n\trrc %0" : "+r"(lo), "+r"(hi));
     return (int32_t)(((uint32_t)hi << 16) | lo);      /* two's complement on this target */
 #else
