@@ -89,17 +89,15 @@ static uint16_t norm16_call(uint32_t v, int *x)
 
 /* The factor mantissas when ε₁ >= 2^31 (rare settings): A, B, C in units 2^sh, ε₁ = e32·2^sh
  * exact (e32 < 2^31), the squares truncated (floor(x² / 2^sh)). */
-static void weights_big(int16_t fx, int16_t fy, int16_t fz, unsigned sh, uint32_t e32,
-                        uint16_t *ma, uint16_t *mb, uint16_t *mc, int *xa, int *xb, int *xc)
+static void weights_big(const int16_t f[3], unsigned sh, uint32_t e32, uint16_t mm[3], int xs[3])
 {
-    uint32_t xx = (uint32_t)dq_mul_s16(fx, fx) >> sh, yy = (uint32_t)dq_mul_s16(fy, fy) >> sh;
-    uint32_t zz = (uint32_t)dq_mul_s16(fz, fz) >> sh;
-    *ma = norm16(yy + zz + e32, xa);
-    *mb = norm16(xx + zz + e32, xb);
-    *mc = norm16(xx + yy + e32, xc);
-    *xa += (int)sh;
-    *xb += (int)sh;
-    *xc += (int)sh;
+    uint32_t sq[3];
+    unsigned k;
+    for (k = 0; k < 3u; k++) sq[k] = (uint32_t)dq_mul_s16(f[k], f[k]) >> sh;
+    for (k = 0; k < 3u; k++) {
+        mm[k] = norm16_call(sq[(k == 0u) ? 1u : 0u] + sq[(k == 2u) ? 1u : 2u] + e32, &xs[k]);
+        xs[k] += (int)sh;
+    }
 }
 
 /* p in [2^30, 2^32) (a product of two normalised mantissas) → 16-bit mantissa, exponent += */
@@ -471,15 +469,15 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
 
     gp = gj;
     for (j = 0; j < n; j++) {
-        int16_t g0 = pf_gauss(&st->lanes[j]);
-        int16_t g1 = pf_gauss(&st->lanes[j]);
-        int16_t g2 = pf_gauss(&st->lanes[j]);
-        int16_t fx, fy, fz;
+        int16_t g0, g1, g2, fx, fy, fz;
         uint16_t mc = 0, m;
         int xc = 0, xe;
-        gp[0] = g0;
-        gp[1] = g1;
-        gp[2] = g2;
+        unsigned k;
+        uint32_t *lane = &st->lanes[j];
+        for (k = 0; k < 3u; k++) gp[k] = pf_gauss(lane);
+        g0 = gp[0];
+        g1 = gp[1];
+        g2 = gp[2];
         gp += 3;
         /* f = e_v + G·g, rounded once */
         fx = asr9_sat16(dot3c_s16(G[0], g0, G[1], g1, G[2], g2, ev9[0]));
@@ -495,7 +493,13 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
                     ma = norm16(A, &xa); mb = norm16(B, &xb); mcc = norm16(C, &xcc);
                 }
             } else {
-                weights_big(fx, fy, fz, (unsigned)eps_sh, eps32, &ma, &mb, &mcc, &xa, &xb, &xcc);
+                int16_t f3[3];
+                uint16_t m3[3];
+                int x3[3];
+                f3[0] = fx; f3[1] = fy; f3[2] = fz;
+                weights_big(f3, (unsigned)eps_sh, eps32, m3, x3);
+                ma = m3[0]; mb = m3[1]; mcc = m3[2];
+                xa = x3[0]; xb = x3[1]; xcc = x3[2];
             }
             if (ma != 0u) {
                 xc = xa + xb + xcc;
