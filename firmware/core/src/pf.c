@@ -262,9 +262,17 @@ DQ_FORCE_INLINE uint32_t sq2c_u32(int16_t a, int16_t b, uint32_t c)
     return c + (uint32_t)dq_mul_s16(a, a) + (uint32_t)dq_mul_s16(b, b);
 }
 #endif
-DQ_FORCE_INLINE int32_t cross3_s16(int16_t a0, int16_t b0, int16_t a1, int16_t b1, int16_t a2, int16_t b2)
+/* out = a* ⊗ b of Q15-like int16 quaternions, exact int32 sums of 16×16 products (one
+ * copy for e_w/e_v, σ·(q̃* ⊗ Δ)_v and the posterior's q⁻ ⊗ (0, v)):
+ *   w = a·b,  v = a_w b_v − b_w a_v − a_v × b_v.
+ * |a_i| <= 2^15 − 1 (negated); every partial sum <= |a|·|b| < 2^31 by the callers. */
+static void qconjmul16(const int16_t a[4], const int16_t b[4], int32_t out[4])
 {
-    return dot3_s16(a0, b0, a1, b1, (int16_t)-a2, b2);
+    int16_t n1 = (int16_t)-a[1], n2 = (int16_t)-a[2], n3 = (int16_t)-a[3];
+    out[0] = dot3c_s16(a[1], b[1], a[2], b[2], a[3], b[3], dq_mul_s16(a[0], b[0]));
+    out[1] = dot3c_s16(n1, b[0], n2, b[3], a[3], b[2], dq_mul_s16(a[0], b[1]));
+    out[2] = dot3c_s16(n2, b[0], n3, b[1], a[1], b[3], dq_mul_s16(a[0], b[2]));
+    out[3] = dot3c_s16(n3, b[0], n1, b[2], a[2], b[1], dq_mul_s16(a[0], b[3]));
 }
 
 /* Σ_j g[3j]·l[j] for j < n, exact (|g| <= 510, l <= 2^15 − 1, n <= 64: < 2^31): one
@@ -376,17 +384,11 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
         qp16[i] = rshr15_sym16(qp[i]);
     }
     {
-        int32_t dot = dot3c_s16(qm16[1], qp16[1], qm16[2], qp16[2], qm16[3], qp16[3],
-                                dq_mul_s16(qm16[0], qp16[0]));
-        neg = dot < 0;
-        ew = rshr15_sym16(neg ? -dot : dot);
-        /* (q̃* ⊗ q⁻)_v = q̃_w q⁻_v − q⁻_w q̃_v − q̃_v × q⁻_v */
-        ek[0] = rshr15_sym16(dot3c_s16(qm16[0], qp16[1], (int16_t)-qp16[0], qm16[1], (int16_t)-qm16[2], qp16[3],
-                                          dq_mul_s16(qm16[3], qp16[2])));
-        ek[1] = rshr15_sym16(dot3c_s16(qm16[0], qp16[2], (int16_t)-qp16[0], qm16[2], (int16_t)-qm16[3], qp16[1],
-                                          dq_mul_s16(qm16[1], qp16[3])));
-        ek[2] = rshr15_sym16(dot3c_s16(qm16[0], qp16[3], (int16_t)-qp16[0], qm16[3], (int16_t)-qm16[1], qp16[2],
-                                          dq_mul_s16(qm16[2], qp16[1])));
+        int32_t t[4];
+        qconjmul16(qm16, qp16, t);                /* q̃16* ⊗ q⁻16, Q30 */
+        neg = t[0] < 0;
+        ew = rshr15_sym16(neg ? -t[0] : t[0]);
+        for (i = 0; i < 3u; i++) ek[i] = rshr15_sym16(t[i + 1u]);
         if (neg) for (i = 0; i < 3u; i++) ek[i] = (int16_t)-ek[i];
         for (i = 0; i < 4u; i++) {
             /* Q30; |Δ|₂ <= √2 for unit q⁻, q̃ (whichever σ): no overflow */
@@ -417,16 +419,12 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
         /* Δ in units 2^−(E−1): |Δ_i|·2^E < 2^14 by the bound; es = σ·(q̃16* ⊗ Δ)_v in units
          * 2^−(E+14) (|es| < 2^30); ev9 = e_v·2^(E+9) (floor) + 2^8 (f's rounding) */
         int16_t dm[4];
-        int32_t es;
+        int32_t es[4];
         for (i = 0; i < 4u; i++) dm[i] = (int16_t)pf_shift(dl[i], ep - 31);
+        qconjmul16(qm16, dm, es);
         for (i = 0; i < 3u; i++) {
-            static const uint8_t ix[3][3] = {{1u, 2u, 3u}, {2u, 3u, 1u}, {3u, 1u, 2u}};
-            unsigned a0 = ix[i][0], a1 = ix[i][1], a2 = ix[i][2];
-            /* x: q_w Δx − q_x Δw − q_y Δz + q_z Δy (and cyclic) */
-            es = dot3c_s16(qm16[0], dm[a0], (int16_t)-qm16[a0], dm[0], (int16_t)-qm16[a1], dm[a2],
-                           dq_mul_s16(qm16[a2], dm[a1]));
-            if (neg) es = -es;
-            ev9[i] = dq_asr32(es, 5u) + 256;
+            int32_t x = neg ? -es[i + 1u] : es[i + 1u];
+            ev9[i] = dq_asr32(x, 5u) + 256;
         }
     }
 
@@ -443,12 +441,19 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
             M[3u * k + a] = m;
         }
     }
-    for (i = 0; i < 3u; i++) {
-        /* column i of M: m0, m1, m2 → rows of (K·M)[:, i] */
-        int16_t m0 = M[i], m1 = M[3u + i], m2 = M[6u + i];
-        G[i] = rshr15_sat16(cross3_s16(ew, m0, ek[1], m2, ek[2], m1));
-        G[3u + i] = rshr15_sat16(cross3_s16(ew, m1, ek[2], m0, ek[0], m2));
-        G[6u + i] = rshr15_sat16(cross3_s16(ew, m2, ek[0], m1, ek[1], m0));
+    {
+        /* column i of G = K·(column i of M) = vector part of e ⊗ (0, m) = a* ⊗ (0, m), a = e* */
+        int16_t ac[4], mcol[4];
+        int32_t t[4];
+        ac[0] = ew; ac[1] = (int16_t)-ek[0]; ac[2] = (int16_t)-ek[1]; ac[3] = (int16_t)-ek[2];
+        mcol[0] = 0;
+        for (i = 0; i < 3u; i++) {
+            mcol[1] = M[i]; mcol[2] = M[3u + i]; mcol[3] = M[6u + i];
+            qconjmul16(ac, mcol, t);
+            G[i] = rshr15_sat16(t[1]);
+            G[3u + i] = rshr15_sat16(t[2]);
+            G[6u + i] = rshr15_sat16(t[3]);
+        }
     }
 
     /* ε₁ in units of mantissa² (exact or truncated) */
@@ -569,10 +574,13 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
             sv = (bl > 14) ? bl - 14 : 0;
             for (i = 0; i < 3u; i++) v16[i] = (int16_t)pf_shift(v[i], -sv);
             for (i = 0; i < 4u; i++) q16[i] = qp16[i];
-            c[0] = -dot3_s16(q16[1], v16[0], q16[2], v16[1], q16[3], v16[2]);
-            c[1] = cross3_s16(q16[0], v16[0], q16[2], v16[2], q16[3], v16[1]);
-            c[2] = cross3_s16(q16[0], v16[1], q16[3], v16[0], q16[1], v16[2]);
-            c[3] = cross3_s16(q16[0], v16[2], q16[1], v16[1], q16[2], v16[0]);
+            {
+                /* q ⊗ (0, v) = a* ⊗ (0, v) with a = q* */
+                int16_t qc[4], v4[4];
+                qc[0] = q16[0]; qc[1] = (int16_t)-q16[1]; qc[2] = (int16_t)-q16[2]; qc[3] = (int16_t)-q16[3];
+                v4[0] = 0; v4[1] = v16[0]; v4[2] = v16[1]; v4[3] = v16[2];
+                qconjmul16(qc, v4, c);
+            }
             h = pf_shift(dot3_s16(v16[0], v16[0], v16[1], v16[1], v16[2], v16[2]), 2 * sv - 1 - 2 * ep);
             /* q16·c = 0 exactly, so q⁻·c = δq·c with δq = q⁻ − q16·2^15 (the rounding
              * residues, |δq| <= 2^14): removing that radial part as well keeps |q⁺| = 1 to
