@@ -336,11 +336,25 @@ DQ_FORCE_INLINE int16_t rshr15_sat16(int32_t y)
 #endif
 }
 
-/* The same, saturated to ±(2^15 − 1) (operands that are negated later). */
-DQ_FORCE_INLINE int16_t rshr15_sym16(int32_t y)
+/* The same out of line (the per-sample uses), and saturated to ±(2^15 − 1) (operands that
+ * are negated later). */
+static int16_t rshr15_sat16_call(int32_t y)
+{
+    return rshr15_sat16(y);
+}
+static int16_t rshr15_sym16(int32_t y)
 {
     int16_t r = rshr15_sat16(y);
     return (r == INT16_MIN) ? (int16_t)-INT16_MAX : r;
+}
+
+/* s · k for the distortion shrink k in (0, 1] (Q30): k = 1 exactly leaves s; otherwise k to
+ * Q15 (rounded) and one 32×16 product (relative 2^−15 of k: the spread's ~14-bit scales
+ * a_t, a_h do not see it). */
+static int32_t pf_scale(int32_t s, int32_t k_q30)
+{
+    if (k_q30 >= DQ_ONE_Q30) return s;
+    return dq_mul_s32_s16_q15(s, rshr15_sat16(k_q30));
 }
 
 void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], const int32_t up[3],
@@ -363,16 +377,16 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
     bool aniso = set->anisotropic, eps_small = true;
 
     if (aniso) {
-        s_h = dq_mul_s32_s32_q30(st->s_h_q30, shrink_q30);
+        s_h = pf_scale(st->s_h_q30, shrink_q30);
     } else {
-        s_t = dq_mul_s32_s32_q30(s_t, shrink_q30);
+        s_t = pf_scale(s_t, shrink_q30);
         s_h = s_t;
     }
     ds = s_h - s_t;                              /* both in [0, 2^31): no overflow */
 
     /* u = R(q⁻)ᵀ·e_z, the earth vertical in the sensor frame (the caller's rotation matrix
      * row: 2(xz − wy), 2(yz + wx), 1 − 2(x² + y²)), Q15 */
-    for (i = 0; i < 3u; i++) u16[i] = rshr15_sat16(up[i]);
+    for (i = 0; i < 3u; i++) u16[i] = rshr15_sat16_call(up[i]);
 
     /* e = q̃* ⊗ q⁻ from the small difference Δ = q⁻ − σ·q̃ (σ = ±1, the sign of q̃·q⁻, so
      * that e_w >= 0; the sign of e does not change |f|): σ·e = |q̃|²·(1, 0) + σ·q̃* ⊗ Δ, so
@@ -429,16 +443,17 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
     }
 
     /* M = a_t·I + a_h·u uᵀ (Q9), G = (e_w·I + [e_v]×)·M (Q9) */
-    for (i = 0; i < 3u; i++) w16[i] = rshr15_sat16(dq_mul_s16(ah, u16[i]));
+    for (i = 0; i < 3u; i++) w16[i] = rshr15_sat16_call(dq_mul_s16(ah, u16[i]));
     {
         /* symmetric: M[i][k] = M[k][i] = a_t·δ_ik + w_i·u_k (rounded, saturated) */
         static const uint8_t mi[6] = {0u, 0u, 0u, 1u, 1u, 2u}, mk[6] = {0u, 1u, 2u, 1u, 2u, 2u};
+        static const uint8_t mik[6] = {0u, 1u, 2u, 4u, 5u, 8u}, mki[6] = {0u, 3u, 6u, 4u, 7u, 8u};
         for (i = 0; i < 6u; i++) {
             unsigned a = mi[i], k = mk[i];
-            int16_t m = rshr15_sat16(dq_mul_s16(w16[a], u16[k]));
+            int16_t m = rshr15_sat16_call(dq_mul_s16(w16[a], u16[k]));
             if (a == k) m = sat16((int32_t)m + at);
-            M[3u * a + k] = m;
-            M[3u * k + a] = m;
+            M[mik[i]] = m;
+            M[mki[i]] = m;
         }
     }
     {
@@ -450,9 +465,9 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
         for (i = 0; i < 3u; i++) {
             mcol[1] = M[i]; mcol[2] = M[3u + i]; mcol[3] = M[6u + i];
             qconjmul16(ac, mcol, t);
-            G[i] = rshr15_sat16(t[1]);
-            G[3u + i] = rshr15_sat16(t[2]);
-            G[6u + i] = rshr15_sat16(t[3]);
+            G[i] = rshr15_sat16_call(t[1]);
+            G[3u + i] = rshr15_sat16_call(t[2]);
+            G[6u + i] = rshr15_sat16_call(t[3]);
         }
     }
 
