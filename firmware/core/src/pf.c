@@ -236,6 +236,19 @@ DQ_FORCE_INLINE int32_t dot3c_s16(int16_t a0, int16_t b0, int16_t a1, int16_t b1
     DQ__IRQ_RESTORE();
     return dq__join(hi, lo);
 }
+DQ_FORCE_INLINE int32_t dot4_s16(int16_t a0, int16_t b0, int16_t a1, int16_t b1, int16_t a2, int16_t b2,
+                                 int16_t a3, int16_t b3)
+{
+    uint16_t lo, hi;
+    DQ__IRQ_SAVE();
+    DQ__MPYS = (uint16_t)a0; DQ__OP2 = (uint16_t)b0;
+    DQ__MACS = (uint16_t)a1; DQ__OP2 = (uint16_t)b1;
+    DQ__MACS = (uint16_t)a2; DQ__OP2 = (uint16_t)b2;
+    DQ__MACS = (uint16_t)a3; DQ__OP2 = (uint16_t)b3;
+    lo = DQ__RESLO; hi = DQ__RESHI;
+    DQ__IRQ_RESTORE();
+    return dq__join(hi, lo);
+}
 DQ_FORCE_INLINE uint32_t sq2c_u32(int16_t a, int16_t b, uint32_t c)
 {
     uint16_t lo, hi;
@@ -257,6 +270,11 @@ DQ_FORCE_INLINE int32_t dot3c_s16(int16_t a0, int16_t b0, int16_t a1, int16_t b1
 {
     return c + dq_mul_s16(a0, b0) + dq_mul_s16(a1, b1) + dq_mul_s16(a2, b2);
 }
+DQ_FORCE_INLINE int32_t dot4_s16(int16_t a0, int16_t b0, int16_t a1, int16_t b1, int16_t a2, int16_t b2,
+                                 int16_t a3, int16_t b3)
+{
+    return dq_mul_s16(a0, b0) + dq_mul_s16(a1, b1) + dq_mul_s16(a2, b2) + dq_mul_s16(a3, b3);
+}
 DQ_FORCE_INLINE uint32_t sq2c_u32(int16_t a, int16_t b, uint32_t c)
 {
     return c + (uint32_t)dq_mul_s16(a, a) + (uint32_t)dq_mul_s16(b, b);
@@ -266,13 +284,13 @@ DQ_FORCE_INLINE uint32_t sq2c_u32(int16_t a, int16_t b, uint32_t c)
  * copy for e_w/e_v, σ·(q̃* ⊗ Δ)_v and the posterior's q⁻ ⊗ (0, v)):
  *   w = a·b,  v = a_w b_v − b_w a_v − a_v × b_v.
  * |a_i| <= 2^15 − 1 (negated); every partial sum <= |a|·|b| < 2^31 by the callers. */
-static void qconjmul16(const int16_t a[4], const int16_t b[4], int32_t out[4])
+static void qconjmul16(const int16_t a[4], const int16_t b[4], int32_t out[4], bool want_w)
 {
     int16_t n1 = (int16_t)-a[1], n2 = (int16_t)-a[2], n3 = (int16_t)-a[3];
-    out[0] = dot3c_s16(a[1], b[1], a[2], b[2], a[3], b[3], dq_mul_s16(a[0], b[0]));
-    out[1] = dot3c_s16(n1, b[0], n2, b[3], a[3], b[2], dq_mul_s16(a[0], b[1]));
-    out[2] = dot3c_s16(n2, b[0], n3, b[1], a[1], b[3], dq_mul_s16(a[0], b[2]));
-    out[3] = dot3c_s16(n3, b[0], n1, b[2], a[2], b[1], dq_mul_s16(a[0], b[3]));
+    if (want_w) out[0] = dot4_s16(a[0], b[0], a[1], b[1], a[2], b[2], a[3], b[3]);
+    out[1] = dot4_s16(a[0], b[1], n1, b[0], n2, b[3], a[3], b[2]);
+    out[2] = dot4_s16(a[0], b[2], n2, b[0], n3, b[1], a[1], b[3]);
+    out[3] = dot4_s16(a[0], b[3], n3, b[0], n1, b[2], a[2], b[1]);
 }
 
 /* Σ_j g[3j]·l[j] for j < n, exact (|g| <= 510, l <= 2^15 − 1, n <= 64: < 2^31): one
@@ -399,7 +417,7 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
     }
     {
         int32_t t[4];
-        qconjmul16(qm16, qp16, t);                /* q̃16* ⊗ q⁻16, Q30 */
+        qconjmul16(qm16, qp16, t, true);                /* q̃16* ⊗ q⁻16, Q30 */
         neg = t[0] < 0;
         ew = rshr15_sym16(neg ? -t[0] : t[0]);
         for (i = 0; i < 3u; i++) ek[i] = rshr15_sym16(t[i + 1u]);
@@ -435,7 +453,7 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
         int16_t dm[4];
         int32_t es[4];
         for (i = 0; i < 4u; i++) dm[i] = (int16_t)pf_shift(dl[i], ep - 31);
-        qconjmul16(qm16, dm, es);
+        qconjmul16(qm16, dm, es, false);
         for (i = 0; i < 3u; i++) {
             int32_t x = neg ? -es[i + 1u] : es[i + 1u];
             ev9[i] = dq_asr32(x, 5u) + 256;
@@ -464,7 +482,7 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
         mcol[0] = 0;
         for (i = 0; i < 3u; i++) {
             mcol[1] = M[i]; mcol[2] = M[3u + i]; mcol[3] = M[6u + i];
-            qconjmul16(ac, mcol, t);
+            qconjmul16(ac, mcol, t, false);
             G[i] = rshr15_sat16_call(t[1]);
             G[3u + i] = rshr15_sat16_call(t[2]);
             G[6u + i] = rshr15_sat16_call(t[3]);
@@ -594,7 +612,7 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
                 int16_t qc[4], v4[4];
                 qc[0] = q16[0]; qc[1] = (int16_t)-q16[1]; qc[2] = (int16_t)-q16[2]; qc[3] = (int16_t)-q16[3];
                 v4[0] = 0; v4[1] = v16[0]; v4[2] = v16[1]; v4[3] = v16[2];
-                qconjmul16(qc, v4, c);
+                qconjmul16(qc, v4, c, true);
             }
             h = pf_shift(dot3_s16(v16[0], v16[0], v16[1], v16[1], v16[2], v16[2]), 2 * sv - 1 - 2 * ep);
             /* q16·c = 0 exactly, so q⁻·c = δq·c with δq = q⁻ − q16·2^15 (the rounding
