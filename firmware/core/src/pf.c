@@ -44,17 +44,6 @@ DQ_FORCE_INLINE int16_t sat16(int32_t x)
     return ((hi & 0x8000u) != 0u) ? INT16_MIN : INT16_MAX;
 }
 
-/* Right shift of a uint32 by k in [0, 16] to 16 bits, in 16-bit halves (the MSP430 has no
- * barrel shifter: a 32-bit variable shift is a helper call there, 16-bit ones are inline):
- * the result must fit 16 bits, i.e. v < 2^(16+k). */
-DQ_FORCE_INLINE uint16_t shr32_to16(uint32_t v, unsigned k)
-{
-    uint16_t hi = (uint16_t)(v >> 16), lo = (uint16_t)v;
-    if (k == 0u) return lo;
-    if (k == 16u) return hi;
-    return (uint16_t)((uint16_t)(hi << (16u - k)) | (uint16_t)(lo >> k));
-}
-
 /* v > 0 → v ≈ m · 2^x with m in [2^15, 2^16) (truncating): m = the top 16 bits, found by
  * left-normalising in 16-bit halves: a word step, a byte step, then one RLA/RLC step per
  * remaining leading zero (at most 7). */
@@ -103,27 +92,46 @@ static void weights_big(const int16_t f[3], unsigned sh, uint32_t e32, uint16_t 
 /* p in [2^30, 2^32) (a product of two normalised mantissas) → 16-bit mantissa, exponent += */
 DQ_FORCE_INLINE uint16_t renorm_prod(uint32_t p, int *x)
 {
-    if (p >= 0x80000000u) { *x += 16; return (uint16_t)(p >> 16); }
+    uint16_t hi = (uint16_t)(p >> 16), lo = (uint16_t)p;
+    if ((hi & 0x8000u) != 0u) { *x += 16; return hi; }
     *x += 15;
-    return shr32_to16(p, 15u);
+#if defined(__MSP430__)
+    __asm__("rla %0\n\trlc %1" : "+r"(lo), "+r"(hi));
+    return hi;
+#else
+    return (uint16_t)((uint16_t)(hi << 1) | (uint16_t)(lo >> 15));
+#endif
 }
 
+/* (a·b + 2^(n−1)) / 2^n for n = 15 or 16 when the result fits 16 bits (and a·b + 2^(n−1) <
+ * 2^31 for n = 15): on the MSP430 the carry chain on the product's halves. */
+DQ_FORCE_INLINE uint16_t mulu_rshr(uint16_t a, uint16_t b, unsigned n)
+{
+#if defined(__MSP430__)
+    uint32_t p = dq_mul_u16(a, b);
+    uint16_t hi = (uint16_t)(p >> 16), lo = (uint16_t)p;
+    if (n == 16u) {
+        __asm__("add #0x8000, %0\n\tadc %1" : "+r"(lo), "+r"(hi));
+    } else {
+        __asm__("add #0x4000, %0\n\tadc %1\n\trla %0\n\trlc %1" : "+r"(lo), "+r"(hi));
+    }
+    return hi;
+#else
+    return (uint16_t)((dq_mul_u16(a, b) + ((uint32_t)1 << (n - 1u))) >> n);
+#endif
+}
 /* dq_invsqrt_u16 (qmath.h, same values), forced inline: it runs once per particle. */
 DQ_FORCE_INLINE uint16_t pf_invsqrt_u16(uint16_t m)
 {
-    uint16_t i = (uint16_t)(m >> 8), z0;
-    uint32_t zz, xzz, z1;
-    int32_t h;
+    uint16_t i = (uint16_t)(m >> 8), z0, zz, xzz, h, z1;
     i = (i < 64u) ? 0u : (uint16_t)(i - 64u);
-    z0 = dq_invsqrt_seed[i];
-    zz = (dq_mul_u16(z0, z0) + 16384u) >> 15;
-    xzz = (dq_mul_u16(m, (uint16_t)zz) + 32768u) >> 16;
-    h = (int32_t)3 * 16384 - 2 * (int32_t)xzz;
-    if (h < 0) h = 0;
-    z1 = (dq_mul_u16(z0, (uint16_t)h) + 16384u) >> 15;
-    return (uint16_t)((z1 > 32768u) ? 32768u : z1);
+    z0 = dq_invsqrt_seed[i];                          /* <= 2^15 */
+    zz = mulu_rshr(z0, z0, 15u);                      /* <= 2^15 */
+    xzz = mulu_rshr(m, zz, 16u);                      /* <= 2^15 */
+    h = (xzz >= 24576u) ? 0u : (uint16_t)(49152u - 2u * xzz);
+    z1 = mulu_rshr(z0, h, 15u);                       /* <= 1.5 · 2^15 */
+    return (z1 > 32768u) ? 32768u : z1;
 }
-
 /* 2^(16−k), k = 1..15: (l · 2^(16−k)) / 2^16 = floor(l / 2^k) on the multiplier */
 static const uint16_t pf_pow2[16] = {0u, 32768u, 16384u, 8192u, 4096u, 2048u, 1024u, 512u,
                                      256u, 128u, 64u, 32u, 16u, 8u, 4u, 2u};
