@@ -169,6 +169,19 @@ DQ_FORCE_INLINE int32_t pf_rshr_var(int32_t x, unsigned k)
 #endif
 }
 
+/* floor(x / 2^5) (= dq_asr32(x, 5)): five RRA/RRC pairs on the MSP430. */
+DQ_FORCE_INLINE int32_t pf_asr5(int32_t x)
+{
+#if defined(__MSP430__)
+    uint16_t lo = (uint16_t)(uint32_t)x, hi = (uint16_t)((uint32_t)x >> 16);
+    __asm__("rra %1\n\trrc %0\n\trra %1\n\trrc %0\n\trra %1\n\trrc %0\n\trra %1\n\trrc %0\n\t"
+            "rra %1\n\trrc %0" : "+r"(lo), "+r"(hi));
+    return (int32_t)(((uint32_t)hi << 16) | lo);      /* two's complement on this target */
+#else
+    return dq_asr32(x, 5u);
+#endif
+}
+
 /* x · 2^s (s >= 0, no saturation needed: |x · 2^s| < 2^31 by the caller) or the rounded right
  * shift (s < 0), as dq_shift32 for |x| < 2^30. Out of line (used outside the particle loop). */
 static int32_t pf_shift(int32_t x, int s)
@@ -399,7 +412,7 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
     int32_t ev9[3];
     uint32_t einf = 0, w_sum = 0, bq, eps32 = 0u;
     int ep, xmax = INT16_MIN, eps_x = 0, eps_sh = 0;
-    int32_t gam[3] = {0, 0, 0};
+    int32_t gam[3];
     bool aniso = set->anisotropic, eps_small = true;
 
     if (aniso) {
@@ -464,7 +477,7 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
         qconjmul16(qm16, dm, es, false);
         for (i = 0; i < 3u; i++) {
             int32_t x = neg ? -es[i + 1u] : es[i + 1u];
-            ev9[i] = dq_asr32(x, 5u) + 256;
+            ev9[i] = pf_asr5(x) + 256;
         }
     }
 
