@@ -111,3 +111,127 @@ def test_steps_are_deterministic_and_advance_the_lanes():
     LIB.t_pf_update(core2._st, qpi, qmi, 2 ** 30, DT_US, out)
     assert list(out) == outs[0]
     assert outs[0] != outs[1]
+
+
+# ------------------------------------------------------------------ pf.c's local helpers
+# The portable branches of pf.c's static helpers, compiled into a small harness (strict flags,
+# UBSan) that includes pf.c, against Python models; their MSP430 assembly branches give the
+# same numbers (the simulator runs whole filters bit-identical to the host build:
+# tests/test_msp430_filter.py).
+HARNESS = r"""
+#include "../firmware/core/src/pf.c"
+#include <stdio.h>
+#include <stdlib.h>
+int main(int argc, char **argv)
+{
+    char op = argv[1][0];
+    int i;
+    for (i = 2; i + 1 < argc; i += 2) {
+        long long a = atoll(argv[i]), b = atoll(argv[i + 1]);
+        int x = 0;
+        switch (op) {
+        case 'n': { uint16_t m = norm16((uint32_t)a, &x); printf("%u %d\n", (unsigned)m, x); break; }
+        case 'i': printf("%u\n", (unsigned)pf_invsqrt_u16((uint16_t)a)); break;
+        case 'r': printf("%ld\n", (long)pf_rshr_var((int32_t)a, (unsigned)b)); break;
+        case 's': printf("%d\n", (int)rshr15_sat16((int32_t)a)); break;
+        case 'a': printf("%d\n", (int)asr9_sat16((int32_t)a)); break;
+        case 'm': printf("%u\n", (unsigned)mulu_rshr((uint16_t)a, (uint16_t)b, 15u)); break;
+        case 'g': { uint32_t l = (uint32_t)a; int g = pf_gauss(&l); printf("%d %lu\n", g, (unsigned long)l); break; }
+        default: return 2;
+        }
+    }
+    return 0;
+}
+"""
+
+
+@pytest.fixture(scope="module")
+def harness(tmp_path_factory):
+    import shutil
+    import subprocess
+    from pathlib import Path
+    cc = shutil.which("gcc") or shutil.which("cc")
+    if cc is None:
+        pytest.skip("no host C compiler")
+    root = Path(__file__).resolve().parents[1]
+    d = tmp_path_factory.mktemp("pfh")
+    src = d / "pf_harness.c"
+    src.write_text(HARNESS.replace("../firmware", str(root / "firmware")))
+    exe = d / "pf_harness"
+    core = root / "firmware" / "core"
+    cmd = [cc, "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Wno-unused-function",
+           "-O1", "-fsanitize=undefined", "-fno-sanitize-recover=all", f"-I{core / 'include'}",
+           f"-I{core / 'src'}", str(src), str(core / "src" / "qmath.c"), str(core / "src" / "tables.c"),
+           str(core / "src" / "rng.c"), "-o", str(exe)]
+    subprocess.run(cmd, check=True, capture_output=True)
+
+    def run(op, pairs):
+        args = [str(exe), op] + [str(v) for p in pairs for v in p]
+        out = subprocess.run(args, check=True, capture_output=True, text=True).stdout.split("\n")
+        return [line.split() for line in out if line]
+    return run
+
+
+def _norm16_model(v):
+    """m = the top 16 bits of v > 0 (truncating), x with v ≈ m·2^x."""
+    x = v.bit_length() - 16
+    return (v >> x if x >= 0 else v << -x), x
+
+
+@hsettings(max_examples=30)
+@given(vals=st.lists(st.integers(1, 2 ** 32 - 1), min_size=1, max_size=40))
+def test_norm16_matches_model(harness, vals):
+    got = harness("n", [(v, 0) for v in vals])
+    assert [(int(a), int(b)) for a, b in got] == [_norm16_model(v) for v in vals]
+
+
+def test_invsqrt_u16_copy_matches_model_everywhere(harness):
+    """pf.c's carry-chain copy of dq_invsqrt_u16 = fixedpoint.invsqrt_u16 for every m."""
+    from dipahrs import fixedpoint as fx
+    ms = list(range(2 ** 14, 2 ** 16))
+    got = []
+    for k in range(0, len(ms), 4000):
+        got += [int(r[0]) for r in harness("i", [(m, 0) for m in ms[k:k + 4000]])]
+    assert got == [fx.invsqrt_u16(m) for m in ms]
+
+
+@hsettings(max_examples=30)
+@given(pairs=st.lists(st.tuples(st.integers(-2 ** 30, 2 ** 30), st.integers(1, 31)), min_size=1, max_size=40))
+def test_variable_rshr_matches_model(harness, pairs):
+    from dipahrs import fixedpoint as fx
+    got = harness("r", pairs)
+    assert [int(r[0]) for r in got] == [fx.rshr(x, k) for x, k in pairs]
+
+
+@hsettings(max_examples=30)
+@given(vals=st.lists(st.integers(-2 ** 31 + 2 ** 14, 2 ** 31 - 2 ** 14 - 1), min_size=1, max_size=40))
+def test_q15_conversions_match_model(harness, vals):
+    """rshr15_sat16: round half up then saturate; asr9_sat16: floor then saturate."""
+    from dipahrs import fixedpoint as fx
+    sat = lambda v: max(-32768, min(32767, v))
+    assert [int(r[0]) for r in harness("s", [(v, 0) for v in vals])] == [sat(fx.rshr(v, 15)) for v in vals]
+    assert [int(r[0]) for r in harness("a", [(v, 0) for v in vals])] == [sat(v >> 9) for v in vals]
+
+
+@hsettings(max_examples=30)
+@given(pairs=st.lists(st.tuples(st.integers(0, 2 ** 16 - 1), st.integers(0, 49152)), min_size=1, max_size=40))
+def test_mulu_rshr15_matches_model(harness, pairs):
+    pairs = [(a, b) for a, b in pairs if a * b + 2 ** 14 < 2 ** 31 and (a * b + 2 ** 14) >> 15 < 2 ** 16]
+    if not pairs:
+        return
+    got = harness("m", pairs)
+    assert [int(r[0]) for r in got] == [(a * b + 2 ** 14) >> 15 for a, b in pairs]
+
+
+@hsettings(max_examples=20)
+@given(lanes=st.lists(st.integers(1, 2 ** 32 - 1), min_size=1, max_size=40))
+def test_gauss_matches_reference_rng(harness, lanes):
+    """pf.c's draw (dq_gauss on the host, the SWPB/RLA assembly on the MSP430) = the float
+    reference's xorshift32 + Irwin–Hall byte sum."""
+    from dipahrs.reference.rng import gauss_int_py
+    got = harness("g", [(v, 0) for v in lanes])
+    for (g, l), x in zip(got, lanes):
+        x ^= (x << 13) & 0xFFFFFFFF
+        x ^= x >> 17
+        x ^= (x << 5) & 0xFFFFFFFF
+        assert int(l) == x and int(g) == gauss_int_py(x)
