@@ -408,7 +408,7 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
     int16_t qm16[4], qp16[4];
     uint32_t dmax = 0u;
     bool neg;
-    int16_t u16[3], ew, ek[3], at, ah, w16[3], M[9], G[9];
+    int16_t u16[3], ew, ek[3], at, ah, w16[3], G[9];
     int32_t ev9[3];
     uint32_t einf = 0, w_sum = 0, bq, eps32 = 0u;
     int ep, xmax = INT16_MIN, eps_x = 0, eps_sh = 0;
@@ -481,32 +481,26 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
         }
     }
 
-    /* M = a_t·I + a_h·u uᵀ (Q9), G = (e_w·I + [e_v]×)·M (Q9) */
+    /* M = a_t·I + w uᵀ (w = a_h·u, Q9) is never formed: G = K·M = a_t·K + (K·w) uᵀ (Q9), each
+     * entry one rounding of a two-product sum (|a_t·K_ij| + |(K·w)_i·u_j| < 2^30 by the bound) */
     for (i = 0; i < 3u; i++) w16[i] = rshr15_sat16_call(dq_mul_s16(ah, u16[i]));
     {
-        /* symmetric: M[i][k] = M[k][i] = a_t·δ_ik + w_i·u_k (rounded, saturated) */
-        static const uint8_t mi[6] = {0u, 0u, 0u, 1u, 1u, 2u}, mk[6] = {0u, 1u, 2u, 1u, 2u, 2u};
-        static const uint8_t mik[6] = {0u, 1u, 2u, 4u, 5u, 8u}, mki[6] = {0u, 3u, 6u, 4u, 7u, 8u};
-        for (i = 0; i < 6u; i++) {
-            unsigned a = mi[i], k = mk[i];
-            int16_t m = rshr15_sat16_call(dq_mul_s16(w16[a], u16[k]));
-            if (a == k) m = sat16((int32_t)m + at);
-            M[mik[i]] = m;
-            M[mki[i]] = m;
-        }
-    }
-    {
-        /* column i of G = K·(column i of M) = vector part of e ⊗ (0, m) = a* ⊗ (0, m), a = e* */
-        int16_t ac[4], mcol[4];
+        int16_t ac[4], w4[4], kw[3], K[9];
         int32_t t[4];
+        unsigned k;
         ac[0] = ew; ac[1] = (int16_t)-ek[0]; ac[2] = (int16_t)-ek[1]; ac[3] = (int16_t)-ek[2];
-        mcol[0] = 0;
+        w4[0] = 0; w4[1] = w16[0]; w4[2] = w16[1]; w4[3] = w16[2];
+        qconjmul16(ac, w4, t, false);                 /* K·w = e_w·w + e_v × w */
+        for (i = 0; i < 3u; i++) kw[i] = rshr15_sat16_call(t[i + 1u]);
+        /* K = e_w·I + [e_v]×: rows (e_w, −e_z, e_y), (e_z, e_w, −e_x), (−e_y, e_x, e_w) */
+        K[0] = ew;     K[1] = ac[3]; K[2] = ek[1];
+        K[3] = ek[2];  K[4] = ew;    K[5] = ac[1];
+        K[6] = ac[2];  K[7] = ek[0]; K[8] = ew;
         for (i = 0; i < 3u; i++) {
-            mcol[1] = M[i]; mcol[2] = M[3u + i]; mcol[3] = M[6u + i];
-            qconjmul16(ac, mcol, t, false);
-            G[i] = rshr15_sat16_call(t[1]);
-            G[3u + i] = rshr15_sat16_call(t[2]);
-            G[6u + i] = rshr15_sat16_call(t[3]);
+            for (k = 0; k < 3u; k++) {
+                unsigned ik = i + i + i + k;
+                G[ik] = rshr15_sat16(dq_mul_s16(at, K[ik]) + dq_mul_s16(kw[i], u16[k]));
+            }
         }
     }
 
@@ -611,8 +605,13 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
         int bl = 0, sv = 0;
         for (i = 0; i < 3u; i++) gm[i] = sat16(pf_shift(dq_mul_s32_s16_q15(gam[i], r), -(8 + xw)));
         /* v = M·ḡ: the mean half-angle in units 2^−(E+15); |v| < 2^30 (|ḡ| <= 510 and the bound) */
+        /* v = M·ḡ = a_t·ḡ + w·(u·ḡ): u·ḡ in Q5 (|u·ḡ| <= |ḡ| < 2^15.8 in Q6) */
+        {
+            int32_t ug = dot3_s16(u16[0], gm[0], u16[1], gm[1], u16[2], gm[2]);
+            int16_t ug5 = (int16_t)dq_rshr32(ug, 16u);
+            for (i = 0; i < 3u; i++) v[i] = dq_mul_s16(at, gm[i]) + 2 * dq_mul_s16(w16[i], ug5);
+        }
         for (i = 0; i < 3u; i++) {
-            v[i] = dot3_s16(M[3u * i], gm[0], M[3u * i + 1u], gm[1], M[3u * i + 2u], gm[2]);
             if (dq_abs32(v[i]) > vmax) vmax = dq_abs32(v[i]);
         }
         if (vmax != 0u) {
