@@ -136,7 +136,13 @@ int main(int argc, char **argv)
         case 's': printf("%d\n", (int)rshr15_sat16((int32_t)a)); break;
         case 'a': printf("%d\n", (int)asr9_sat16((int32_t)a)); break;
         case 'm': printf("%u\n", (unsigned)mulu_rshr((uint16_t)a, (uint16_t)b, 15u)); break;
-        case 'g': { uint32_t l = (uint32_t)a; int g = pf_gauss(&l); printf("%d %lu\n", g, (unsigned long)l); break; }
+        case 'g': {
+            uint32_t l = (uint32_t)a;
+            int16_t g[3];
+            pf_gauss3(&l, g);
+            printf("%d %d %d %lu\n", g[0], g[1], g[2], (unsigned long)l);
+            break;
+        }
         default: return 2;
         }
     }
@@ -226,12 +232,15 @@ def test_mulu_rshr15_matches_model(harness, pairs):
 @hsettings(max_examples=20)
 @given(lanes=st.lists(st.integers(1, 2 ** 32 - 1), min_size=1, max_size=40))
 def test_gauss_matches_reference_rng(harness, lanes):
-    """pf.c's draw (dq_gauss on the host, the SWPB/RLA assembly on the MSP430) = the float
-    reference's xorshift32 + Irwin–Hall byte sum."""
+    """pf.c's three draws of a lane (dq_gauss on the host, the SWPB/RLA assembly on the
+    MSP430) = the float reference's xorshift32 + Irwin–Hall byte sums, in order."""
     from dipahrs.reference.rng import gauss_int_py
     got = harness("g", [(v, 0) for v in lanes])
-    for (g, l), x in zip(got, lanes):
-        x ^= (x << 13) & 0xFFFFFFFF
-        x ^= x >> 17
-        x ^= (x << 5) & 0xFFFFFFFF
-        assert int(l) == x and int(g) == gauss_int_py(x)
+    for row, x in zip(got, lanes):
+        want = []
+        for _ in range(3):
+            x ^= (x << 13) & 0xFFFFFFFF
+            x ^= x >> 17
+            x ^= (x << 5) & 0xFFFFFFFF
+            want.append(gauss_int_py(x))
+        assert [int(v) for v in row] == want + [x]

@@ -196,9 +196,9 @@ static int32_t pf_shift(int32_t x, int s)
  * 48-bit word hi:lo:0 shifted right by 3, x >> 17 is hi >> 1 into lo, x << 5 five RLA/RLC
  * pairs; the byte sum with SWPB and byte moves. Bit-identity with the host build: the
  * simulator tests (tests/test_msp430_filter.py) run whole filters on both. */
-DQ_FORCE_INLINE int16_t pf_gauss(uint32_t *lane)
+DQ_FORCE_INLINE int16_t pf_gauss_hl(uint16_t *xh, uint16_t *xl)
 {
-    uint16_t lo = (uint16_t)*lane, hi = (uint16_t)(*lane >> 16), a, b, c;
+    uint16_t lo = *xl, hi = *xh, a, b, c;
     a = hi; b = lo; c = 0u;
     __asm__("rra %0\n\trrc %1\n\trrc %2\n\trra %0\n\trrc %1\n\trrc %2\n\trra %0\n\trrc %1\n\trrc %2"
             : "+r"(a), "+r"(b), "+r"(c));
@@ -210,12 +210,27 @@ DQ_FORCE_INLINE int16_t pf_gauss(uint32_t *lane)
             "rla %1\n\trlc %0" : "+r"(b), "+r"(c));
     hi ^= b;
     lo ^= c;
-    *lane = ((uint32_t)hi << 16) | lo;
+    *xh = hi;
+    *xl = lo;
     return (int16_t)((int16_t)(lo & 0xFFu) + (int16_t)(lo >> 8) + (int16_t)(hi & 0xFFu)
                      + (int16_t)(hi >> 8) - 510);
 }
+
+/* three draws of one lane into g[0..2], the lane in registers in between */
+DQ_FORCE_INLINE void pf_gauss3(uint32_t *lane, int16_t *g)
+{
+    uint16_t lo = (uint16_t)*lane, hi = (uint16_t)(*lane >> 16);
+    unsigned k;
+    for (k = 0; k < 3u; k++) g[k] = pf_gauss_hl(&hi, &lo);
+    *lane = ((uint32_t)hi << 16) | lo;
+}
 #else
-#define pf_gauss dq_gauss
+DQ_FORCE_INLINE void pf_gauss3(uint32_t *lane, int16_t *g)
+{
+    g[0] = dq_gauss(lane);
+    g[1] = dq_gauss(lane);
+    g[2] = dq_gauss(lane);
+}
 #endif
 
 /* Sums of 16×16 products, exact (every partial sum fits the stated type by the caller):
@@ -525,9 +540,8 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
         int16_t g0, g1, g2, fx, fy, fz;
         uint16_t mc = 0, m;
         int xc = 0, xe;
-        unsigned k;
         uint32_t *lane = &st->lanes[j];
-        for (k = 0; k < 3u; k++) gp[k] = pf_gauss(lane);
+        pf_gauss3(lane, gp);
         g0 = gp[0];
         g1 = gp[1];
         g2 = gp[2];
