@@ -3,73 +3,412 @@
  * Particles q_j = q⁻ ⊗ (1, d_j), d_j = δ_j/2 a body-frame half-angle perturbation. With
  * e = q̃* ⊗ q⁻ computed once, f_j = e ⊗ p_j has vector part f_v = e_v + e_w·d + e_v × d.
  *
+ * Everything per particle is linear in the three Gaussians g_j (int16, |g| <= 510):
+ *   d_j = M·g_j,  M = a_t·I + a_h·u uᵀ                 (the anisotropic spread, per sample)
+ *   f_j = e_v + K·d_j = e_v + G·g_j,  K = e_w·I + [e_v]×,  G = K·M   (per sample)
+ * so a particle costs three draws, 9 + 3 products of 16×16 for f and its squares, the three
+ * factor mantissas, two mantissa products and a 16-bit 1/√.
+ *
  * 16-bit particle arithmetic: a per-sample block exponent E (mantissa unit 2^−E) is chosen so
- * that |f_i| <= max|e_i| + 1.75·max|d_i| < 2^15 for every possible draw; d_j, e_v and f_j are
- * then int16 mantissas and every product in the loop is 16×16 → 32 (about 30 per particle).
- * A = f_y²+f_z², B = f_x²+f_z², C = f_x²+f_y² are exact uint32; each gets the regulariser ε₁
- * (exact uint64 sum), is normalised to a 16-bit mantissa and exponent (truncating), c = A'·B'·C'
- * likewise, and L = 1/√c comes from dq_invsqrt_u16 (mantissa + exponent). A second pass aligns all L_j
- * to the largest exponent and accumulates W = ΣL_j (uint32) and S = ΣL_j·d_j (products
- * pre-shifted by ceil(log2 N), from the used count N so every build gives the same bits). q⁺ = normalise(q⁻ ⊗ (W, S)) — no division.
+ * that |f_i| <= max|e_i| + 1.75·max|d_i| < 2^15 for every possible draw; e_v, f_j are int16
+ * mantissas, M and G int16 in Q9 of the mantissa unit (d = M·g / 2^9). A = f_y²+f_z²,
+ * B = f_x²+f_z², C = f_x²+f_y² are exact uint32; each gets the regulariser ε₁ (exact), is
+ * normalised to a 16-bit mantissa and exponent (truncating), c = A'·B'·C' likewise, and
+ * L = 1/√c comes from the 16-bit table-and-Newton inverse square root (mantissa + exponent).
+ * A second pass aligns every L_j to the largest exponent (one 16×16 product by 2^(16−k)) and
+ * accumulates W = ΣL_j (uint32) and Γ = ΣL_j·g_j (int32, exact). The weighted mean of the
+ * draws ḡ = Γ/W (Q6, through 1/W from the same inverse square root squared) gives the mean
+ * half-angle v = M·ḡ; the posterior normalise(q⁻ ⊗ (1, v)) is, for |v| < 2^−10,
+ * q⁻ + q⁻ ⊗ (0, v) − q⁻·|v|²/2 (16×16 products; the dropped terms are O(|v|³) < 2^−30),
+ * otherwise the full Q30 product and normalisation. No division, no variable 32-bit shift
+ * inside the particle loops.
  */
 #include "internal.h"
 
-#define L_INF_EXP INT16_MAX              /* L = ∞ (c + ε = 0): dominates every finite weight */
+#define L_INF_EXP 16383                 /* L = ∞ (c + ε = 0): dominates every finite weight */
+#define L_EXP_LIM 16000                 /* finite exponents are clamped to ±L_EXP_LIM: the
+                                         * differences stay inside a 16-bit int */
+/* the |f| bound factors (qconst.h, Q24) in Q12, rounded up */
+#define PF_K1_Q12 ((DQ_FBOUND_K1_Q24 + 4095) >> 12)
+#define PF_K2_Q12 ((DQ_FBOUND_K2_Q24 + 4095) >> 12)
+/* 1/(2σ_g) (qconst.h, Q38) in Q22, rounded: 14189 */
+#define PF_INV_2SG_Q22 ((int16_t)((DQ_INV_2SG_Q38 + 32768) >> 16))
 
+/* int32 → int16, saturated; tested on the 16-bit halves (x fits iff its high word is the
+ * sign extension of its low word: two compares instead of two 32-bit ones). */
 DQ_FORCE_INLINE int16_t sat16(int32_t x)
 {
-    return (int16_t)((x > INT16_MAX) ? INT16_MAX : ((x < INT16_MIN) ? INT16_MIN : x));
-}
-
-/* Right shift of a uint32 by k in [0, 16] to 16 bits, in 16-bit halves (the MSP430 has no
- * barrel shifter: a 32-bit variable shift is a helper call there, 16-bit ones are inline):
- * the result must fit 16 bits, i.e. v < 2^(16+k). */
-DQ_FORCE_INLINE uint16_t shr32_to16(uint32_t v, unsigned k)
-{
-    uint16_t hi = (uint16_t)(v >> 16), lo = (uint16_t)v;
-    if (k == 0u) return lo;
-    if (k == 16u) return hi;
-    return (uint16_t)((uint16_t)(hi << (16u - k)) | (uint16_t)(lo >> k));
+    uint16_t lo = (uint16_t)(uint32_t)x, hi = (uint16_t)((uint32_t)x >> 16);
+    uint16_t ext = ((lo & 0x8000u) != 0u) ? 0xFFFFu : 0u;
+    if (hi == ext) return (int16_t)((lo <= 0x7FFFu) ? (int16_t)lo : -(int16_t)(uint16_t)~lo - 1);
+    return ((hi & 0x8000u) != 0u) ? INT16_MIN : INT16_MAX;
 }
 
 /* v > 0 → v ≈ m · 2^x with m in [2^15, 2^16) (truncating): m = the top 16 bits, found by
- * left-normalising in 16-bit halves (one RLA/RLC step per leading zero; the squares here
- * have few) instead of a bit length and two variable shifts. */
+ * left-normalising in 16-bit halves: a word step, a byte step, then one RLA/RLC step per
+ * remaining leading zero (at most 7). */
 DQ_FORCE_INLINE uint16_t norm16(uint32_t v, int *x)
 {
     uint16_t hi = (uint16_t)(v >> 16), lo = (uint16_t)v;
     int e = 16;
     if (hi == 0u) { hi = lo; lo = 0u; e = 0; }
+    if (hi < 0x100u) {
+        hi = (uint16_t)((uint16_t)(hi << 8) | (uint16_t)(lo >> 8));
+        lo = (uint16_t)(lo << 8);
+        e -= 8;
+    }
     while ((hi & 0x8000u) == 0u) {
+#if defined(__MSP430__)
+        __asm__("rla %0\n\trlc %1" : "+r"(lo), "+r"(hi));
+#else
         hi = (uint16_t)((uint16_t)(hi << 1) | (uint16_t)(lo >> 15));
         lo = (uint16_t)(lo << 1);
+#endif
         e--;
     }
     *x = e;
     return hi;
 }
 
-/* v > 0 (uint64) → m · 2^x, m in [2^15, 2^16) (truncating). */
-static inline uint16_t norm16_64(uint64_t v, int *x)
+/* norm16 out of line (the uses outside the particle loop) */
+static uint16_t norm16_call(uint32_t v, int *x)
 {
-    uint32_t hi = (uint32_t)(v >> 32);
-    if (hi != 0u) {
-        unsigned nb = 32u + dq_bitlen32(hi);          /* > 32: shift right by nb − 16 */
-        *x = (int)nb - 16;
-        if (nb <= 48u) {                              /* bits nb−16 .. nb−1 of v: in the middle words */
-            return shr32_to16((uint32_t)(v >> 16), nb - 32u);
-        }
-        return shr32_to16(hi, nb - 48u);              /* in the high words */
+    return norm16(v, x);
+}
+
+/* The factor mantissas when ε₁ >= 2^31 (rare settings): A, B, C in units 2^sh, ε₁ = e32·2^sh
+ * exact (e32 < 2^31), the squares truncated (floor(x² / 2^sh)). */
+static void weights_big(const int16_t f[3], unsigned sh, uint32_t e32, uint16_t mm[3], int xs[3])
+{
+    uint32_t sq[3];
+    unsigned k;
+    for (k = 0; k < 3u; k++) sq[k] = (uint32_t)dq_mul_s16(f[k], f[k]) >> sh;
+    for (k = 0; k < 3u; k++) {
+        mm[k] = norm16_call(sq[(k == 0u) ? 1u : 0u] + sq[(k == 2u) ? 1u : 2u] + e32, &xs[k]);
+        xs[k] += (int)sh;
     }
-    return norm16((uint32_t)v, x);
 }
 
 /* p in [2^30, 2^32) (a product of two normalised mantissas) → 16-bit mantissa, exponent += */
 DQ_FORCE_INLINE uint16_t renorm_prod(uint32_t p, int *x)
 {
-    if (p >= 0x80000000u) { *x += 16; return (uint16_t)(p >> 16); }
+    uint16_t hi = (uint16_t)(p >> 16), lo = (uint16_t)p;
+    if ((hi & 0x8000u) != 0u) { *x += 16; return hi; }
     *x += 15;
-    return shr32_to16(p, 15u);
+#if defined(__MSP430__)
+    __asm__("rla %0\n\trlc %1" : "+r"(lo), "+r"(hi));
+    return hi;
+#else
+    return (uint16_t)((uint16_t)(hi << 1) | (uint16_t)(lo >> 15));
+#endif
+}
+
+/* (a·b + 2^(n−1)) / 2^n for n = 15 or 16 when the result fits 16 bits (and a·b + 2^(n−1) <
+ * 2^31 for n = 15): on the MSP430 the carry chain on the product's halves. */
+DQ_FORCE_INLINE uint16_t mulu_rshr(uint16_t a, uint16_t b, unsigned n)
+{
+#if defined(__MSP430__)
+    uint32_t p = dq_mul_u16(a, b);
+    uint16_t hi = (uint16_t)(p >> 16), lo = (uint16_t)p;
+    if (n == 16u) {
+        __asm__("add #0x8000, %0\n\tadc %1" : "+r"(lo), "+r"(hi));
+    } else {
+        __asm__("add #0x4000, %0\n\tadc %1\n\trla %0\n\trlc %1" : "+r"(lo), "+r"(hi));
+    }
+    return hi;
+#else
+    return (uint16_t)((dq_mul_u16(a, b) + ((uint32_t)1 << (n - 1u))) >> n);
+#endif
+}
+/* dq_invsqrt_u16 (qmath.h, same values), forced inline: it runs once per particle. */
+DQ_FORCE_INLINE uint16_t pf_invsqrt_u16(uint16_t m)
+{
+    uint16_t i = (uint16_t)(m >> 8), z0, zz, xzz, h, z1;
+    i = (i < 64u) ? 0u : (uint16_t)(i - 64u);
+    z0 = dq_invsqrt_seed[i];                          /* <= 2^15 */
+    zz = mulu_rshr(z0, z0, 15u);                      /* <= 2^15 */
+    xzz = mulu_rshr(m, zz, 16u);                      /* <= 2^15 */
+    h = (xzz >= 24576u) ? 0u : (uint16_t)(49152u - 2u * xzz);
+    z1 = mulu_rshr(z0, h, 15u);                       /* <= 1.5 · 2^15 */
+    return (z1 > 32768u) ? 32768u : z1;
+}
+/* 2^(16−k), k = 1..15: (l · 2^(16−k)) / 2^16 = floor(l / 2^k) on the multiplier */
+static const uint16_t pf_pow2[16] = {0u, 32768u, 16384u, 8192u, 4096u, 2048u, 1024u, 512u,
+                                     256u, 128u, 64u, 32u, 16u, 8u, 4u, 2u};
+
+/* floor((x + 2^(k−1)) / 2^k) for a variable k in [1, 31] (= dq_rshr32): on the MSP430
+ * y = floor(x / 2^(k−1)) by one-bit RRA/RRC steps on the halves (no helper call), then
+ * floor((y + 1) / 2) — the same value, no overflow. */
+DQ_FORCE_INLINE int32_t pf_rshr_var(int32_t x, unsigned k)
+{
+#if defined(__MSP430__)
+    uint16_t lo = (uint16_t)(uint32_t)x, hi = (uint16_t)((uint32_t)x >> 16), t;
+    k--;
+    if (k >= 8u) {                                    /* 8 steps as byte moves */
+        __asm__("swpb %0\n\tmov.b %0, %0\n\tmov %1, %2\n\tswpb %2\n\tand #0xff00, %2\n\t"
+                "bis %2, %0\n\tswpb %1\n\tsxt %1" : "+r"(lo), "+r"(hi), "=&r"(t));
+        k -= 8u;
+    }
+    if (k >= 8u) {
+        __asm__("swpb %0\n\tmov.b %0, %0\n\tmov %1, %2\n\tswpb %2\n\tand #0xff00, %2\n\t"
+                "bis %2, %0\n\tswpb %1\n\tsxt %1" : "+r"(lo), "+r"(hi), "=&r"(t));
+        k -= 8u;
+    }
+    if (k >= 8u) {                                    /* (k = 25..31) */
+        __asm__("swpb %0\n\tmov.b %0, %0\n\tmov %1, %2\n\tswpb %2\n\tand #0xff00, %2\n\t"
+                "bis %2, %0\n\tswpb %1\n\tsxt %1" : "+r"(lo), "+r"(hi), "=&r"(t));
+        k -= 8u;
+    }
+    if (k != 0u) {
+        __asm__("1:\n\trra %1\n\trrc %0\n\tdec %2\n\tjnz 1b" : "+r"(lo), "+r"(hi), "+r"(k));
+    }
+    __asm__("add #1, %0\n\tadc %1\n\trra %1\n\trrc %0" : "+r"(lo), "+r"(hi));
+    return (int32_t)(((uint32_t)hi << 16) | lo);      /* two's complement on this target */
+#else
+    return dq_rshr32(x, k);
+#endif
+}
+
+/* floor(x / 2^5) (= dq_asr32(x, 5)): five RRA/RRC pairs on the MSP430. */
+DQ_FORCE_INLINE int32_t pf_asr5(int32_t x)
+{
+#if defined(__MSP430__)
+    uint16_t lo = (uint16_t)(uint32_t)x, hi = (uint16_t)((uint32_t)x >> 16);
+    __asm__("rra %1\n\trrc %0\n\trra %1\n\trrc %0\n\trra %1\n\trrc %0\n\trra %1\n\trrc %0\n\t"
+            "rra %1\n\trrc %0" : "+r"(lo), "+r"(hi));
+    return (int32_t)(((uint32_t)hi << 16) | lo);      /* two's complement on this target */
+#else
+    return dq_asr32(x, 5u);
+#endif
+}
+
+/* x · 2^s (s >= 0, no saturation needed: |x · 2^s| < 2^31 by the caller) or the rounded right
+ * shift (s < 0), as dq_shift32 for |x| < 2^30. Out of line (used outside the particle loop). */
+static int32_t pf_shift(int32_t x, int s)
+{
+    if (s >= 0) return (int32_t)((uint32_t)x << (unsigned)s);
+    if (s < -31) return 0;                            /* |x| < 2^30: rounds to 0 */
+    return pf_rshr_var(x, (unsigned)(-s));
+}
+
+#if defined(__MSP430__)
+/* dq_gauss (internal.h, the same numbers) on 16-bit halves: x << 13 is the low 32 bits of the
+ * 48-bit word hi:lo:0 shifted right by 3, x >> 17 is hi >> 1 into lo, x << 5 five RLA/RLC
+ * pairs; the byte sum with SWPB and byte moves. Bit-identity with the host build: the
+ * simulator tests (tests/test_msp430_filter.py) run whole filters on both. */
+DQ_FORCE_INLINE int16_t pf_gauss_hl(uint16_t *xh, uint16_t *xl)
+{
+    uint16_t lo = *xl, hi = *xh, a, b, c;
+    a = hi; b = lo; c = 0u;
+    __asm__("rra %0\n\trrc %1\n\trrc %2\n\trra %0\n\trrc %1\n\trrc %2\n\trra %0\n\trrc %1\n\trrc %2"
+            : "+r"(a), "+r"(b), "+r"(c));
+    hi ^= b;
+    lo ^= c;
+    lo ^= (uint16_t)(hi >> 1);
+    b = hi; c = lo;
+    __asm__("rla %1\n\trlc %0\n\trla %1\n\trlc %0\n\trla %1\n\trlc %0\n\trla %1\n\trlc %0\n\t"
+            "rla %1\n\trlc %0" : "+r"(b), "+r"(c));
+    hi ^= b;
+    lo ^= c;
+    *xh = hi;
+    *xl = lo;
+    return (int16_t)((int16_t)(lo & 0xFFu) + (int16_t)(lo >> 8) + (int16_t)(hi & 0xFFu)
+                     + (int16_t)(hi >> 8) - 510);
+}
+
+/* three draws of one lane into g[0..2], the lane in registers in between */
+DQ_FORCE_INLINE void pf_gauss3(uint32_t *lane, int16_t *g)
+{
+    uint16_t lo = (uint16_t)*lane, hi = (uint16_t)(*lane >> 16);
+    unsigned k;
+    for (k = 0; k < 3u; k++) g[k] = pf_gauss_hl(&hi, &lo);
+    *lane = ((uint32_t)hi << 16) | lo;
+}
+#else
+DQ_FORCE_INLINE void pf_gauss3(uint32_t *lane, int16_t *g)
+{
+    g[0] = dq_gauss(lane);
+    g[1] = dq_gauss(lane);
+    g[2] = dq_gauss(lane);
+}
+#endif
+
+/* Sums of 16×16 products, exact (every partial sum fits the stated type by the caller):
+ *   dot3_s16  a0·b0 + a1·b1 + a2·b2            (int32)
+ *   dot3c_s16 c + a0·b0 + a1·b1 + a2·b2        (int32)
+ *   cross3_s16 a0·b0 + a1·b1 − a2·b2           (int32; a2 != −2^15)
+ *   sq2c_u32  c + a² + b²                      (uint32, c < 2^31, modulo 2^32 = exact here)
+ * On the MSP430 multiplier one MPYS/MACS chain accumulating in RESHI:RESLO (c preloaded),
+ * the 32-bit sum never leaves the peripheral; portable C elsewhere. */
+#if defined(__MSP430__) && DIPAHRS_MUL_IMPL != DIPAHRS_MUL_PORTABLE
+#if DIPAHRS_MUL_IRQ_SAFE      /* mul.h's interrupt-safe bracket (its macros are local to it) */
+#define DQ__IRQ_SAVE() dq__irqstate_t dq__sr = dq__irq_save()
+#define DQ__IRQ_RESTORE() dq__irq_restore(dq__sr)
+#else
+#define DQ__IRQ_SAVE() ((void)0)
+#define DQ__IRQ_RESTORE() ((void)0)
+#endif
+DQ_FORCE_INLINE int32_t dot3_s16(int16_t a0, int16_t b0, int16_t a1, int16_t b1, int16_t a2, int16_t b2)
+{
+    uint16_t lo, hi;
+    DQ__IRQ_SAVE();
+    DQ__MPYS = (uint16_t)a0; DQ__OP2 = (uint16_t)b0;
+    DQ__MACS = (uint16_t)a1; DQ__OP2 = (uint16_t)b1;
+    DQ__MACS = (uint16_t)a2; DQ__OP2 = (uint16_t)b2;
+    lo = DQ__RESLO; hi = DQ__RESHI;
+    DQ__IRQ_RESTORE();
+    return dq__join(hi, lo);
+}
+DQ_FORCE_INLINE int32_t dot3c_s16(int16_t a0, int16_t b0, int16_t a1, int16_t b1, int16_t a2, int16_t b2,
+                                  int32_t c)
+{
+    uint16_t lo, hi;
+    DQ__IRQ_SAVE();
+    DQ__RESLO = (uint16_t)(uint32_t)c; DQ__RESHI = (uint16_t)((uint32_t)c >> 16);
+    DQ__MACS = (uint16_t)a0; DQ__OP2 = (uint16_t)b0;
+    DQ__MACS = (uint16_t)a1; DQ__OP2 = (uint16_t)b1;
+    DQ__MACS = (uint16_t)a2; DQ__OP2 = (uint16_t)b2;
+    lo = DQ__RESLO; hi = DQ__RESHI;
+    DQ__IRQ_RESTORE();
+    return dq__join(hi, lo);
+}
+DQ_FORCE_INLINE int32_t dot4_s16(int16_t a0, int16_t b0, int16_t a1, int16_t b1, int16_t a2, int16_t b2,
+                                 int16_t a3, int16_t b3)
+{
+    uint16_t lo, hi;
+    DQ__IRQ_SAVE();
+    DQ__MPYS = (uint16_t)a0; DQ__OP2 = (uint16_t)b0;
+    DQ__MACS = (uint16_t)a1; DQ__OP2 = (uint16_t)b1;
+    DQ__MACS = (uint16_t)a2; DQ__OP2 = (uint16_t)b2;
+    DQ__MACS = (uint16_t)a3; DQ__OP2 = (uint16_t)b3;
+    lo = DQ__RESLO; hi = DQ__RESHI;
+    DQ__IRQ_RESTORE();
+    return dq__join(hi, lo);
+}
+DQ_FORCE_INLINE uint32_t sq2c_u32(int16_t a, int16_t b, uint32_t c)
+{
+    uint16_t lo, hi;
+    DQ__IRQ_SAVE();
+    DQ__RESLO = (uint16_t)c; DQ__RESHI = (uint16_t)(c >> 16);
+    DQ__MACS = (uint16_t)a; DQ__OP2 = (uint16_t)a;
+    DQ__MACS = (uint16_t)b; DQ__OP2 = (uint16_t)b;
+    lo = DQ__RESLO; hi = DQ__RESHI;
+    DQ__IRQ_RESTORE();
+    return ((uint32_t)hi << 16) | lo;
+}
+#else
+DQ_FORCE_INLINE int32_t dot3_s16(int16_t a0, int16_t b0, int16_t a1, int16_t b1, int16_t a2, int16_t b2)
+{
+    return dq_mul_s16(a0, b0) + dq_mul_s16(a1, b1) + dq_mul_s16(a2, b2);
+}
+DQ_FORCE_INLINE int32_t dot3c_s16(int16_t a0, int16_t b0, int16_t a1, int16_t b1, int16_t a2, int16_t b2,
+                                  int32_t c)
+{
+    return c + dq_mul_s16(a0, b0) + dq_mul_s16(a1, b1) + dq_mul_s16(a2, b2);
+}
+DQ_FORCE_INLINE int32_t dot4_s16(int16_t a0, int16_t b0, int16_t a1, int16_t b1, int16_t a2, int16_t b2,
+                                 int16_t a3, int16_t b3)
+{
+    return dq_mul_s16(a0, b0) + dq_mul_s16(a1, b1) + dq_mul_s16(a2, b2) + dq_mul_s16(a3, b3);
+}
+DQ_FORCE_INLINE uint32_t sq2c_u32(int16_t a, int16_t b, uint32_t c)
+{
+    return c + (uint32_t)dq_mul_s16(a, a) + (uint32_t)dq_mul_s16(b, b);
+}
+#endif
+/* out = a* ⊗ b of Q15-like int16 quaternions, exact int32 sums of 16×16 products (one
+ * copy for e_w/e_v, σ·(q̃* ⊗ Δ)_v and the posterior's q⁻ ⊗ (0, v)):
+ *   w = a·b,  v = a_w b_v − b_w a_v − a_v × b_v.
+ * |a_i| <= 2^15 − 1 (negated); every partial sum <= |a|·|b| < 2^31 by the callers. */
+static void qconjmul16(const int16_t a[4], const int16_t b[4], int32_t out[4], bool want_w)
+{
+    int16_t n1 = (int16_t)-a[1], n2 = (int16_t)-a[2], n3 = (int16_t)-a[3];
+    if (want_w) out[0] = dot4_s16(a[0], b[0], a[1], b[1], a[2], b[2], a[3], b[3]);
+    out[1] = dot4_s16(a[0], b[1], n1, b[0], n2, b[3], a[3], b[2]);
+    out[2] = dot4_s16(a[0], b[2], n2, b[0], n3, b[1], a[1], b[3]);
+    out[3] = dot4_s16(a[0], b[3], n3, b[0], n1, b[2], a[2], b[1]);
+}
+
+/* Σ_j g[3j]·l[j] for j < n, exact (|g| <= 510, l <= 2^15 − 1, n <= 64: < 2^31): one
+ * MPYS/MACS chain on the MSP430 multiplier. */
+static int32_t pf_macs_sum(const int16_t *g, const uint16_t *l, unsigned n)
+{
+#if defined(__MSP430__) && DIPAHRS_MUL_IMPL != DIPAHRS_MUL_PORTABLE
+    uint16_t lo, hi;
+    DQ__IRQ_SAVE();
+    DQ__RESLO = 0u;
+    DQ__RESHI = 0u;
+    for (; n != 0u; n--) {
+        DQ__MACS = (uint16_t)*g;
+        DQ__OP2 = *l++;
+        g += 3;
+    }
+    lo = DQ__RESLO; hi = DQ__RESHI;
+    DQ__IRQ_RESTORE();
+    return dq__join(hi, lo);
+#else
+    int32_t s = 0;
+    for (; n != 0u; n--) {
+        s += dq_mul_s16(*g, (int16_t)*l++);
+        g += 3;
+    }
+    return s;
+#endif
+}
+
+/* sat16(floor(y / 2^9)) (the rounding offset is in y already): on the MSP430 one RRA/RRC
+ * and a byte swap on the halves. */
+DQ_FORCE_INLINE int16_t asr9_sat16(int32_t y)
+{
+#if defined(__MSP430__)
+    uint16_t lo = (uint16_t)(uint32_t)y, hi = (uint16_t)((uint32_t)y >> 16), t;
+    __asm__("rra %1\n\trrc %0\n\tswpb %0\n\tmov.b %0, %0\n\tmov %1, %2\n\tswpb %2\n\t"
+            "and #0xff00, %2\n\tbis %2, %0\n\tmov.b %1, %2\n\tsxt %2"
+            : "+r"(lo), "+r"(hi), "=&r"(t));
+    /* lo = bits 9..24 of y; t = bits 17..24 sign-extended: it fits iff t equals hi */
+    if (t == hi) return (int16_t)lo;                  /* two's complement on this target */
+    return ((hi & 0x8000u) != 0u) ? INT16_MIN : INT16_MAX;
+#else
+    return sat16(dq_asr32(y, 9u));
+#endif
+}
+
+/* sat16(dq_rshr32(y, 15)) for |y| < 2^31 − 2^14 (Q30 → Q15, Q15·Q15 → Q15): round half up,
+ * saturate. On the MSP430 the carry chain and one RLA/RLC (as dq_mul_s16_q15). */
+DQ_FORCE_INLINE int16_t rshr15_sat16(int32_t y)
+{
+#if defined(__MSP430__)
+    uint16_t lo = (uint16_t)(uint32_t)y, hi = (uint16_t)((uint32_t)y >> 16);
+    __asm__("add #0x4000, %0\n\tadc %1" : "+r"(lo), "+r"(hi));
+    if ((uint16_t)((hi ^ (uint16_t)(hi << 1)) & 0x8000u) != 0u) {     /* bits 31, 30 differ */
+        return ((hi & 0x8000u) != 0u) ? INT16_MIN : INT16_MAX;
+    }
+    __asm__("rla %0\n\trlc %1" : "+r"(lo), "+r"(hi));
+    return (int16_t)hi;                               /* two's complement on this target */
+#else
+    return sat16(dq_rshr32(y, 15u));
+#endif
+}
+
+/* The same out of line (the per-sample uses), and saturated to ±(2^15 − 1) (operands that
+ * are negated later). */
+static int16_t rshr15_sat16_call(int32_t y)
+{
+    return rshr15_sat16(y);
+}
+static int16_t rshr15_sym16(int32_t y)
+{
+    int16_t r = rshr15_sat16(y);
+    return (r == INT16_MIN) ? (int16_t)-INT16_MAX : r;
+}
+
+/* s · k for the distortion shrink k in (0, 1] (Q30): k = 1 exactly leaves s; otherwise k to
+ * Q15 (rounded) and one 32×16 product (relative 2^−15 of k: the spread's ~14-bit scales
+ * a_t, a_h do not see it). */
+static int32_t pf_scale(int32_t s, int32_t k_q30)
+{
+    if (k_q30 >= DQ_ONE_Q30) return s;
+    return dq_mul_s32_s16_q15(s, rshr15_sat16(k_q30));
 }
 
 void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], const int32_t up[3],
@@ -77,107 +416,157 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
 {
     const dipahrs_settings_t *set = &st->settings;
     unsigned n = set->particles, j, i;
-    int16_t dj[DIPAHRS_MAX_PARTICLES][3];
+    int16_t gj[3u * DIPAHRS_MAX_PARTICLES], *gp;
     uint16_t lm[DIPAHRS_MAX_PARTICLES];
     int16_t lx[DIPAHRS_MAX_PARTICLES];
-    int32_t s_t = st->s_t_q30, s_h, ds, e[4], P[4];
-    int16_t u16[3], ev[3], ew, ex, ey, ez, at, ah;
-    uint32_t einf = 0, w_sum = 0;
-    uint64_t b64;
-    uint32_t bq;
-    int ep, a, xmax = INT16_MIN, eps_x = 0;
-    uint64_t eps1 = 0u;
-    int32_t s_acc[3] = {0, 0, 0};
-    bool aniso = set->anisotropic, eps_small;
+    int32_t s_t = st->s_t_q30, s_h, ds, dl[4];
+    int16_t qm16[4], qp16[4];
+    uint32_t dmax = 0u;
+    bool neg;
+    int16_t u16[3], ew, ek[3], at, ah, w16[3], G[9];
+    int32_t ev9[3];
+    uint32_t einf = 0, w_sum = 0, bq, eps32 = 0u;
+    int ep, xmax = INT16_MIN, eps_x = 0, eps_sh = 0;
+    int32_t gam[3];
+    bool aniso = set->anisotropic, eps_small = true;
 
     if (aniso) {
-        s_h = dq_mul_s32_s32_q30(st->s_h_q30, shrink_q30);
+        s_h = pf_scale(st->s_h_q30, shrink_q30);
     } else {
-        s_t = dq_mul_s32_s32_q30(s_t, shrink_q30);
+        s_t = pf_scale(s_t, shrink_q30);
         s_h = s_t;
     }
     ds = s_h - s_t;                              /* both in [0, 2^31): no overflow */
 
     /* u = R(q⁻)ᵀ·e_z, the earth vertical in the sensor frame (the caller's rotation matrix
      * row: 2(xz − wy), 2(yz + wx), 1 − 2(x² + y²)), Q15 */
-    for (i = 0; i < 3u; i++) u16[i] = dq_q30_to_q15(up[i]);
+    for (i = 0; i < 3u; i++) u16[i] = rshr15_sat16_call(up[i]);
 
-    dq_quat_conj_mul(qm, qp, e);                 /* f_j = e ⊗ p_j */
-    if (e[0] < 0) for (i = 0; i < 4u; i++) e[i] = (e[i] == INT32_MIN) ? INT32_MAX : -e[i];
-    for (i = 1; i < 4u; i++) if (dq_abs32(e[i]) > einf) einf = dq_abs32(e[i]);
-
-    /* Block exponent: B (Q26) bounds max|e_i| + 1.75·max|d_i| over every possible draw */
-    b64 = (uint64_t)(einf >> 4)
-        + (((uint64_t)(uint32_t)s_t * (uint32_t)DQ_FBOUND_K1_Q24) >> 28)
-        + (((uint64_t)dq_abs32(ds) * (uint32_t)DQ_FBOUND_K2_Q24) >> 28) + 2u;
-    bq = (b64 > 0x7FFFFFFFu) ? 0x7FFFFFFFu : (uint32_t)b64;
-    bq += bq >> 7;                               /* margin for the roundings */
-    ep = 41 - (int)dq_bitlen32(bq);              /* B · 2^ep < 2^15 */
-    at = sat16(dq_mul_s32_s32_shr(s_t, DQ_INV_2SG_Q38, (unsigned)(59 - ep)));   /* Q9 */
-    ah = aniso ? sat16(dq_mul_s32_s32_shr(ds, DQ_INV_2SG_Q38, (unsigned)(59 - ep))) : 0;
-    for (i = 0; i < 3u; i++) ev[i] = sat16(dq_shift32(e[i + 1u], ep - 30));
-    ew = dq_q30_to_q15(e[0]);
-    ex = dq_q30_to_q15(e[1]);
-    ey = dq_q30_to_q15(e[2]);
-    ez = dq_q30_to_q15(e[3]);
-    /* ε₁ in units of mantissa² (uint64, exact or truncated) */
-    if (st->eps_m != 0u) {
-        eps_x = st->eps_x + 2 * ep;
-        if (eps_x >= 40) eps1 = (uint64_t)1 << 56;             /* ε₁ swamps every A (< 2^32) */
-        else if (eps_x >= 0) eps1 = (uint64_t)st->eps_m << (unsigned)eps_x;
-        else if (eps_x > -16) eps1 = (uint64_t)(st->eps_m >> (unsigned)(-eps_x));
-        else eps1 = 0u;
+    /* e = q̃* ⊗ q⁻ from the small difference Δ = q⁻ − σ·q̃ (σ = ±1, the sign of q̃·q⁻, so
+     * that e_w >= 0; the sign of e does not change |f|): σ·e = |q̃|²·(1, 0) + σ·q̃* ⊗ Δ, so
+     * the vector part is exactly σ·(q̃* ⊗ Δ)_v — computed below, after the block exponent,
+     * with Q15 q̃ and Δ as mantissas in units 2^−(E−1) (Δ in Q30) (16×16 products). e_w and e_v for
+     * K = e_w·I + [e_v]× only need Q15: from the Q15 product q̃16* ⊗ q⁻16. */
+    for (i = 0; i < 4u; i++) {
+        qm16[i] = rshr15_sym16(qm[i]);
+        qp16[i] = rshr15_sym16(qp[i]);
+    }
+    {
+        int32_t t[4];
+        qconjmul16(qm16, qp16, t, true);                /* q̃16* ⊗ q⁻16, Q30 */
+        neg = t[0] < 0;
+        ew = rshr15_sym16(neg ? -t[0] : t[0]);
+        for (i = 0; i < 3u; i++) ek[i] = rshr15_sym16(t[i + 1u]);
+        if (neg) for (i = 0; i < 3u; i++) ek[i] = (int16_t)-ek[i];
+        for (i = 0; i < 4u; i++) {
+            /* Q30; |Δ|₂ <= √2 for unit q⁻, q̃ (whichever σ): no overflow */
+            dl[i] = neg ? qp[i] + qm[i] : qp[i] - qm[i];
+            if (dq_abs32(dl[i]) > dmax) dmax = dq_abs32(dl[i]);
+        }
+        /* |e_v|∞ <= |Δ|₂ <= 2·max|Δ_i|: the e term of the bound, Q26 */
+        einf = (dmax >> 3) + 1u;
     }
 
-    eps_small = eps1 < ((uint64_t)1 << 31);
+    /* Block exponent: B (Q26) bounds max|e_i| + 1.75·max|d_i| over every possible draw:
+     * s_t·K1 and |ds|·K2 from the top 15 bits, rounded up (K in Q12, ceil) */
+    {
+        uint16_t st15 = (uint16_t)((uint32_t)s_t >> 16), ds15 = (uint16_t)(dq_abs32(ds) >> 16);
+        bq = einf + dq_mul_u16((uint16_t)(st15 + 1u), (uint16_t)PF_K1_Q12)
+             + dq_mul_u16((uint16_t)(ds15 + 1u), (uint16_t)PF_K2_Q12) + 2u;   /* < 2^31 */
+    }
+    bq += bq >> 7;                               /* margin for the roundings */
+    {
+        int xb;
+        (void)norm16_call(bq, &xb);
+        ep = 25 - xb;                            /* 41 − bit length: B · 2^ep < 2^15 */
+    }
+    /* a = s/(2σ_g)·2^(ep+9) (Q9): s (Q30) × 1/(2σ_g) in Q22 (16 bits), then 2^(ep−28) */
+    at = sat16(pf_shift(dq_mul_s32_s16_q15(s_t, PF_INV_2SG_Q22), ep - 28));
+    ah = aniso ? sat16(pf_shift(dq_mul_s32_s16_q15(ds, PF_INV_2SG_Q22), ep - 28)) : 0;
+    {
+        /* Δ in units 2^−(E−1): |Δ_i|·2^E < 2^14 by the bound; es = σ·(q̃16* ⊗ Δ)_v in units
+         * 2^−(E+14) (|es| < 2^30); ev9 = e_v·2^(E+9) (floor) + 2^8 (f's rounding) */
+        int16_t dm[4];
+        int32_t es[4];
+        for (i = 0; i < 4u; i++) dm[i] = (int16_t)pf_shift(dl[i], ep - 31);
+        qconjmul16(qm16, dm, es, false);
+        for (i = 0; i < 3u; i++) {
+            int32_t x = neg ? -es[i + 1u] : es[i + 1u];
+            ev9[i] = pf_asr5(x) + 256;
+        }
+    }
+
+    /* M = a_t·I + w uᵀ (w = a_h·u, Q9) is never formed: G = K·M = a_t·K + (K·w) uᵀ (Q9), each
+     * entry one rounding of a two-product sum (|a_t·K_ij| + |(K·w)_i·u_j| < 2^30 by the bound) */
+    for (i = 0; i < 3u; i++) w16[i] = rshr15_sat16_call(dq_mul_s16(ah, u16[i]));
+    {
+        int16_t ac[4], w4[4], kw[3], K[9];
+        int32_t t[4];
+        unsigned k;
+        ac[0] = ew; ac[1] = (int16_t)-ek[0]; ac[2] = (int16_t)-ek[1]; ac[3] = (int16_t)-ek[2];
+        w4[0] = 0; w4[1] = w16[0]; w4[2] = w16[1]; w4[3] = w16[2];
+        qconjmul16(ac, w4, t, false);                 /* K·w = e_w·w + e_v × w */
+        for (i = 0; i < 3u; i++) kw[i] = rshr15_sat16_call(t[i + 1u]);
+        /* K = e_w·I + [e_v]×: rows (e_w, −e_z, e_y), (e_z, e_w, −e_x), (−e_y, e_x, e_w) */
+        K[0] = ew;     K[1] = ac[3]; K[2] = ek[1];
+        K[3] = ek[2];  K[4] = ew;    K[5] = ac[1];
+        K[6] = ac[2];  K[7] = ek[0]; K[8] = ew;
+        for (i = 0; i < 3u; i++) {
+            for (k = 0; k < 3u; k++) {
+                unsigned ik = i + i + i + k;
+                G[ik] = rshr15_sat16(dq_mul_s16(at, K[ik]) + dq_mul_s16(kw[i], u16[k]));
+            }
+        }
+    }
+
+    /* ε₁ in units of mantissa² (exact or truncated) */
+    if (st->eps_m != 0u) {
+        eps_x = st->eps_x + 2 * ep;
+        if (eps_x >= 0 && eps_x < 16) {
+            eps32 = (uint32_t)st->eps_m << (unsigned)eps_x;           /* < 2^31 */
+        } else if (eps_x < 0) {
+            eps32 = (eps_x > -16) ? (uint32_t)(st->eps_m >> (unsigned)(-eps_x)) : 0u;
+        } else {
+            /* ε₁ >= 2^31: A, B, C in units 2^eps_sh (ε₁ exact, the squares truncated: relative
+             * error < 2^−30 of A >= ε₁) */
+            eps_small = false;
+            eps_sh = (eps_x - 15 > 31) ? 31 : eps_x - 15;
+            eps32 = (uint32_t)st->eps_m << 15;
+        }
+    }
+
+    gp = gj;
     for (j = 0; j < n; j++) {
-        int16_t g0 = dq_gauss(&st->lanes[j]);
-        int16_t g1 = dq_gauss(&st->lanes[j]);
-        int16_t g2 = dq_gauss(&st->lanes[j]);
-        int16_t d0, d1, d2, fx, fy, fz;
-        uint32_t xx, yy, zz;
+        int16_t g0, g1, g2, fx, fy, fz;
         uint16_t mc = 0, m;
         int xc = 0, xe;
-        d0 = sat16(dq_rshr32(dq_mul_s16(at, g0), 9u));
-        d1 = sat16(dq_rshr32(dq_mul_s16(at, g1), 9u));
-        d2 = sat16(dq_rshr32(dq_mul_s16(at, g2), 9u));
-        if (aniso) {
-            /* vertical part: ((σ_h − σ_t)·(n·u)) u */
-            int32_t t = dq_mul_s16(g0, u16[0]) + dq_mul_s16(g1, u16[1]) + dq_mul_s16(g2, u16[2]);
-            int16_t t16 = (int16_t)dq_rshr32(t, 10u);                  /* Q5, |t16| < 2^15 */
-            int16_t w = sat16(dq_rshr32(dq_mul_s16(ah, t16), 14u));
-            d0 = sat16((int32_t)d0 + dq_rshr32(dq_mul_s16(w, u16[0]), 15u));
-            d1 = sat16((int32_t)d1 + dq_rshr32(dq_mul_s16(w, u16[1]), 15u));
-            d2 = sat16((int32_t)d2 + dq_rshr32(dq_mul_s16(w, u16[2]), 15u));
-        }
-        dj[j][0] = d0;
-        dj[j][1] = d1;
-        dj[j][2] = d2;
-        /* f_v = e_v + e_w·d + e_v × d */
-        fx = sat16((int32_t)ev[0] + dq_rshr32(dq_mul_s16(ew, d0), 15u)
-                   + dq_rshr32(dq_mul_s16(ey, d2) - dq_mul_s16(ez, d1), 15u));
-        fy = sat16((int32_t)ev[1] + dq_rshr32(dq_mul_s16(ew, d1), 15u)
-                   + dq_rshr32(dq_mul_s16(ez, d0) - dq_mul_s16(ex, d2), 15u));
-        fz = sat16((int32_t)ev[2] + dq_rshr32(dq_mul_s16(ew, d2), 15u)
-                   + dq_rshr32(dq_mul_s16(ex, d1) - dq_mul_s16(ey, d0), 15u));
-        xx = (uint32_t)dq_mul_s16(fx, fx);
-        yy = (uint32_t)dq_mul_s16(fy, fy);
-        zz = (uint32_t)dq_mul_s16(fz, fz);
+        uint32_t *lane = &st->lanes[j];
+        pf_gauss3(lane, gp);
+        g0 = gp[0];
+        g1 = gp[1];
+        g2 = gp[2];
+        gp += 3;
+        /* f = e_v + G·g, rounded once */
+        fx = asr9_sat16(dot3c_s16(G[0], g0, G[1], g1, G[2], g2, ev9[0]));
+        fy = asr9_sat16(dot3c_s16(G[3], g0, G[4], g1, G[5], g2, ev9[1]));
+        fz = asr9_sat16(dot3c_s16(G[6], g0, G[7], g1, G[8], g2, ev9[2]));
         {
             int xa = 0, xb = 0, xcc = 0;
             uint16_t ma = 0u, mb = 0u, mcc = 0u;
             if (eps_small) {
                 /* ε₁ < 2^31 and every square <= 2^30: the sums fit 32 bits (same values) */
-                uint32_t e32 = (uint32_t)eps1;
-                uint32_t A = yy + zz + e32, B = xx + zz + e32, C = xx + yy + e32;
+                uint32_t A = sq2c_u32(fy, fz, eps32), B = sq2c_u32(fx, fz, eps32), C = sq2c_u32(fx, fy, eps32);
                 if (A != 0u && B != 0u && C != 0u) {
                     ma = norm16(A, &xa); mb = norm16(B, &xb); mcc = norm16(C, &xcc);
                 }
             } else {
-                uint64_t A = (uint64_t)yy + zz + eps1, B = (uint64_t)xx + zz + eps1, C = (uint64_t)xx + yy + eps1;
-                if (A != 0u && B != 0u && C != 0u) {
-                    ma = norm16_64(A, &xa); mb = norm16_64(B, &xb); mcc = norm16_64(C, &xcc);
-                }
+                int16_t f3[3];
+                uint16_t m3[3];
+                int x3[3];
+                f3[0] = fx; f3[1] = fy; f3[2] = fz;
+                weights_big(f3, (unsigned)eps_sh, eps32, m3, x3);
+                ma = m3[0]; mb = m3[1]; mcc = m3[2];
+                xa = x3[0]; xb = x3[1]; xcc = x3[2];
             }
             if (ma != 0u) {
                 xc = xa + xb + xcc;
@@ -187,7 +576,7 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
         }
         /* L = 1/√c */
         if (mc == 0u) {
-            lm[j] = 32768u;                        /* c = 0 (paper mode, exact hit): L = ∞ */
+            lm[j] = 32767u;                        /* c = 0 (paper mode, exact hit): L = ∞ */
             lx[j] = L_INF_EXP;
         } else {
             /* S = mc·2^15 is in [2^30, 2^31) (mc in [2^15, 2^16)), so its bit length minus
@@ -196,28 +585,95 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
             uint16_t ms = mc;
             if (ee & 1) { ms = (uint16_t)(mc >> 1); ee++; }
             xe = -22 - ee / 2;
-            lm[j] = dq_invsqrt_u16(ms);
-            lx[j] = (int16_t)((xe > INT16_MAX - 1) ? INT16_MAX - 1 : ((xe < INT16_MIN) ? INT16_MIN : xe));
+            lm[j] = pf_invsqrt_u16(ms);
+            if (lm[j] > 32767u) lm[j] = 32767u;    /* 2^15 → 2^15 − 1: signed MACS operand */
+            lx[j] = (int16_t)((xe > L_EXP_LIM) ? L_EXP_LIM : ((xe < -L_EXP_LIM) ? -L_EXP_LIM : xe));
         }
         if (lx[j] > xmax) xmax = lx[j];
     }
 
-    /* second pass: common exponent, W = ΣL, S = ΣL·d */
+    /* second pass: common exponent (l_j = L_j aligned, in place), then W = ΣL and
+     * Γ = ΣL·g as four exact multiply-accumulate sums (|L·g| < 2^24, N <= 64) */
     for (j = 0; j < n; j++) {
         int diff = xmax - lx[j];
-        uint16_t l = (diff >= 16) ? 0u : (uint16_t)(lm[j] >> (unsigned)diff);
+        uint16_t l = lm[j];
+        if (diff != 0) l = (diff >= 16) ? 0u : (uint16_t)(dq_mul_u16(l, pf_pow2[diff]) >> 16);
+        lm[j] = l;
         w_sum += l;
-        for (i = 0; i < 3u; i++) s_acc[i] += dq_rshr32(dq_mul_s16_u16(dj[j][i], l), st->cfg.acc_shift);
     }
-    a = 29 - (int)dq_bitlen32(w_sum);           /* W · 2^a in [2^28, 2^29) */
-    P[0] = (int32_t)(w_sum << (unsigned)a);
-    for (i = 0; i < 3u; i++) {
-        int32_t v = dq_shift32(s_acc[i], a + (int)st->cfg.acc_shift - ep);
-        P[i + 1u] = (v > ((int32_t)1 << 29)) ? ((int32_t)1 << 29) : ((v < -((int32_t)1 << 29)) ? -((int32_t)1 << 29) : v);
-    }
+    gam[0] = pf_macs_sum(gj, lm, n);
+    gam[1] = pf_macs_sum(gj + 1, lm, n);
+    gam[2] = pf_macs_sum(gj + 2, lm, n);
+
     {
-        int32_t qq[4];
-        dq_quat_mul(qp, P, qq);
-        dq_quat_normalize(qq, q_post);
+        /* W in [2^14, 2^21) (the largest weight alone is > 2^14) = mw·2^xw, mw in [2^15, 2^16);
+         * z = 1/(2√(mw/2^16)) (Q15) → z² = 2^44/mw; r = z²/2^15 in (2^13, 2^15];
+         * ḡ·2^(14+xw) = Γ·r / 2^15 (|Γ/W| <= 510), then ḡ in Q6 */
+        int xw;
+        uint16_t mw = norm16_call(w_sum, &xw), z = pf_invsqrt_u16(mw);
+        uint32_t zz = dq_mul_u16(z, z);
+        int16_t r = (int16_t)((zz >= ((uint32_t)1 << 30)) ? INT16_MAX : (int32_t)(zz >> 15));
+        int16_t gm[3], v16[3];
+        int32_t v[3];
+        uint32_t vmax = 0u;
+        int bl = 0, sv = 0;
+        for (i = 0; i < 3u; i++) gm[i] = sat16(pf_shift(dq_mul_s32_s16_q15(gam[i], r), -(8 + xw)));
+        /* v = M·ḡ: the mean half-angle in units 2^−(E+15); |v| < 2^30 (|ḡ| <= 510 and the bound) */
+        /* v = M·ḡ = a_t·ḡ + w·(u·ḡ): u·ḡ in Q5 (|u·ḡ| <= |ḡ| < 2^15.8 in Q6) */
+        {
+            int32_t ug = dot3_s16(u16[0], gm[0], u16[1], gm[1], u16[2], gm[2]);
+            int16_t ug5 = (int16_t)dq_rshr32(ug, 16u);
+            for (i = 0; i < 3u; i++) v[i] = dq_mul_s16(at, gm[i]) + 2 * dq_mul_s16(w16[i], ug5);
+        }
+        for (i = 0; i < 3u; i++) {
+            if (dq_abs32(v[i]) > vmax) vmax = dq_abs32(v[i]);
+        }
+        if (vmax != 0u) {
+            (void)norm16_call(vmax, &bl);
+            bl += 16;                                      /* bit length of max|v_i| */
+        }
+        if (bl <= ep + 5) {
+            /* |v| < 2^−10: q⁺ = q⁻ + q⁻ ⊗ (0, v) − q⁻·|v|²/2. v as 14-bit mantissas (units
+             * 2^−(E+15−sv)), c = q16 ⊗ (0, v) with Q15 q⁻, shifted to Q30 once; h = |v|²/2
+             * in Q30 (< 2^11) */
+            int16_t q16[4];
+            int32_t c[4], h;
+            sv = (bl > 14) ? bl - 14 : 0;
+            for (i = 0; i < 3u; i++) v16[i] = (int16_t)pf_shift(v[i], -sv);
+            for (i = 0; i < 4u; i++) q16[i] = qp16[i];
+            {
+                /* q ⊗ (0, v) = a* ⊗ (0, v) with a = q* */
+                int16_t qc[4], v4[4];
+                qc[0] = q16[0]; qc[1] = (int16_t)-q16[1]; qc[2] = (int16_t)-q16[2]; qc[3] = (int16_t)-q16[3];
+                v4[0] = 0; v4[1] = v16[0]; v4[2] = v16[1]; v4[3] = v16[2];
+                qconjmul16(qc, v4, c, true);
+            }
+            h = pf_shift(dot3_s16(v16[0], v16[0], v16[1], v16[1], v16[2], v16[2]), 2 * sv - 1 - 2 * ep);
+            /* q16·c = 0 exactly, so q⁻·c = δq·c with δq = q⁻ − q16·2^15 (the rounding
+             * residues, |δq| <= 2^14): removing that radial part as well keeps |q⁺| = 1 to
+             * ~2 LSB (c/2^7 < 2^14 as int16, four products < 2^30; δq·c/2^30 < 2^7) */
+            {
+                int32_t racc = 0;
+                for (i = 0; i < 4u; i++) {
+                    int16_t dq = (int16_t)((int16_t)(((uint16_t)qp[i] + 0x4000u) & 0x7FFFu) - 0x4000);
+                    c[i] = pf_shift(c[i], sv - ep);
+                    racc += dq_mul_s16(dq, (int16_t)dq_rshr32(c[i], 7u));
+                }
+                h += dq_rshr32(racc, 23u);
+            }
+            for (i = 0; i < 4u; i++) {
+                q_post[i] = qp[i] + c[i] - dq_rshr32(dq_mul_s16(q16[i], (int16_t)h), 15u);
+            }
+        } else {
+            /* the general case: P = (1, v) in Q29 (|v_i| clamped at 1), normalise(q⁻ ⊗ P) */
+            int32_t P[4], qq[4];
+            P[0] = (int32_t)1 << 29;
+            for (i = 0; i < 3u; i++) {
+                int32_t t = dq_shift32(v[i], 14 - ep);
+                P[i + 1u] = (t > ((int32_t)1 << 29)) ? ((int32_t)1 << 29) : ((t < -((int32_t)1 << 29)) ? -((int32_t)1 << 29) : t);
+            }
+            dq_quat_mul(qp, P, qq);
+            dq_quat_normalize(qq, q_post);
+        }
     }
 }
