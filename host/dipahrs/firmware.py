@@ -117,17 +117,11 @@ uint32_t dq_xorshift32(uint32_t x);
 int16_t dq_gauss(uint32_t *lane);
 void dq_seed_lanes(uint32_t *lanes, uint32_t seed, unsigned n);
 void t_pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], int32_t shrink, uint32_t dt_us, int32_t out[4]);
-/* rotations, 32x16 sums (engineer B) */
-int32_t dq_dot_s32_s16(const int32_t *a, const int16_t *b, unsigned n, unsigned neg, unsigned sh);
-unsigned dq_block_s16(const int32_t *x, unsigned n, int16_t *m);
-void dq_rotmat_q15(const int32_t q[4], int16_t r[9]);
-void dq_rotate_q15(const int16_t r[9], const int32_t v[3], int32_t out[3]);
-void dq_rotate_t_q15(const int16_t r[9], const int32_t v[3], int32_t out[3]);
-void dq_quat_mul_s16(const int32_t a[4], const int16_t b[4], unsigned sh, int32_t out[4]);
-void dq_rotate_small(const int16_t m[3], unsigned sh, int32_t v[3]);
-void dq_quat_mul_s16_s16(const int16_t a[4], const int16_t b[4], unsigned sh, int32_t out[4]);
+/* rotations (engineer B) */
+void dq_rotate_t_unit_q15(const int32_t r[9], const int32_t u[3], int32_t out[3]);
 void dq_rotmat(const int32_t q[4], int32_t r[9]);
 void dq_rotate(const int32_t r[9], const int32_t v[3], int32_t out[3]);
+void dq_rotate_t(const int32_t r[9], const int32_t v[3], int32_t out[3]);
 """
 
 WRAPPER = """

@@ -340,86 +340,16 @@ def isqrt64(x: int) -> int:
     return math.isqrt(x)
 
 
-# ------------------------------------------------ rotations, 32×16 sums (engineer B), bit-exact
-def dot_s32_s16(a, b, neg: int = 0, sh: int = 15) -> int:
-    """dq_dot_s32_s16: Σ ±a_i·b_i (exact 48-bit products), floor((Σ + 2^(sh−1)) / 2^sh),
-    saturated to int32. The C keeps Σ as H·2^16 + L with H modulo 2^32: exact for |Σ| < 2^47;
-    beyond that this model wraps H the same way."""
-    s = sum(-x * y if (neg >> i) & 1 else x * y for i, (x, y) in enumerate(zip(a, b)))
-    hi, lo = u2s(s >> 16), s & 0xFFFF               # H modulo 2^32 (two's complement), L
-    if sh <= 16:
-        y = hi * 65536 + lo + (1 << (sh - 1))
-        hi, lo = u2s(y >> 16), y & 0xFFFF
-        if sh == 16:
-            return hi
-        if hi >= 1 << (15 + sh):
-            return INT32_MAX
-        if hi < -(1 << (15 + sh)):
-            return INT32_MIN
-        return (hi << (16 - sh)) | (lo >> sh)
-    return u2s(hi + (1 << (sh - 17))) >> (sh - 16)
 
-
-def block_s16(x):
-    """dq_block_s16: (k, mantissas) with k = max(0, bitlen(max|x|) − 15), m = rshr(x, k)
-    clamped to ±32767."""
-    k = max(0, max(abs(v) for v in x).bit_length() - 15)
-    m = [v if k == 0 else rshr(v, k) for v in x]
-    return k, [max(-32767, min(32767, v)) for v in m]
-
-
+# ------------------------------------------------------------ rotations (engineer B), bit-exact
 def q30_to_q15(x: int) -> int:
+    """dq_q30_to_q15: rounded half up, saturated to int16."""
     return max(-32768, min(32767, rshr(x, 15)))
 
 
-def rotmat_q15(q):
-    """dq_rotmat_q15: Q15 matrix from the Q15-rounded quaternion, exact 16×16 products."""
-    w, x, y, z = (q30_to_q15(v) for v in q)
-    h = 1 << 29
-
-    def c(v):
-        return max(-32768, min(32767, rshr(v, 14)))
-    return [c(h - y * y - z * z), c(x * y - w * z), c(x * z + w * y),
-            c(x * y + w * z), c(h - x * x - z * z), c(y * z - w * x),
-            c(x * z - w * y), c(y * z + w * x), c(h - x * x - y * y)]
-
-
-def rotate_q15(r, v):
-    return [dot_s32_s16(v, r[3 * i:3 * i + 3], 0, 15) for i in range(3)]
-
-
-def rotate_t_q15(r, v):
-    return [dot_s32_s16(v, [r[i], r[3 + i], r[6 + i]], 0, 15) for i in range(3)]
-
-
-def quat_mul_s16(a, b, sh: int):
-    """dq_quat_mul_s16: a ⊗ b / 2^sh (b int16 mantissas), one rounding per component."""
-    return [dot_s32_s16(a, b, 0x0E, sh),
-            dot_s32_s16(a, [b[1], b[0], b[3], b[2]], 0x08, sh),
-            dot_s32_s16(a, [b[2], b[3], b[0], b[1]], 0x02, sh),
-            dot_s32_s16(a, [b[3], b[2], b[1], b[0]], 0x04, sh)]
-
-
-def quat_mul_s16_s16(a, b, sh: int):
-    """dq_quat_mul_s16_s16: a ⊗ b (int16 both), each sum + 2^(sh−1) modulo 2^32, then >> sh."""
-    perm = [[0, 1, 2, 3], [1, 0, 3, 2], [2, 3, 0, 1], [3, 2, 1, 0]]
-    negm = [0x0E, 0x08, 0x02, 0x04]
-    out = []
-    for i in range(4):
-        acc = (1 << (sh - 1)) + sum(-a[j] * b[perm[i][j]] if (negm[i] >> j) & 1 else a[j] * b[perm[i][j]]
-                                    for j in range(4))
-        out.append(u2s(acc) >> sh)
-    return out
-
-
-def _cross_s16(m, v, sh):
-    return [dot_s32_s16([v[2], v[1]], [m[1], m[2]], 2, sh),
-            dot_s32_s16([v[0], v[2]], [m[2], m[0]], 2, sh),
-            dot_s32_s16([v[1], v[0]], [m[0], m[1]], 2, sh)]
-
-
-def rotate_small(m, sh: int, v):
-    """dq_rotate_small: v + t + u, t = 2c×v, u = c×t, c = m·2^-sh, saturated."""
-    t = _cross_s16(m, v, sh - 1)
-    u = _cross_s16(m, t, sh)
-    return [sat32(x + y + z) for x, y, z in zip(v, t, u)]
+def rotate_t_unit_q15(r, u):
+    """dq_rotate_t_unit_q15: Rᵀ·u from Q15-rounded operands, exact 16×16 products, each
+    component's sum modulo 2^32 (two's complement)."""
+    c = [q30_to_q15(x) for x in r]
+    v = [q30_to_q15(x) for x in u]
+    return [u2s(c[i] * v[0] + c[3 + i] * v[1] + c[6 + i] * v[2]) for i in range(3)]

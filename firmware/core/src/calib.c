@@ -79,23 +79,15 @@ dipahrs_result_t calib_set_sensor(dipahrs_sensor_cal_t *out, const dipahrs_calib
     return DIPAHRS_OK;
 }
 
-/* out_i = (Σ_j m_ij·c_j − b_i·2^15) / 2^(15 − shift), one rounding (half up) for shift in
- * [−16, 0] (dq_dot_s32_s16 with the offset as a fourth term of weight −2^15; |Σ| < 3·2^43 +
- * 2^46 < 2^47: exact); other shifts: the Q15 sum, then dq_shift32. Saturated to ±VEC_LIMIT. */
 void calib_apply(const dipahrs_sensor_cal_t *c, const int16_t counts[3], int32_t out[3])
 {
-    int16_t cv[4];
-    int32_t a[4];
-    unsigned i, sh;
-    int s = c->shift;
-    bool one = (s <= 0 && s >= -16);
-    sh = one ? (unsigned)(15 - s) : 15u;
-    cv[0] = counts[0]; cv[1] = counts[1]; cv[2] = counts[2]; cv[3] = INT16_MIN;
+    unsigned i;
     for (i = 0; i < 3u; i++) {
-        int32_t acc;
-        a[0] = c->m[3u * i]; a[1] = c->m[3u * i + 1u]; a[2] = c->m[3u * i + 2u]; a[3] = c->b[i];
-        acc = dq_dot_s32_s16(a, cv, 4u, 0u, sh);
-        if (!one) acc = dq_shift32(acc, s);
+        int32_t acc = dq_mul_s32_s16_q15(c->m[3u * i], counts[0])
+                    + dq_mul_s32_s16_q15(c->m[3u * i + 1u], counts[1])
+                    + dq_mul_s32_s16_q15(c->m[3u * i + 2u], counts[2])
+                    - c->b[i];                       /* |·| <= 6·2^28 < 2^31 */
+        acc = dq_shift32(acc, c->shift);
         out[i] = (acc > VEC_LIMIT) ? VEC_LIMIT : ((acc < -VEC_LIMIT) ? -VEC_LIMIT : acc);
     }
 }

@@ -102,109 +102,110 @@ static void set_dt(dipahrs_state_t *st, uint32_t dt_us)
 
 /* q⁻ = normalise(q ⊗ p), p = (1 − |h|²/2, h·(1 − |h|²/6)), h = ½ω·dt (Eq. 13–14); p in Q28,
  * |h_i| saturated at 1.6 rad.
- * Near identity (every |p_i − δ_i0| < 2^-2, i.e. |h| ≲ 0.25 rad per sample): q ⊗ p = q + q ⊗ (p − 1)
- * with p − 1 = m·2^k + ρ, m int16 block mantissas (dq_block_s16), the exact residual |ρ_i| <= 2^k:
- * q ⊗ m by 32×16 sums (dq_quat_mul_s16) plus q₁₅ ⊗ ρ by 16×16 ones (q rounded to Q15; that
- * term's error <= 2^-16·|ρ| <= 2^-27 rad, so no systematic rate-scale error from m's rounding),
- * one rounding each per component; then one Newton step of 1/|q|,
- * q ← q·(1 − g/2) with g = |q|² − 1 (Q30, dq_sum_q30), when |g| < 2^-16: the step's error is
- * 3g²/8 < 2^-33. Otherwise the Q30 product and the full normalisation. */
+ * The shifted products are Q30 products of pre-scaled operands where these fit (the same
+ * values: floor((a·2^j·b + 2^29) / 2^30) = floor((a·b + 2^(29−j)) / 2^(30−j))): the MSP430's
+ * general-shift product costs variable-shift helper calls, the Q30 one constant shifts.
+ * Normalisation, for |h| < 1/4 (p scaled to Q30, so q ⊗ p is near unit): one Newton step of
+ * 1/|q|, q ← q − q·g/2 (dq_mul_s32_s32_q31) with g = |q|² − 1 (Q30, dq_sum_q30, one rounding),
+ * when |g| < 2^-16 (always, for a unit q and |p| = 1 − O(h⁴)): the step's relative error is
+ * <= 3g²/8 < 2^-33, below the Q30 LSB; otherwise the full dq_quat_normalize. */
 static void propagate(const int32_t q[4], const int32_t gyr_q23[3], int32_t half_dt_q30, int32_t out[4])
 {
     const int32_t hmax = 429496730;       /* 1.6 rad in Q28 */
-    int32_t h[3], p[4], qq[4], hh, s;
-    int16_t m[4];
-    unsigned i, k;
+    int32_t h[3], p[4], qq[4], hh, s, g;
+    unsigned i;
+    bool small_dt = half_dt_q30 < ((int32_t)1 << 26);     /* half_dt·2^5 fits */
     for (i = 0; i < 3u; i++) {
-        int32_t v = dq_mul_s32_s32_shr(gyr_q23[i], half_dt_q30, 25u);   /* Q28 rad */
+        int32_t v = small_dt ? dq_mul_s32_s32_q30(gyr_q23[i], half_dt_q30 * 32)
+                             : dq_mul_s32_s32_shr(gyr_q23[i], half_dt_q30, 25u);   /* Q28 rad */
         h[i] = (v > hmax) ? hmax : ((v < -hmax) ? -hmax : v);
     }
-    hh = dq_mul_s32_s32_shr(h[0], h[0], 28u) + dq_mul_s32_s32_shr(h[1], h[1], 28u)
-       + dq_mul_s32_s32_shr(h[2], h[2], 28u);                           /* Q28, <= 7.68 */
-    p[0] = -dq_asr32(hh, 1u) - (int32_t)((uint32_t)hh & 1u);          /* p0 − 1 */
+    /* |2h_i| <= 2^29.7 and |4h_i| <= 2^30.7 fit int32: h²/2^28 = (2h)²/2^30, h·s/2^28 = (4h)·s/2^30 */
+    hh = dq_mul_s32_s32_q30(h[0] * 2, h[0] * 2) + dq_mul_s32_s32_q30(h[1] * 2, h[1] * 2)
+       + dq_mul_s32_s32_q30(h[2] * 2, h[2] * 2);                        /* Q28, <= 7.68 */
+    p[0] = ((int32_t)1 << 28) - dq_asr32(hh, 1u) - (int32_t)((uint32_t)hh & 1u);
     s = ((int32_t)1 << 28) - dq_mul_s32_s32_q30(hh, 178956971);         /* 1 − hh/6 */
-    for (i = 0; i < 3u; i++) p[i + 1u] = dq_mul_s32_s32_shr(h[i], s, 28u);
-    k = dq_block_s16(p, 4u, m);
-    if (k <= 11u) {
-        /* max|p_i − δ_i0| < 2^26 (Q28): |q ⊗ (p − 1)| <= 2^29 for unit q, no overflow below */
-        int32_t d[4], e[4], g;
-        int16_t rho[4], q15[4];
-        for (i = 0; i < 4u; i++) {
-            /* |ρ_i| <= 1.5·2^k <= 3·2^10 (1.5 where the ±32767 clamp acts) */
-            rho[i] = (int16_t)(p[i] - dq_u2s32((uint32_t)(int32_t)m[i] << k));
-            q15[i] = dq_q30_to_q15(q[i]);
-        }
-        dq_quat_mul_s16(q, m, 28u - k, d);                              /* Q30 */
-        dq_quat_mul_s16_s16(q15, rho, 13u, e);                          /* Q15·Q28 → Q30 */
-        for (i = 0; i < 4u; i++) qq[i] = q[i] + d[i] + e[i];
+    for (i = 0; i < 3u; i++) p[i + 1u] = dq_mul_s32_s32_q30(h[i] * 4, s);
+    if (hh < ((int32_t)1 << 24)) {
+        /* |h| < 1/4: p·4 (Q30) fits, and q ⊗ p is a near-unit Q30 quaternion */
+        for (i = 0; i < 4u; i++) p[i] *= 4;
+        dq_quat_mul(q, p, qq);
         g = dq_sum_q30(qq, qq, 4u, 0u) - DQ_ONE_Q30;
         if (g > -16384 && g < 16384) {
-            int16_t g16 = (int16_t)g;
-            for (i = 0; i < 4u; i++) out[i] = qq[i] - dq_dot_s32_s16(&qq[i], &g16, 1u, 0u, 31u);
+            for (i = 0; i < 4u; i++) out[i] = qq[i] - dq_mul_s32_s32_q31(qq[i], g);
             return;
         }
     } else {
-        p[0] += (int32_t)1 << 28;
-        dq_quat_mul(q, p, qq);
+        dq_quat_mul(q, p, qq);                          /* Q28 · Q30 → |qq| ≈ 1/4 */
     }
     dq_quat_normalize(qq, out);
 }
 
-/* m ← m + s + ½ φ × s, s = φ × m, φ = −ω·lag·dt (rad Q30, saturated at ±2 rad): the
- * second-order rotation dq_rotate_small with c = φ/2, φ as int16 block mantissas (relative error
- * <= 2^-15 of max|φ_i|, so <= 2^-15·|s| in s), 32×16 sums; saturated to ±VEC_LIMIT. */
+/* out = a × b, Q30 products (a Q30, b any Q), the difference in int32: callers keep
+ * |a_i·b_j| / 2^30 < 2^30 so it cannot overflow. */
+static void cross_q30(const int32_t a[3], const int32_t b[3], int32_t out[3])
+{
+    out[0] = dq_mul_s32_s32_q30(a[1], b[2]) - dq_mul_s32_s32_q30(a[2], b[1]);
+    out[1] = dq_mul_s32_s32_q30(a[2], b[0]) - dq_mul_s32_s32_q30(a[0], b[2]);
+    out[2] = dq_mul_s32_s32_q30(a[0], b[1]) - dq_mul_s32_s32_q30(a[1], b[0]);
+}
+
+/* m ← m + s + ½ φ × s, s = φ × m, φ = −ω·lag·dt (rad Q30, saturated at ±2 rad), saturated to
+ * ±VEC_LIMIT. φ = Q30 product with lag_dt·2^7 when that fits (the same value as the shift-23
+ * product). For max|φ_i| <= 2^29 (0.5 rad) and |m_i| <= VEC_LIMIT = 2^29 − 1: |s_i| <= 2^29,
+ * |t_i| <= 2^29, every sum fits int32 and the int64 saturations never act: the int32 path
+ * gives the same bits. */
 static void compensate_mag_lag(int32_t mag[3], const int32_t gyr_q23[3], int32_t lag_dt_q30)
 {
-    int32_t phi[3];
-    int16_t m[3];
-    unsigned i, k;
+    int32_t phi[3], s[3], t[3];
+    uint32_t mx = 0u;
+    unsigned i;
+    bool small = lag_dt_q30 > -((int32_t)1 << 24) && lag_dt_q30 < ((int32_t)1 << 24);
     if (lag_dt_q30 == 0) return;
-    for (i = 0; i < 3u; i++) phi[i] = -dq_mul_s32_s32_shr(gyr_q23[i], lag_dt_q30, 23u);
-    k = dq_block_s16(phi, 3u, m);                 /* φ ≈ m·2^(k−30), k <= 17 */
-    dq_rotate_small(m, 31u - k, mag);             /* c = φ/2 = m·2^-(31−k) */
     for (i = 0; i < 3u; i++) {
-        int32_t v = mag[i];
-        mag[i] = (v > VEC_LIMIT) ? VEC_LIMIT : ((v < -VEC_LIMIT) ? -VEC_LIMIT : v);
+        phi[i] = -(small ? dq_mul_s32_s32_q30(gyr_q23[i], lag_dt_q30 * 128)
+                         : dq_mul_s32_s32_shr(gyr_q23[i], lag_dt_q30, 23u));
+        if (dq_abs32(phi[i]) > mx) mx = dq_abs32(phi[i]);
+    }
+    if (mx <= ((uint32_t)1 << 29)) {
+        cross_q30(phi, mag, s);
+        cross_q30(phi, s, t);
+        for (i = 0; i < 3u; i++) {
+            int32_t v = mag[i] + s[i] + dq_rshr32(t[i], 1u);
+            mag[i] = (v > VEC_LIMIT) ? VEC_LIMIT : ((v < -VEC_LIMIT) ? -VEC_LIMIT : v);
+        }
+        return;
+    }
+    s[0] = dq_sat32((int64_t)dq_mul_s32_s32_q30(phi[1], mag[2]) - dq_mul_s32_s32_q30(phi[2], mag[1]));
+    s[1] = dq_sat32((int64_t)dq_mul_s32_s32_q30(phi[2], mag[0]) - dq_mul_s32_s32_q30(phi[0], mag[2]));
+    s[2] = dq_sat32((int64_t)dq_mul_s32_s32_q30(phi[0], mag[1]) - dq_mul_s32_s32_q30(phi[1], mag[0]));
+    t[0] = dq_sat32((int64_t)dq_mul_s32_s32_q30(phi[1], s[2]) - dq_mul_s32_s32_q30(phi[2], s[1]));
+    t[1] = dq_sat32((int64_t)dq_mul_s32_s32_q30(phi[2], s[0]) - dq_mul_s32_s32_q30(phi[0], s[2]));
+    t[2] = dq_sat32((int64_t)dq_mul_s32_s32_q30(phi[0], s[1]) - dq_mul_s32_s32_q30(phi[1], s[0]));
+    for (i = 0; i < 3u; i++) {
+        int64_t v = (int64_t)mag[i] + s[i] + dq_rshr32(t[i], 1u);
+        mag[i] = (v > VEC_LIMIT) ? VEC_LIMIT : ((v < -VEC_LIMIT) ? -VEC_LIMIT : (int32_t)v);
     }
 }
 
 static int32_t sub_sat(int32_t a, int32_t b) { return dq_sat32((int64_t)a - b); }
 
-/* state ← state + (x − state)·α′ with the state carried as hi + lo/2^30 (lo in [0, 2^30)),
- * α′ = am·2^e, α (Q30) truncated to 16 significant bits (am < 2^16, e = max(0, bitlen α − 16);
- * α′/α >= 1 − 2^-15: the time constant within 3e-5 of the setting). The product d·am (d = x − hi
- * saturated) is exact from two 16×16 products (P = H·2^16 + L), so slow low-passes have no
- * rounding dead band (a Q16 state with α ≈ 1e-3 would ignore differences below 0.5/α LSB):
- * Y = floor(lo / 2^e) + P = H2·2^16 + M0 (s = 30 − e in [16, 30], |H2| < 2^31 − 2^14), carry =
- * floor(Y / 2^s) = floor(H2 / 2^(s−16)), lo ← (Y mod 2^s)·2^e + (lo mod 2^e). α = 1: hi ← x. */
+/* state ← state + (x − state)·alpha with the state carried as hi + lo/2^30 (lo in [0, 2^30)):
+ * the product is exact, so slow low-passes have no rounding dead band (a Q16 state with
+ * alpha = dt/τ ≈ 1e-3 would ignore differences below 0.5/alpha LSB). */
 static void lowpass(int32_t hi[3], int32_t lo[3], const int32_t x[3], int32_t alpha)
 {
-    unsigned i, b, e, ks;
-    uint16_t am;
-    uint32_t ems, kms;
-    if (alpha <= 0) return;
-    if (alpha >= DQ_ONE_Q30) {
-        for (i = 0; i < 3u; i++) hi[i] = x[i];
-        return;
-    }
-    b = dq_bitlen32((uint32_t)alpha);
-    e = (b > 16u) ? b - 16u : 0u;
-    am = (uint16_t)((uint32_t)alpha >> e);
-    ks = 14u - e;                                           /* s − 16 */
-    ems = ((uint32_t)1u << e) - 1u;
-    kms = ((uint32_t)1u << ks) - 1u;
+    unsigned i;
     for (i = 0; i < 3u; i++) {
-        int32_t d = sub_sat(x[i], hi[i]);
-        uint32_t ud = (uint32_t)d, ulo = (uint32_t)lo[i];
-        uint16_t dhu = (uint16_t)(ud >> 16);
-        int16_t dh = (dhu < 0x8000u) ? (int16_t)dhu : (int16_t)((int32_t)dhu - 65536);
-        uint32_t ph = (uint32_t)dq_mul_s16_u16(dh, am);     /* d_hi·am, |·| < 2^31 */
-        uint32_t pl = dq_mul_u16((uint16_t)ud, am);         /* d_lo·am < 2^32 */
-        uint32_t m = (pl & 0xFFFFu) + (ulo >> e);           /* < 2^16 + 2^30 */
-        uint32_t h2 = ph + (pl >> 16) + (m >> 16);
-        int32_t carry = dq_asr32(dq_u2s32(h2), ks);
+        int64_t t = (int64_t)lo[i] + dq_mul_s32_s32_s64(sub_sat(x[i], hi[i]), alpha);    /* |·| < 2^62 */
+        /* t = h·2^32 + l (h signed, l unsigned): floor(t / 2^30) = 4h + (l >> 30) and the
+         * remainder is l mod 2^30; no 64-bit shift */
+        uint64_t u = (uint64_t)t;
+        int32_t h = dq_u2s32((uint32_t)(u >> 32));
+        uint32_t l = (uint32_t)u;
+        int64_t carry = (int64_t)h * 4 + (int64_t)(l >> 30);
         hi[i] = dq_sat32((int64_t)hi[i] + carry);
-        lo[i] = (int32_t)(((((h2 & kms) << 16) | (m & 0xFFFFu)) << e) | (ulo & ems));
+        lo[i] = (int32_t)(l & 0x3FFFFFFFu);
     }
 }
 
@@ -254,7 +255,6 @@ static void update_one(dipahrs_state_t *st, const dipahrs_raw_t *raw, uint32_t d
 {
     const dipahrs_settings_t *s = &st->settings;
     int32_t gyr_raw[3], acc[3], mag[3], gyr[3], unit[3], q_prior[4], r[9], a_w[3], up_e[3], down[3];
-    int16_t rp[9];                                      /* R(q⁻), Q15 */
     int32_t q_tilt[4], m_w[3], q_meas[4], q_post[4], up_s[3], an, dpsi_inst, dpsi, k, shrink;
     detect_result_t det;
     bool quasi;
@@ -293,8 +293,8 @@ static void update_one(dipahrs_state_t *st, const dipahrs_raw_t *raw, uint32_t d
     }
 
     /* earth-frame low-pass of the specific force (§8 change 1) */
-    dq_rotmat_q15(q_prior, rp);
-    dq_rotate_q15(rp, acc, a_w);
+    dq_rotmat(q_prior, r);
+    dq_rotate(r, acc, a_w);
     if (s->acc_order == 2u) {
         lowpass(st->acc_e1_q16, st->acc_e1_lo, a_w, st->alpha_acc);
         lowpass(st->acc_e_q16, st->acc_e_lo, st->acc_e1_q16, st->alpha_acc);
@@ -311,10 +311,9 @@ static void update_one(dipahrs_state_t *st, const dipahrs_raw_t *raw, uint32_t d
         int32_t u[3];
         if (dq_vec3_unit(a_w, u) > 0) for (i = 0; i < 3u; i++) up_e[i] = u[i];
     }
-    dq_rotate_t_q15(rp, up_e, down);
+    dq_rotate_t_unit_q15(r, up_e, down);               /* Q15 operands: direction error < 1e-4 */
     for (i = 0; i < 3u; i++) down[i] = -down[i];
-    /* R(q⁻)ᵀ·e_z for the particle filter, Q15 → Q30 */
-    for (i = 0; i < 3u; i++) up_s[i] = dq_u2s32((uint32_t)(int32_t)rp[6u + i] << 15);
+    for (i = 0; i < 3u; i++) up_s[i] = r[6u + i];      /* R(q⁻)ᵀ·e_z for the particle filter */
 
     measure_tilt(q_prior, up_e, q_tilt);
     dq_rotmat(q_tilt, r);
@@ -351,26 +350,16 @@ static void update_one(dipahrs_state_t *st, const dipahrs_raw_t *raw, uint32_t d
     if (s->lp_follow) {
         /* earth-frame correction c = q⁺ ⊗ q⁻*: rotate the low-pass states with it */
         int32_t cq[4], v[3];
-        int16_t cm[3];
-        unsigned kc;
         dq_quat_mul_conj(q_post, q_prior, cq);
-        kc = dq_block_s16(cq + 1, 3u, cm);
-        if (kc <= 7u && cq[0] > 0) {
-            /* |c_v| < 2^-8·√3 (max |c_i| < 2^22, Q30): the near-identity rotation, error
-             * <= |c|³·|v| + 2^-15·|2c×v| + 2 LSB (tests/test_core_rot.py); the first stage of
-             * the acc low-pass is zero (and stays so) unless acc_order = 2 */
-            dq_rotate_small(cm, 30u - kc, st->acc_e_q16);
-            if (s->acc_order == 2u) dq_rotate_small(cm, 30u - kc, st->acc_e1_q16);
-            dq_rotate_small(cm, 30u - kc, st->mag_e_q16);
-        } else {
-            dq_rotmat(cq, r);
-            dq_rotate(r, st->acc_e_q16, v);
-            for (i = 0; i < 3u; i++) st->acc_e_q16[i] = v[i];
+        dq_rotmat(cq, r);
+        dq_rotate(r, st->acc_e_q16, v);
+        for (i = 0; i < 3u; i++) st->acc_e_q16[i] = v[i];
+        if (s->acc_order == 2u) {      /* the first stage is zero (and stays so) otherwise */
             dq_rotate(r, st->acc_e1_q16, v);
             for (i = 0; i < 3u; i++) st->acc_e1_q16[i] = v[i];
-            dq_rotate(r, st->mag_e_q16, v);
-            for (i = 0; i < 3u; i++) st->mag_e_q16[i] = v[i];
         }
+        dq_rotate(r, st->mag_e_q16, v);
+        for (i = 0; i < 3u; i++) st->mag_e_q16[i] = v[i];
     }
     for (i = 0; i < 4u; i++) st->q[i] = q_post[i];
     set_out(st, q_post, det.fired != DIPAHRS_FIRED_NONE, det.fired, quasi, false, k,

@@ -149,14 +149,16 @@ int32_t dq_dot3_mixed(const int32_t a_q30[3], const int32_t v[3]) { return dq_do
  * components permuted per output, the signs as a mask (bit i: term i subtracted). */
 static void quat_sums(const int32_t a[4], const int32_t b[4], const uint8_t neg[4], int32_t out[4])
 {
-    /* permutation i: b[j ^ i] (0123, 1032, 2301, 3210); one inlined dq_sum_q30 in a loop
-     * (four copies cost 1.2 KB of MSP430 flash) */
-    int32_t p[4], o[4];
-    unsigned i, j;
-    for (i = 0; i < 4u; i++) {
-        for (j = 0; j < 4u; j++) p[j] = b[j ^ i];
-        o[i] = dq_sum_q30(a, p, 4u, neg[i]);
-    }
+    /* one inlined dq_sum_q30 in a loop over the permuted copies (four inlined copies cost
+     * 1.2 KB of MSP430 flash) */
+    int32_t p1[4], p2[4], p3[4], o[4];
+    const int32_t *bp[4];
+    unsigned i;
+    p1[0] = b[1]; p1[1] = b[0]; p1[2] = b[3]; p1[3] = b[2];
+    p2[0] = b[2]; p2[1] = b[3]; p2[2] = b[0]; p2[3] = b[1];
+    p3[0] = b[3]; p3[1] = b[2]; p3[2] = b[1]; p3[3] = b[0];
+    bp[0] = b; bp[1] = p1; bp[2] = p2; bp[3] = p3;
+    for (i = 0; i < 4u; i++) o[i] = dq_sum_q30(a, bp[i], 4u, neg[i]);
     out[0] = o[0]; out[1] = o[1]; out[2] = o[2]; out[3] = o[3];
 }
 
@@ -211,10 +213,10 @@ void dq_rotmat(const int32_t q[4], int32_t r[9])
 
 void dq_rotate(const int32_t r[9], const int32_t v[3], int32_t out[3])
 {
-    int32_t o[3];
-    unsigned i;
-    for (i = 0; i < 3u; i++) o[i] = dq_sum_q30(r + 3u * i, v, 3u, 0u);     /* one inlined copy */
-    out[0] = o[0]; out[1] = o[1]; out[2] = o[2];
+    int32_t o0 = dq_sum_q30(r, v, 3u, 0u);
+    int32_t o1 = dq_sum_q30(r + 3, v, 3u, 0u);
+    int32_t o2 = dq_sum_q30(r + 6, v, 3u, 0u);
+    out[0] = o0; out[1] = o1; out[2] = o2;
 }
 
 void dq_rotate_t(const int32_t r[9], const int32_t v[3], int32_t out[3])
@@ -301,166 +303,33 @@ void dq_sincos_ba(int32_t a, int32_t *c_q30, int32_t *s_q30)
     *s_q30 = dq_mul_s32_s32_q30(sr, dq_cos_pi8[n]) + dq_mul_s32_s32_q30(cr, dq_sin_pi8[n]);
 }
 
-/* ---- rotations, 32×16 sums, near-identity rotations (engineer B) ------------------------- */
+/* ---- rotations (engineer B) -------------------------------------------------------------- */
 
-int32_t dq_dot_s32_s16(const int32_t *a, const int16_t *b, unsigned n, unsigned neg, unsigned sh)
+/* dq_q30_to_q15's value (round half up, saturate) in 16-bit operations (clang 14 makes a long
+ * sequence of 32-bit compares and shifts of the plain form): x = H·2^16 + L, floor((x + 2^14)
+ * / 2^15) = 2H + (L >= 0xC000 ? 2 : L >= 0x4000 ? 1 : 0), saturated where H >= 2^14 or
+ * H < −2^14 or (H = 2^14 − 1 and L >= 0xC000). */
+DQ_FORCE_INLINE int16_t q15_of(int32_t x)
 {
-    uint32_t h = 0u, l = 0u;     /* Σ = H·2^16 + L, H = h as two's complement, 0 <= l < 2^19 */
+    uint16_t hu = (uint16_t)((uint32_t)x >> 16), lo = (uint16_t)(uint32_t)x;
+    int16_t h = (hu < 0x8000u) ? (int16_t)hu : (int16_t)((int32_t)hu - 65536);
+    int16_t add;
+    if (h >= 16384) return INT16_MAX;
+    if (h < -16384) return INT16_MIN;
+    add = (lo >= 0xC000u) ? 2 : ((lo >= 0x4000u) ? 1 : 0);
+    if (h == 16383 && add == 2) return INT16_MAX;
+    return (int16_t)(h * 2 + add);
+}
+
+void dq_rotate_t_unit_q15(const int32_t r[9], const int32_t u[3], int32_t out[3])
+{
+    int16_t u15[3], c[9];
     unsigned i;
-    int32_t hs, lim;
-    for (i = 0; i < n; i++) {
-        uint32_t ua = (uint32_t)a[i];
-        uint16_t ahu = (uint16_t)(ua >> 16);
-        int16_t ah = (ahu < 0x8000u) ? (int16_t)ahu : (int16_t)((int32_t)ahu - 65536);
-        int32_t ph = dq_mul_s16(ah, b[i]);                    /* a_hi·b, |·| <= 2^30 */
-        int32_t pl = dq_mul_s16_u16(b[i], (uint16_t)ua);      /* b·a_lo, |·| < 2^31 */
-        uint32_t upl = (uint32_t)pl;
-        /* a·b = (ph + floor(pl / 2^16))·2^16 + (pl mod 2^16) */
-        uint32_t th = (uint32_t)ph + (upl >> 16) + ((pl < 0) ? 0xFFFF0000u : 0u);
-        uint32_t tl = upl & 0xFFFFu;
-        if ((neg & 1u) != 0u) {
-            /* −(th·2^16 + tl) = −(th + 1)·2^16 + (2^16 − tl) */
-            h -= th;
-            if (tl != 0u) { h -= 1u; l += 0x10000u - tl; }
-        } else {
-            h += th;
-            l += tl;
-        }
-        neg >>= 1;
-    }
-    h += l >> 16;
-    l &= 0xFFFFu;
-    if (sh <= 16u) {
-        l += (uint32_t)1u << (sh - 1u);                       /* + 2^(sh−1), carry into h */
-        h += l >> 16;
-        l &= 0xFFFFu;
-        hs = dq_u2s32(h);
-        if (sh == 16u) return hs;
-        lim = (int32_t)1 << (15u + sh);                       /* result fits iff |H| < 2^(15+sh) */
-        if (hs >= lim) return INT32_MAX;
-        if (hs < -lim) return INT32_MIN;
-        return dq_u2s32((h << (16u - sh)) | (l >> sh));
-    }
-    h += (uint32_t)1u << (sh - 17u);                          /* 2^(sh−1) = 2^(sh−17)·2^16 */
-    return dq_asr32(dq_u2s32(h), sh - 16u);                   /* floor(H / 2^(sh−16)) */
-}
-
-unsigned dq_block_s16(const int32_t *x, unsigned n, int16_t *m)
-{
-    uint32_t mx = 0u;
-    unsigned i, k, b;
-    for (i = 0; i < n; i++) {
-        uint32_t a = dq_abs32(x[i]);
-        if (a > mx) mx = a;
-    }
-    b = dq_bitlen32(mx);
-    k = (b > 15u) ? b - 15u : 0u;
-    for (i = 0; i < n; i++) {
-        int32_t v = (k == 0u) ? x[i] : dq_rshr32(x[i], k);
-        m[i] = (int16_t)((v > 32767) ? 32767 : ((v < -32767) ? -32767 : v));
-    }
-    return k;
-}
-
-/* (a − b) / 2^14 rounded half up, saturated to int16: the Q30 → Q15 step of 2·(a − b). */
-static int16_t q14_to_s16(int32_t x)
-{
-    int32_t r = dq_rshr32(x, 14);
-    return (int16_t)((r > INT16_MAX) ? INT16_MAX : ((r < INT16_MIN) ? INT16_MIN : r));
-}
-
-void dq_rotmat_q15(const int32_t q[4], int16_t r[9])
-{
-    int16_t w = dq_q30_to_q15(q[0]), x = dq_q30_to_q15(q[1]);
-    int16_t y = dq_q30_to_q15(q[2]), z = dq_q30_to_q15(q[3]);
-    /* products exact in Q30, |·| <= 2^30; the sums below stay within int32 for any inputs
-     * (|xy − wz| <= 2^30 + 2^30 − 2^15, 2^29 − yy − zz >= 2^29 − 2^31) */
-    int32_t xx = dq_mul_s16(x, x), yy = dq_mul_s16(y, y), zz = dq_mul_s16(z, z);
-    int32_t xy = dq_mul_s16(x, y), xz = dq_mul_s16(x, z), yz = dq_mul_s16(y, z);
-    int32_t wx = dq_mul_s16(w, x), wy = dq_mul_s16(w, y), wz = dq_mul_s16(w, z);
-    const int32_t half = (int32_t)1 << 29;
-    r[0] = q14_to_s16(half - yy - zz);
-    r[1] = q14_to_s16(xy - wz);
-    r[2] = q14_to_s16(xz + wy);
-    r[3] = q14_to_s16(xy + wz);
-    r[4] = q14_to_s16(half - xx - zz);
-    r[5] = q14_to_s16(yz - wx);
-    r[6] = q14_to_s16(xz - wy);
-    r[7] = q14_to_s16(yz + wx);
-    r[8] = q14_to_s16(half - xx - yy);
-}
-
-void dq_rotate_q15(const int16_t r[9], const int32_t v[3], int32_t out[3])
-{
-    int32_t o0 = dq_dot_s32_s16(v, r, 3u, 0u, 15u);
-    int32_t o1 = dq_dot_s32_s16(v, r + 3, 3u, 0u, 15u);
-    int32_t o2 = dq_dot_s32_s16(v, r + 6, 3u, 0u, 15u);
-    out[0] = o0; out[1] = o1; out[2] = o2;
-}
-
-void dq_rotate_t_q15(const int16_t r[9], const int32_t v[3], int32_t out[3])
-{
-    int16_t c[3];
-    int32_t o[3];
-    unsigned i;
+    for (i = 0; i < 3u; i++) u15[i] = q15_of(u[i]);
+    for (i = 0; i < 9u; i++) c[i] = q15_of(r[i]);
     for (i = 0; i < 3u; i++) {
-        c[0] = r[i]; c[1] = r[3u + i]; c[2] = r[6u + i];
-        o[i] = dq_dot_s32_s16(v, c, 3u, 0u, 15u);
+        uint32_t acc = (uint32_t)dq_mul_s16(c[i], u15[0]) + (uint32_t)dq_mul_s16(c[3u + i], u15[1])
+                     + (uint32_t)dq_mul_s16(c[6u + i], u15[2]);
+        out[i] = dq_u2s32(acc);
     }
-    out[0] = o[0]; out[1] = o[1]; out[2] = o[2];
-}
-
-void dq_quat_mul_s16(const int32_t a[4], const int16_t b[4], unsigned sh, int32_t out[4])
-{
-    /* the quaternion product's four sums as in quat_sums: b permuted per output, the signs
-     * of dq_quat_mul (w: a0b0 − a1b1 − a2b2 − a3b3, x: a0b1 + a1b0 + a2b3 − a3b2, ...) */
-    int16_t p[4];
-    int32_t o[4];
-    o[0] = dq_dot_s32_s16(a, b, 4u, 0x0Eu, sh);
-    p[0] = b[1]; p[1] = b[0]; p[2] = b[3]; p[3] = b[2];
-    o[1] = dq_dot_s32_s16(a, p, 4u, 0x08u, sh);
-    p[0] = b[2]; p[1] = b[3]; p[2] = b[0]; p[3] = b[1];
-    o[2] = dq_dot_s32_s16(a, p, 4u, 0x02u, sh);
-    p[0] = b[3]; p[1] = b[2]; p[2] = b[1]; p[3] = b[0];
-    o[3] = dq_dot_s32_s16(a, p, 4u, 0x04u, sh);
-    out[0] = o[0]; out[1] = o[1]; out[2] = o[2]; out[3] = o[3];
-}
-
-void dq_quat_mul_s16_s16(const int16_t a[4], const int16_t b[4], unsigned sh, int32_t out[4])
-{
-    static const uint8_t perm[4][4] = {{0, 1, 2, 3}, {1, 0, 3, 2}, {2, 3, 0, 1}, {3, 2, 1, 0}};
-    static const uint8_t negm[4] = {0x0Eu, 0x08u, 0x02u, 0x04u};
-    unsigned i, j;
-    for (i = 0; i < 4u; i++) {
-        uint32_t acc = (uint32_t)1u << (sh - 1u);
-        unsigned neg = negm[i];
-        for (j = 0; j < 4u; j++) {
-            uint32_t t = (uint32_t)dq_mul_s16(a[j], b[perm[i][j]]);
-            acc = ((neg & 1u) != 0u) ? acc - t : acc + t;
-            neg >>= 1;
-        }
-        out[i] = dq_asr32(dq_u2s32(acc), sh);
-    }
-}
-
-/* c × v with c = m·2^-sh: (c×v)_x = c_y v_z − c_z v_y, ... (each one rounding). */
-static void cross_s16(const int16_t m[3], const int32_t v[3], unsigned sh, int32_t out[3])
-{
-    int32_t a[2];
-    int16_t b[2];
-    a[0] = v[2]; a[1] = v[1]; b[0] = m[1]; b[1] = m[2];
-    out[0] = dq_dot_s32_s16(a, b, 2u, 2u, sh);
-    a[0] = v[0]; a[1] = v[2]; b[0] = m[2]; b[1] = m[0];
-    out[1] = dq_dot_s32_s16(a, b, 2u, 2u, sh);
-    a[0] = v[1]; a[1] = v[0]; b[0] = m[0]; b[1] = m[1];
-    out[2] = dq_dot_s32_s16(a, b, 2u, 2u, sh);
-}
-
-void dq_rotate_small(const int16_t m[3], unsigned sh, int32_t v[3])
-{
-    int32_t t[3], u[3];
-    unsigned i;
-    cross_s16(m, v, sh - 1u, t);           /* t = 2c × v */
-    cross_s16(m, t, sh, u);                /* u = c × t = 2c × (c × v) */
-    for (i = 0; i < 3u; i++) v[i] = dq_sat32((int64_t)v[i] + t[i] + u[i]);
 }

@@ -301,44 +301,14 @@ extern const int32_t dq_cos_pi8[16];
 extern const int32_t dq_sin_pi8[16];
 extern const uint32_t dq_recip_q30[65];   /* round(2^30 / n), n = 1..64 (index 0 unused) */
 
-/* ---- rotations, 32×16 sums, near-identity rotations (engineer B) ------------------------- */
+/* ---- rotations (engineer B) -------------------------------------------------------------- */
 
-/* Σ ±a_i·b_i over n <= 4 terms (a int32, b int16, the exact 48-bit products; bit i of neg set:
- * term i subtracted), divided by 2^sh, 1 <= sh <= 31, rounded half up, saturated to int32.
- * Two 16×16 products per term (dq_mul_s16 of a's high half, dq_mul_s16_u16 of its low half)
- * into a 32-bit high accumulator H and a 16-bit-word low one: exact while |Σ| < 2^47 (H wraps
- * modulo 2^32 beyond; host.fixedpoint.dot_s32_s16 models that too). One rounding at the end. */
-int32_t dq_dot_s32_s16(const int32_t *a, const int16_t *b, unsigned n, unsigned neg, unsigned sh);
-
-/* Block mantissas: k = max(0, bitlen(max|x_i|) − 15), m_i = round(x_i / 2^k) (half up) clamped to
- * [−32767, 32767]; returns k (0..17). x_i ≈ m_i·2^k with |error| <= 2^(k−1) (one LSB more only
- * where the clamp acts, i.e. |m_i| would round to 2^15). n <= 4. */
-unsigned dq_block_s16(const int32_t *x, unsigned n, int16_t *m);
-
-/* Rotation matrix R(q) in Q15 (int16, row-major) from a Q30 quaternion: q_i rounded to Q15
- * (dq_q30_to_q15), the 16×16 products exact (Q30), then r = 1 − 2(yy + zz) etc. rounded half
- * up to Q15 and saturated to [−32768, 32767] (so 1.0 reads 32767). For unit q every entry is
- * within 1.6e-4 of the exact R(q) (the Q15 rounding of q dominates, 2^-15 where a component
- * near ±1 clamps to 32767; tested). */
-void dq_rotmat_q15(const int32_t q[4], int16_t r[9]);
-/* out = R·v with a Q15 matrix (v any Q, |v_i| < 2^31): three dq_dot_s32_s16 sums, sh = 15. */
-void dq_rotate_q15(const int16_t r[9], const int32_t v[3], int32_t out[3]);
-/* out = Rᵀ·v with a Q15 matrix. */
-void dq_rotate_t_q15(const int16_t r[9], const int32_t v[3], int32_t out[3]);
-
-/* out = a ⊗ b / 2^sh: a Q30 quaternion (any norm <= 2), b int16 mantissas (b_i·2^-sh in a's
- * units), four 4-term dq_dot_s32_s16 sums (one rounding each, saturated). */
-void dq_quat_mul_s16(const int32_t a[4], const int16_t b[4], unsigned sh, int32_t out[4]);
-
-/* out = a ⊗ b / 2^sh for int16 a and b (1 <= sh <= 31): 16 exact 16×16 products, each
- * component's 4-term sum in uint32 (two's complement, wraps modulo 2^32: exact while
- * |Σ| < 2^31 − 2^(sh−1)), rounded half up once. For small corrections (residual terms). */
-void dq_quat_mul_s16_s16(const int16_t a[4], const int16_t b[4], unsigned sh, int32_t out[4]);
-
-/* Near-identity rotation of v in place, c = m·2^-sh the vector part of a unit quaternion
- * (2 <= sh <= 31): t = 2c×v (dq_dot_s32_s16, one rounding), u = c×t (one rounding), v ← v + t + u
- * saturated to int32 — Rodrigues' v + 2w(c×v) + 2c×(c×v) with w = 1; the w term's error is
- * (1 − w)·|2c×v| <= |c|³·|v|. Also the second-order lag rotation m + s + ½φ×s with c = φ/2. */
-void dq_rotate_small(const int16_t m[3], unsigned sh, int32_t v[3]);
+/* out = Rᵀ·u for a Q30 rotation matrix R and a Q30 unit(-ish) vector u, with both rounded to Q15
+ * (dq_q30_to_q15: half up, saturated, so 1.0 reads 32767) and nine exact 16×16 products
+ * (dq_mul_s16): out_i = Σ_j r15_ji·u15_j in Q30, summed modulo 2^32 (exact while |out_i| < 2^31,
+ * always for a rotation matrix and |u| <= 1). Error vs the exact Rᵀ·u: <= 3·(2^-16 + 2^-16)·(1 + 2^-15)
+ * per component plus the 1.0 clamps (2^-15), i.e. < 1.6e-4 (tested); three 16×16 sums instead of
+ * nine Q30 products. */
+void dq_rotate_t_unit_q15(const int32_t r[9], const int32_t u[3], int32_t out[3]);
 
 #endif /* DIPAHRS_QMATH_H */
