@@ -117,3 +117,37 @@ def test_rotate_t_unit_q15_error_bound(q, u):
     LIB.dq_rotate_t_unit_q15(r, _i32(u), out)
     exact = _rot_float(q).T @ (np.array(u, float) / 2 ** 30)
     assert np.abs(np.array(list(out), float) / 2 ** 30 - exact).max() < 1.6e-4
+
+
+def _near_identity(vals):
+    axis, ang = vals
+    ax = np.array(axis, float)
+    if np.linalg.norm(ax) < 1e-3:
+        ax = np.array([0.0, 0.0, 1.0])
+    cv = ax / np.linalg.norm(ax) * ang
+    c = [int(round(x * 2 ** 30)) for x in [np.sqrt(1 - ang * ang)] + list(cv)]
+    return c
+
+
+NEAR = st.tuples(st.lists(st.floats(-1, 1), min_size=3, max_size=3),
+                 st.floats(0, 2 ** -8)).map(_near_identity)
+NEAR_EDGE = st.tuples(st.integers(2 ** 30 - 32767, 2 ** 30 + 32768),
+                      st.lists(st.integers(-(2 ** 22) + 1, 2 ** 22 - 1), min_size=3, max_size=3)).map(
+    lambda t: [t[0]] + t[1])
+
+
+@given(st.one_of(NEAR, NEAR_EDGE))
+def test_rotmat_near_identity_bit_exact(c):
+    r = FFI.new("int32_t[9]")
+    LIB.dq_rotmat_near_identity(_i32(c), r)
+    assert list(r) == fx.rotmat_near_identity(c)
+
+
+@given(NEAR)
+def test_rotmat_near_identity_within_8_lsb_of_rotmat(c):
+    """Unit c with |c_v| <= 2^-8 (the lp_follow threshold): within 8 LSB (Q30) of dq_rotmat."""
+    r = FFI.new("int32_t[9]")
+    r0 = FFI.new("int32_t[9]")
+    LIB.dq_rotmat_near_identity(_i32(c), r)
+    LIB.dq_rotmat(_i32(c), r0)
+    assert max(abs(a - b) for a, b in zip(r, r0)) <= 8

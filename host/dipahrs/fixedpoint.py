@@ -353,3 +353,18 @@ def rotate_t_unit_q15(r, u):
     c = [q30_to_q15(x) for x in r]
     v = [q30_to_q15(x) for x in u]
     return [u2s(c[i] * v[0] + c[3 + i] * v[1] + c[6 + i] * v[2]) for i in range(3)]
+
+
+def rotmat_near_identity(c):
+    """dq_rotmat_near_identity: R(c) from h_i = floor(c_i / 2^7) and d = 2^30 − c_0 (16-bit)."""
+    d = (1 << 30) - c[0]
+    h = [v >> 7 for v in c[1:]]
+
+    def sq(a, b):
+        return (a * b + 32768) >> 16
+    xx, yy, zz, xy, xz, yz = sq(h[0], h[0]), sq(h[1], h[1]), sq(h[2], h[2]), sq(h[0], h[1]), sq(h[0], h[2]), sq(h[1], h[2])
+    wx, wy, wz = (c[i + 1] - ((h[i] * d + (1 << 22)) >> 23) for i in range(3))
+    one = 1 << 30
+    return [one - 2 * (yy + zz), 2 * (xy - wz), 2 * (xz + wy),
+            2 * (xy + wz), one - 2 * (xx + zz), 2 * (yz - wx),
+            2 * (xz - wy), 2 * (yz + wx), one - 2 * (xx + yy)]

@@ -141,47 +141,45 @@ static void propagate(const int32_t q[4], const int32_t gyr_q23[3], int32_t half
     dq_quat_normalize(qq, out);
 }
 
-/* out = a × b, Q30 products (a Q30, b any Q), the difference in int32: callers keep
- * |a_i·b_j| / 2^30 < 2^30 so it cannot overflow. */
-static void cross_q30(const int32_t a[3], const int32_t b[3], int32_t out[3])
+/* out = a × b by Q30 products (a Q30, b any Q): wide = false, the differences in int32 (the
+ * caller guarantees |a_i·b_j| / 2^30 < 2^30); wide = true, in int64 saturated to int32. */
+static void cross_q30(const int32_t a[3], const int32_t b[3], int32_t out[3], bool wide)
 {
-    out[0] = dq_mul_s32_s32_q30(a[1], b[2]) - dq_mul_s32_s32_q30(a[2], b[1]);
-    out[1] = dq_mul_s32_s32_q30(a[2], b[0]) - dq_mul_s32_s32_q30(a[0], b[2]);
-    out[2] = dq_mul_s32_s32_q30(a[0], b[1]) - dq_mul_s32_s32_q30(a[1], b[0]);
+    int32_t p[6];
+    p[0] = dq_mul_s32_s32_q30(a[1], b[2]); p[1] = dq_mul_s32_s32_q30(a[2], b[1]);
+    p[2] = dq_mul_s32_s32_q30(a[2], b[0]); p[3] = dq_mul_s32_s32_q30(a[0], b[2]);
+    p[4] = dq_mul_s32_s32_q30(a[0], b[1]); p[5] = dq_mul_s32_s32_q30(a[1], b[0]);
+    if (wide) {
+        out[0] = dq_sat32((int64_t)p[0] - p[1]);
+        out[1] = dq_sat32((int64_t)p[2] - p[3]);
+        out[2] = dq_sat32((int64_t)p[4] - p[5]);
+    } else {
+        out[0] = p[0] - p[1];
+        out[1] = p[2] - p[3];
+        out[2] = p[4] - p[5];
+    }
 }
 
 /* m ← m + s + ½ φ × s, s = φ × m, φ = −ω·lag·dt (rad Q30, saturated at ±2 rad), saturated to
- * ±VEC_LIMIT. φ = Q30 product with lag_dt·2^7 when that fits (the same value as the shift-23
- * product). For max|φ_i| <= 2^29 (0.5 rad) and |m_i| <= VEC_LIMIT = 2^29 − 1: |s_i| <= 2^29,
- * |t_i| <= 2^29, every sum fits int32 and the int64 saturations never act: the int32 path
- * gives the same bits. */
+ * ±VEC_LIMIT. φ = Q30 product of 2ω and lag_dt·2^6 when |lag_dt| < 2^25 (|2ω| < 2^31 as
+ * |ω| < 2^30: the same value as the shift-23 product). For max|φ_i| <= 2^29 (0.5 rad) and
+ * |m_i| <= VEC_LIMIT: |s_i| <= 2^29, |t_i| <= 2^29, every sum fits int32 and the saturations
+ * never act (the same values as the int64 path, which is kept for larger φ). */
 static void compensate_mag_lag(int32_t mag[3], const int32_t gyr_q23[3], int32_t lag_dt_q30)
 {
     int32_t phi[3], s[3], t[3];
     uint32_t mx = 0u;
     unsigned i;
-    bool small = lag_dt_q30 > -((int32_t)1 << 24) && lag_dt_q30 < ((int32_t)1 << 24);
+    bool small = lag_dt_q30 > -((int32_t)1 << 25) && lag_dt_q30 < ((int32_t)1 << 25), wide;
     if (lag_dt_q30 == 0) return;
     for (i = 0; i < 3u; i++) {
-        phi[i] = -(small ? dq_mul_s32_s32_q30(gyr_q23[i], lag_dt_q30 * 128)
+        phi[i] = -(small ? dq_mul_s32_s32_q30(gyr_q23[i] * 2, lag_dt_q30 * 64)
                          : dq_mul_s32_s32_shr(gyr_q23[i], lag_dt_q30, 23u));
         if (dq_abs32(phi[i]) > mx) mx = dq_abs32(phi[i]);
     }
-    if (mx <= ((uint32_t)1 << 29)) {
-        cross_q30(phi, mag, s);
-        cross_q30(phi, s, t);
-        for (i = 0; i < 3u; i++) {
-            int32_t v = mag[i] + s[i] + dq_rshr32(t[i], 1u);
-            mag[i] = (v > VEC_LIMIT) ? VEC_LIMIT : ((v < -VEC_LIMIT) ? -VEC_LIMIT : v);
-        }
-        return;
-    }
-    s[0] = dq_sat32((int64_t)dq_mul_s32_s32_q30(phi[1], mag[2]) - dq_mul_s32_s32_q30(phi[2], mag[1]));
-    s[1] = dq_sat32((int64_t)dq_mul_s32_s32_q30(phi[2], mag[0]) - dq_mul_s32_s32_q30(phi[0], mag[2]));
-    s[2] = dq_sat32((int64_t)dq_mul_s32_s32_q30(phi[0], mag[1]) - dq_mul_s32_s32_q30(phi[1], mag[0]));
-    t[0] = dq_sat32((int64_t)dq_mul_s32_s32_q30(phi[1], s[2]) - dq_mul_s32_s32_q30(phi[2], s[1]));
-    t[1] = dq_sat32((int64_t)dq_mul_s32_s32_q30(phi[2], s[0]) - dq_mul_s32_s32_q30(phi[0], s[2]));
-    t[2] = dq_sat32((int64_t)dq_mul_s32_s32_q30(phi[0], s[1]) - dq_mul_s32_s32_q30(phi[1], s[0]));
+    wide = mx > ((uint32_t)1 << 29);
+    cross_q30(phi, mag, s, wide);
+    cross_q30(phi, s, t, wide);
     for (i = 0; i < 3u; i++) {
         int64_t v = (int64_t)mag[i] + s[i] + dq_rshr32(t[i], 1u);
         mag[i] = (v > VEC_LIMIT) ? VEC_LIMIT : ((v < -VEC_LIMIT) ? -VEC_LIMIT : (int32_t)v);
@@ -350,8 +348,14 @@ static void update_one(dipahrs_state_t *st, const dipahrs_raw_t *raw, uint32_t d
     if (s->lp_follow) {
         /* earth-frame correction c = q⁺ ⊗ q⁻*: rotate the low-pass states with it */
         int32_t cq[4], v[3];
+        const int32_t lim = (int32_t)1 << 22;
         dq_quat_mul_conj(q_post, q_prior, cq);
-        dq_rotmat(cq, r);
+        if (cq[1] > -lim && cq[1] < lim && cq[2] > -lim && cq[2] < lim && cq[3] > -lim && cq[3] < lim
+            && cq[0] > DQ_ONE_Q30 - 32768 && cq[0] < DQ_ONE_Q30 + 32767) {
+            dq_rotmat_near_identity(cq, r);             /* |c_v| < 2^-8: 16-bit products */
+        } else {
+            dq_rotmat(cq, r);
+        }
         dq_rotate(r, st->acc_e_q16, v);
         for (i = 0; i < 3u; i++) st->acc_e_q16[i] = v[i];
         if (s->acc_order == 2u) {      /* the first stage is zero (and stays so) otherwise */

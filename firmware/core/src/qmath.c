@@ -333,3 +333,43 @@ void dq_rotate_t_unit_q15(const int32_t r[9], const int32_t u[3], int32_t out[3]
         out[i] = dq_u2s32(acc);
     }
 }
+
+/* floor((p + 2^15) / 2^16) and floor((p + 2^22) / 2^23) of the 16×16 products here
+ * (|p| <= 2^30 + 2^23): the high word of p + 2^15 (resp. p + 2^22), the latter shifted 7 more
+ * as a 16-bit word (unsigned shift of the sign-folded value: floor for negatives too). */
+DQ_FORCE_INLINE int16_t hw16_of(uint32_t y)
+{
+    uint16_t hu = (uint16_t)(y >> 16);
+    return (hu < 0x8000u) ? (int16_t)hu : (int16_t)((int32_t)hu - 65536);
+}
+
+DQ_FORCE_INLINE int32_t round16(int32_t p) { return hw16_of((uint32_t)p + 0x8000u); }
+
+DQ_FORCE_INLINE int32_t round23(int32_t p)
+{
+    int16_t h = hw16_of((uint32_t)p + 0x400000u);
+    uint16_t m = (h < 0) ? 0xFFFFu : 0u;
+    uint16_t u = (uint16_t)(((uint16_t)((uint16_t)h ^ m) >> 7) ^ m);
+    return (u < 0x8000u) ? (int32_t)u : (int32_t)u - 65536;
+}
+
+void dq_rotmat_near_identity(const int32_t c[4], int32_t r[9])
+{
+    int16_t hx = (int16_t)dq_asr32(c[1], 7u), hy = (int16_t)dq_asr32(c[2], 7u), hz = (int16_t)dq_asr32(c[3], 7u);
+    int16_t d = (int16_t)(DQ_ONE_Q30 - c[0]);
+    int32_t xx = round16(dq_mul_s16(hx, hx)), yy = round16(dq_mul_s16(hy, hy)), zz = round16(dq_mul_s16(hz, hz));
+    int32_t xy = round16(dq_mul_s16(hx, hy)), xz = round16(dq_mul_s16(hx, hz)), yz = round16(dq_mul_s16(hy, hz));
+    int32_t wx = c[1] - round23(dq_mul_s16(hx, d));
+    int32_t wy = c[2] - round23(dq_mul_s16(hy, d));
+    int32_t wz = c[3] - round23(dq_mul_s16(hz, d));
+    const int32_t one = DQ_ONE_Q30;
+    r[0] = one - 2 * (yy + zz);
+    r[1] = 2 * (xy - wz);
+    r[2] = 2 * (xz + wy);
+    r[3] = 2 * (xy + wz);
+    r[4] = one - 2 * (xx + zz);
+    r[5] = 2 * (yz - wx);
+    r[6] = 2 * (xz - wy);
+    r[7] = 2 * (yz + wx);
+    r[8] = one - 2 * (xx + yy);
+}

@@ -311,4 +311,12 @@ extern const uint32_t dq_recip_q30[65];   /* round(2^30 / n), n = 1..64 (index 0
  * nine Q30 products. */
 void dq_rotate_t_unit_q15(const int32_t r[9], const int32_t u[3], int32_t out[3]);
 
+/* R(c) (Q30, row-major, as dq_rotmat) of a near-identity unit quaternion c: |c_i| < 2^22 for
+ * i = 1..3 (2^-8) and d = 2^30 − c_0 in [−2^15, 2^15). R = I + 2w[c]× + 2[c]×² from 16-bit
+ * operands: h_i = floor(c_i / 2^7) (|h_i| < 2^15), the second-order products
+ * c_i·c_j ≈ floor((h_i·h_j + 2^15) / 2^16) (the dropped low bits of c_i are worth < 2 LSB there)
+ * and w·c_i = c_i − floor((h_i·d + 2^22) / 2^23), all by dq_mul_s16; every entry within 8 LSB
+ * (Q30) of dq_rotmat(c) (tested). Nine Q30 products less than dq_rotmat. */
+void dq_rotmat_near_identity(const int32_t c[4], int32_t r[9]);
+
 #endif /* DIPAHRS_QMATH_H */
