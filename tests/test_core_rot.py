@@ -87,38 +87,6 @@ def test_rotate_and_rotate_t_bit_exact(q, v):
     assert list(out) == [fx.sum_q30([rr[i], rr[3 + i], rr[6 + i]], v) for i in range(3)]
 
 
-@given(st.one_of(I32, EDGE32))
-def test_fast_q15_conversion_equals_dq_q30_to_q15(x):
-    """dq_rotate_t_unit_q15's conversion (high word of 2·(x + 2^14)) is dq_q30_to_q15's value:
-    checked through a matrix with one non-zero entry and u = e_x (Q15 32767·x15)."""
-    r = [0] * 9
-    r[0] = x
-    out = FFI.new("int32_t[3]")
-    LIB.dq_rotate_t_unit_q15(_i32(r), _i32([2 ** 30, 0, 0]), out)
-    assert out[0] == fx.q30_to_q15(x) * 32767
-
-
-@given(st.lists(st.one_of(I32, EDGE32), min_size=9, max_size=9),
-       st.lists(st.one_of(I32, EDGE32), min_size=3, max_size=3))
-def test_rotate_t_unit_q15_bit_exact(r, u):
-    out = FFI.new("int32_t[3]")
-    LIB.dq_rotate_t_unit_q15(_i32(r), _i32(u), out)
-    assert list(out) == fx.rotate_t_unit_q15(r, u)
-
-
-@given(st.one_of(QUAT, AXES), UVEC)
-def test_rotate_t_unit_q15_error_bound(q, u):
-    """Rᵀ·u from Q15 operands within 1.6e-4 of the exact rotation (each of the six operands
-    rounded by <= 2^-16, clamped by <= 2^-15 at 1.0; three terms): 0.009°, far inside the
-    0.12° equivalence budget."""
-    r = FFI.new("int32_t[9]")
-    out = FFI.new("int32_t[3]")
-    LIB.dq_rotmat(_i32(q), r)
-    LIB.dq_rotate_t_unit_q15(r, _i32(u), out)
-    exact = _rot_float(q).T @ (np.array(u, float) / 2 ** 30)
-    assert np.abs(np.array(list(out), float) / 2 ** 30 - exact).max() < 1.6e-4
-
-
 def _near_identity(vals):
     axis, ang = vals
     ax = np.array(axis, float)

@@ -342,19 +342,6 @@ def isqrt64(x: int) -> int:
 
 
 # ------------------------------------------------------------ rotations (engineer B), bit-exact
-def q30_to_q15(x: int) -> int:
-    """dq_q30_to_q15: rounded half up, saturated to int16."""
-    return max(-32768, min(32767, rshr(x, 15)))
-
-
-def rotate_t_unit_q15(r, u):
-    """dq_rotate_t_unit_q15: Rᵀ·u from Q15-rounded operands, exact 16×16 products, each
-    component's sum modulo 2^32 (two's complement)."""
-    c = [q30_to_q15(x) for x in r]
-    v = [q30_to_q15(x) for x in u]
-    return [u2s(c[i] * v[0] + c[3 + i] * v[1] + c[6 + i] * v[2]) for i in range(3)]
-
-
 def rotmat_near_identity(c):
     """dq_rotmat_near_identity: R(c) from h_i = floor(c_i / 2^7) and d = 2^30 − c_0 (16-bit)."""
     d = (1 << 30) - c[0]

@@ -106,7 +106,7 @@ static void set_dt(dipahrs_state_t *st, uint32_t dt_us)
  * values: floor((a·2^j·b + 2^29) / 2^30) = floor((a·b + 2^(29−j)) / 2^(30−j))): the MSP430's
  * general-shift product costs variable-shift helper calls, the Q30 one constant shifts.
  * Normalisation, for |h| < 1/4 (p scaled to Q30, so q ⊗ p is near unit): one Newton step of
- * 1/|q|, q ← q − q·g/2 (dq_mul_s32_s32_q31) with g = |q|² − 1 (Q30, dq_sum_q30, one rounding),
+ * 1/|q|, q ← q − q·g/2 (dq_mul_s32_s32_q31) with g = |q|² − 1 (Q30, dq_dot3_q30 + one product),
  * when |g| < 2^-16 (always, for a unit q and |p| = 1 − O(h⁴)): the step's relative error is
  * <= 3g²/8 < 2^-33, below the Q30 LSB; otherwise the full dq_quat_normalize. */
 static void propagate(const int32_t q[4], const int32_t gyr_q23[3], int32_t half_dt_q30, int32_t out[4])
@@ -130,7 +130,7 @@ static void propagate(const int32_t q[4], const int32_t gyr_q23[3], int32_t half
         /* |h| < 1/4: p·4 (Q30) fits, and q ⊗ p is a near-unit Q30 quaternion */
         for (i = 0; i < 4u; i++) p[i] *= 4;
         dq_quat_mul(q, p, qq);
-        g = dq_sum_q30(qq, qq, 4u, 0u) - DQ_ONE_Q30;
+        g = dq_dot3_q30(qq + 1, qq + 1) + dq_mul_s32_s32_q30(qq[0], qq[0]) - DQ_ONE_Q30;
         if (g > -16384 && g < 16384) {
             for (i = 0; i < 4u; i++) out[i] = qq[i] - dq_mul_s32_s32_q31(qq[i], g);
             return;
@@ -309,7 +309,7 @@ static void update_one(dipahrs_state_t *st, const dipahrs_raw_t *raw, uint32_t d
         int32_t u[3];
         if (dq_vec3_unit(a_w, u) > 0) for (i = 0; i < 3u; i++) up_e[i] = u[i];
     }
-    dq_rotate_t_unit_q15(r, up_e, down);               /* Q15 operands: direction error < 1e-4 */
+    dq_rotate_t(r, up_e, down);
     for (i = 0; i < 3u; i++) down[i] = -down[i];
     for (i = 0; i < 3u; i++) up_s[i] = r[6u + i];      /* R(q⁻)ᵀ·e_z for the particle filter */
 

@@ -305,35 +305,6 @@ void dq_sincos_ba(int32_t a, int32_t *c_q30, int32_t *s_q30)
 
 /* ---- rotations (engineer B) -------------------------------------------------------------- */
 
-/* dq_q30_to_q15's value (round half up, saturate) in 16-bit operations (clang 14 makes a long
- * sequence of 32-bit compares and shifts of the plain form): x = H·2^16 + L, floor((x + 2^14)
- * / 2^15) = 2H + (L >= 0xC000 ? 2 : L >= 0x4000 ? 1 : 0), saturated where H >= 2^14 or
- * H < −2^14 or (H = 2^14 − 1 and L >= 0xC000). */
-DQ_FORCE_INLINE int16_t q15_of(int32_t x)
-{
-    uint16_t hu = (uint16_t)((uint32_t)x >> 16), lo = (uint16_t)(uint32_t)x;
-    int16_t h = (hu < 0x8000u) ? (int16_t)hu : (int16_t)((int32_t)hu - 65536);
-    int16_t add;
-    if (h >= 16384) return INT16_MAX;
-    if (h < -16384) return INT16_MIN;
-    add = (lo >= 0xC000u) ? 2 : ((lo >= 0x4000u) ? 1 : 0);
-    if (h == 16383 && add == 2) return INT16_MAX;
-    return (int16_t)(h * 2 + add);
-}
-
-void dq_rotate_t_unit_q15(const int32_t r[9], const int32_t u[3], int32_t out[3])
-{
-    int16_t u15[3], c[9];
-    unsigned i;
-    for (i = 0; i < 3u; i++) u15[i] = q15_of(u[i]);
-    for (i = 0; i < 9u; i++) c[i] = q15_of(r[i]);
-    for (i = 0; i < 3u; i++) {
-        uint32_t acc = (uint32_t)dq_mul_s16(c[i], u15[0]) + (uint32_t)dq_mul_s16(c[3u + i], u15[1])
-                     + (uint32_t)dq_mul_s16(c[6u + i], u15[2]);
-        out[i] = dq_u2s32(acc);
-    }
-}
-
 /* floor((p + 2^15) / 2^16) and floor((p + 2^22) / 2^23) of the 16×16 products here
  * (|p| <= 2^30 + 2^23): the high word of p + 2^15 (resp. p + 2^22), the latter shifted 7 more
  * as a 16-bit word (unsigned shift of the sign-folded value: floor for negatives too). */

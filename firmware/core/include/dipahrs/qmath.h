@@ -303,14 +303,6 @@ extern const uint32_t dq_recip_q30[65];   /* round(2^30 / n), n = 1..64 (index 0
 
 /* ---- rotations (engineer B) -------------------------------------------------------------- */
 
-/* out = Rᵀ·u for a Q30 rotation matrix R and a Q30 unit(-ish) vector u, with both rounded to Q15
- * (dq_q30_to_q15: half up, saturated, so 1.0 reads 32767) and nine exact 16×16 products
- * (dq_mul_s16): out_i = Σ_j r15_ji·u15_j in Q30, summed modulo 2^32 (exact while |out_i| < 2^31,
- * always for a rotation matrix and |u| <= 1). Error vs the exact Rᵀ·u: <= 3·(2^-16 + 2^-16)·(1 + 2^-15)
- * per component plus the 1.0 clamps (2^-15), i.e. < 1.6e-4 (tested); three 16×16 sums instead of
- * nine Q30 products. */
-void dq_rotate_t_unit_q15(const int32_t r[9], const int32_t u[3], int32_t out[3]);
-
 /* R(c) (Q30, row-major, as dq_rotmat) of a near-identity unit quaternion c: |c_i| < 2^22 for
  * i = 1..3 (2^-8) and d = 2^30 − c_0 in [−2^15, 2^15). R = I + 2w[c]× + 2[c]×² from 16-bit
  * operands: h_i = floor(c_i / 2^7) (|h_i| < 2^15), the second-order products
