@@ -108,7 +108,8 @@ static void set_dt(dipahrs_state_t *st, uint32_t dt_us)
  * Normalisation, for |h| < 1/4 (p scaled to Q30, so q ⊗ p is near unit): one Newton step of
  * 1/|q|, q ← q − q·g/2 (dq_mul_s32_s32_q31) with g = |q|² − 1 (Q30, dq_dot3_q30 + one product),
  * when |g| < 2^-16 (always, for a unit q and |p| = 1 − O(h⁴)): the step's relative error is
- * <= 3g²/8 < 2^-33, below the Q30 LSB; otherwise the full dq_quat_normalize. */
+ * <= 3g²/8 < 2^-33, below the Q30 LSB; none when |g| <= 16 LSB; otherwise the full
+ * dq_quat_normalize. */
 static void propagate(const int32_t q[4], const int32_t gyr_q23[3], int32_t half_dt_q30, int32_t out[4])
 {
     const int32_t hmax = 429496730;       /* 1.6 rad in Q28 */
@@ -131,6 +132,12 @@ static void propagate(const int32_t q[4], const int32_t gyr_q23[3], int32_t half
         for (i = 0; i < 4u; i++) p[i] *= 4;
         dq_quat_mul(q, p, qq);
         g = dq_dot3_q30(qq + 1, qq + 1) + dq_mul_s32_s32_q30(qq[0], qq[0]) - DQ_ONE_Q30;
+        if (g >= -16 && g <= 16) {
+            /* |q|² within 16 LSB (1.5e-8) of 1: already unit at Q30 resolution; the drift this
+             * leaves is bounded (larger g is corrected) and the particle filter normalises q⁺ */
+            for (i = 0; i < 4u; i++) out[i] = qq[i];
+            return;
+        }
         if (g > -16384 && g < 16384) {
             for (i = 0; i < 4u; i++) out[i] = qq[i] - dq_mul_s32_s32_q31(qq[i], g);
             return;
