@@ -326,21 +326,23 @@ DQ_FORCE_INLINE int32_t round23(int32_t p)
 
 void dq_rotmat_near_identity(const int32_t c[4], int32_t r[9])
 {
-    int16_t hx = (int16_t)dq_asr32(c[1], 7u), hy = (int16_t)dq_asr32(c[2], 7u), hz = (int16_t)dq_asr32(c[3], 7u);
-    int16_t d = (int16_t)(DQ_ONE_Q30 - c[0]);
-    int32_t xx = round16(dq_mul_s16(hx, hx)), yy = round16(dq_mul_s16(hy, hy)), zz = round16(dq_mul_s16(hz, hz));
-    int32_t xy = round16(dq_mul_s16(hx, hy)), xz = round16(dq_mul_s16(hx, hz)), yz = round16(dq_mul_s16(hy, hz));
-    int32_t wx = c[1] - round23(dq_mul_s16(hx, d));
-    int32_t wy = c[2] - round23(dq_mul_s16(hy, d));
-    int32_t wz = c[3] - round23(dq_mul_s16(hz, d));
+    int16_t h[3], d = (int16_t)(DQ_ONE_Q30 - c[0]);
+    int32_t wc[3], xx, yy, zz, xy, xz, yz;
     const int32_t one = DQ_ONE_Q30;
+    unsigned i;
+    for (i = 0; i < 3u; i++) {
+        h[i] = (int16_t)dq_asr32(c[i + 1u], 7u);
+        wc[i] = c[i + 1u] - round23(dq_mul_s16(h[i], d));
+    }
+    xx = round16(dq_mul_s16(h[0], h[0])); yy = round16(dq_mul_s16(h[1], h[1])); zz = round16(dq_mul_s16(h[2], h[2]));
+    xy = round16(dq_mul_s16(h[0], h[1])); xz = round16(dq_mul_s16(h[0], h[2])); yz = round16(dq_mul_s16(h[1], h[2]));
     r[0] = one - 2 * (yy + zz);
-    r[1] = 2 * (xy - wz);
-    r[2] = 2 * (xz + wy);
-    r[3] = 2 * (xy + wz);
+    r[1] = 2 * (xy - wc[2]);
+    r[2] = 2 * (xz + wc[1]);
+    r[3] = 2 * (xy + wc[2]);
     r[4] = one - 2 * (xx + zz);
-    r[5] = 2 * (yz - wx);
-    r[6] = 2 * (xz - wy);
-    r[7] = 2 * (yz + wx);
+    r[5] = 2 * (yz - wc[0]);
+    r[6] = 2 * (xz - wc[1]);
+    r[7] = 2 * (yz + wc[0]);
     r[8] = one - 2 * (xx + yy);
 }

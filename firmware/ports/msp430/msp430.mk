@@ -263,3 +263,10 @@ MCU_FILTER_IMAGES := $(foreach m,$(MCUS),$(MCU_OUT)/$(m)/filter_bench.elf)
 .PHONY: mcu-bench
 mcu-bench: setup $(MCU_OUT)/msp430f1611/filter_bench.elf
 	$(PY) scripts/mcu_bench.py --broad $(BROAD) --json $(MCU_OUT)/bench.json --docs docs/PERFORMANCE.md
+
+# Call-site cycle profile of one core function (default update_one; FUNC=propagate etc.) on the
+# simulated F1611, BROAD trial 36 (scripts/mcu_profile.py; ~40 s).
+FUNC ?= update_one
+.PHONY: mcu-profile
+mcu-profile: setup $(MCU_OUT)/msp430f1611/filter_bench.elf
+	$(PY) scripts/mcu_profile.py $(MCU_OUT)/msp430f1611/filter_bench.elf $(FUNC) --broad $(BROAD)
