@@ -87,7 +87,7 @@ void calib_apply(const dipahrs_sensor_cal_t *c, const int16_t counts[3], int32_t
                     + dq_mul_s32_s16_q15(c->m[3u * i + 1u], counts[1])
                     + dq_mul_s32_s16_q15(c->m[3u * i + 2u], counts[2])
                     - c->b[i];                       /* |·| <= 6·2^28 < 2^31 */
-        acc = dq_shift32(acc, c->shift);
+        if (c->shift != 0) acc = dq_shift32(acc, c->shift);      /* shift 0: the same value */
         out[i] = (acc > VEC_LIMIT) ? VEC_LIMIT : ((acc < -VEC_LIMIT) ? -VEC_LIMIT : acc);
     }
 }

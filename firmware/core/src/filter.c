@@ -193,23 +193,29 @@ static void compensate_mag_lag(int32_t mag[3], const int32_t gyr_q23[3], int32_t
     }
 }
 
-static int32_t sub_sat(int32_t a, int32_t b) { return dq_sat32((int64_t)a - b); }
+/* a − b saturated to int32 (the value of dq_sat32((int64_t)a − b)): the difference modulo 2^32
+ * overflowed iff a and b differ in sign and the result's sign is not a's (sign tests only). */
+DQ_FORCE_INLINE int32_t sub_sat(int32_t a, int32_t b)
+{
+    int32_t r = dq_u2s32((uint32_t)a - (uint32_t)b);
+    if ((a < 0) != (b < 0) && (r < 0) != (a < 0)) return (a < 0) ? INT32_MIN : INT32_MAX;
+    return r;
+}
 
 /* state ← state + (x − state)·alpha with the state carried as hi + lo/2^30 (lo in [0, 2^30)):
  * the product is exact, so slow low-passes have no rounding dead band (a Q16 state with
- * alpha = dt/τ ≈ 1e-3 would ignore differences below 0.5/alpha LSB). */
+ * alpha = dt/τ ≈ 1e-3 would ignore differences below 0.5/alpha LSB).
+ * t = lo + d·alpha in 32-bit halves: d·alpha = P_h·2^32 + P_l (|d·alpha| <= 2^61, so
+ * |P_h| < 2^29), L = P_l + lo with its carry into H = P_h + carry; floor(t / 2^30) =
+ * 4H + (L >> 30) and t mod 2^30 = L mod 2^30: the values of the int64 form. */
 static void lowpass(int32_t hi[3], int32_t lo[3], const int32_t x[3], int32_t alpha)
 {
     unsigned i;
     for (i = 0; i < 3u; i++) {
-        int64_t t = (int64_t)lo[i] + dq_mul_s32_s32_s64(sub_sat(x[i], hi[i]), alpha);    /* |·| < 2^62 */
-        /* t = h·2^32 + l (h signed, l unsigned): floor(t / 2^30) = 4h + (l >> 30) and the
-         * remainder is l mod 2^30; no 64-bit shift */
-        uint64_t u = (uint64_t)t;
-        int32_t h = dq_u2s32((uint32_t)(u >> 32));
-        uint32_t l = (uint32_t)u;
-        int64_t carry = (int64_t)h * 4 + (int64_t)(l >> 30);
-        hi[i] = dq_sat32((int64_t)hi[i] + carry);
+        uint64_t u = (uint64_t)dq_mul_s32_s32_s64(sub_sat(x[i], hi[i]), alpha);
+        uint32_t pl = (uint32_t)u, l = pl + (uint32_t)lo[i];
+        int32_t h = dq_u2s32((uint32_t)(u >> 32)) + ((l < pl) ? 1 : 0);
+        hi[i] = dq_sat32((int64_t)hi[i] + (int64_t)h * 4 + (int64_t)(l >> 30));
         lo[i] = (int32_t)(l & 0x3FFFFFFFu);
     }
 }
