@@ -119,3 +119,27 @@ def test_rotmat_near_identity_within_8_lsb_of_rotmat(c):
     LIB.dq_rotmat_near_identity(_i32(c), r)
     LIB.dq_rotmat(_i32(c), r0)
     assert max(abs(a - b) for a, b in zip(r, r0)) <= 8
+
+
+def test_gyro_only_propagation_keeps_unit_norm():
+    """Gyro-only dead reckoning feeds q⁻ back as the state, so the propagation's own
+    normalisation (no step for | |q|² − 1 | <= 16 LSB, one Newton step above) is all that holds
+    |q| = 1: 200,000 samples of seeded random rates (up to ±1,000 counts = ±1 rad/s, some at
+    ±30,000 counts to take the Newton / full paths) stay within 1e-8 of unit norm."""
+    from dipahrs.reference import Settings
+    rng = np.random.default_rng(20261217)
+    n = 200_000
+    g = rng.integers(-1000, 1001, (n, 3)).astype(np.int16)
+    fast = rng.random(n) < 0.01
+    g[fast] = rng.integers(-30000, 30001, (int(fast.sum()), 3)).astype(np.int16)
+    a = np.tile(np.array([0, 0, 9810], np.int16), (n, 1))
+    m = np.tile(np.array([0, 10000, -20000], np.int16), (n, 1))
+    cal = fw.CCalibration((0, 0, 0), (1000 * 65536,) * 3, (16384, 0, 0, 0, 16384, 0, 0, 0, 16384))
+    calm = fw.CCalibration((0, 0, 0), (500 * 65536,) * 3, (16384, 0, 0, 0, 16384, 0, 0, 0, 16384))
+    g[:1100] = 0                                      # rest calibration (default 5 s at 200 Hz)
+    core = fw.Core(Settings(), "gyro", calibration={"gyr": cal, "acc": cal, "mag": calm})
+    out = core.run_counts(g, a, m, np.full(n, 5000, np.uint32))
+    live = ~out.calibrating
+    assert live.sum() >= n - 1100
+    norm = np.linalg.norm(out.q[live], axis=1)
+    assert np.abs(norm - 1).max() < 1e-8, np.abs(norm - 1).max()
