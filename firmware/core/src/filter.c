@@ -101,61 +101,121 @@ static void set_dt(dipahrs_state_t *st, uint32_t dt_us)
 /* ------------------------------------------------------------------ the steps */
 
 /* q⁻ = normalise(q ⊗ p), p = (1 − |h|²/2, h·(1 − |h|²/6)), h = ½ω·dt (Eq. 13–14); p in Q28,
- * |h_i| saturated at 1.6 rad. */
+ * |h_i| saturated at 1.6 rad.
+ * The shifted products are Q30 products of pre-scaled operands where these fit (the same
+ * values: floor((a·2^j·b + 2^29) / 2^30) = floor((a·b + 2^(29−j)) / 2^(30−j))): the MSP430's
+ * general-shift product costs variable-shift helper calls, the Q30 one constant shifts.
+ * Normalisation, for |h| < 1/4 (p scaled to Q30, so q ⊗ p is near unit): one Newton step of
+ * 1/|q|, q ← q − q·g/2 (dq_mul_s32_s32_q31) with g = |q|² − 1 (Q30, dq_dot3_q30 + one product),
+ * when |g| < 2^-16 (always, for a unit q and |p| = 1 − O(h⁴)): the step's relative error is
+ * <= 3g²/8 < 2^-33, below the Q30 LSB; none when |g| <= 16 LSB; otherwise the full
+ * dq_quat_normalize. */
 static void propagate(const int32_t q[4], const int32_t gyr_q23[3], int32_t half_dt_q30, int32_t out[4])
 {
     const int32_t hmax = 429496730;       /* 1.6 rad in Q28 */
-    int32_t h[3], p[4], qq[4], hh, s;
+    int32_t h[3], p[4], qq[4], hh, s, g;
     unsigned i;
+    bool small_dt = half_dt_q30 < ((int32_t)1 << 26);     /* half_dt·2^5 fits */
     for (i = 0; i < 3u; i++) {
-        int32_t v = dq_mul_s32_s32_shr(gyr_q23[i], half_dt_q30, 25u);   /* Q28 rad */
+        int32_t v = small_dt ? dq_mul_s32_s32_q30(gyr_q23[i], half_dt_q30 * 32)
+                             : dq_mul_s32_s32_shr(gyr_q23[i], half_dt_q30, 25u);   /* Q28 rad */
         h[i] = (v > hmax) ? hmax : ((v < -hmax) ? -hmax : v);
     }
-    hh = dq_mul_s32_s32_shr(h[0], h[0], 28u) + dq_mul_s32_s32_shr(h[1], h[1], 28u)
-       + dq_mul_s32_s32_shr(h[2], h[2], 28u);                           /* Q28, <= 7.68 */
+    /* |2h_i| <= 2^29.7 and |4h_i| <= 2^30.7 fit int32: h²/2^28 = (2h)²/2^30, h·s/2^28 = (4h)·s/2^30 */
+    hh = dq_mul_s32_s32_q30(h[0] * 2, h[0] * 2) + dq_mul_s32_s32_q30(h[1] * 2, h[1] * 2)
+       + dq_mul_s32_s32_q30(h[2] * 2, h[2] * 2);                        /* Q28, <= 7.68 */
     p[0] = ((int32_t)1 << 28) - dq_asr32(hh, 1u) - (int32_t)((uint32_t)hh & 1u);
     s = ((int32_t)1 << 28) - dq_mul_s32_s32_q30(hh, 178956971);         /* 1 − hh/6 */
-    for (i = 0; i < 3u; i++) p[i + 1u] = dq_mul_s32_s32_shr(h[i], s, 28u);
-    dq_quat_mul(q, p, qq);
+    for (i = 0; i < 3u; i++) p[i + 1u] = dq_mul_s32_s32_q30(h[i] * 4, s);
+    if (hh < ((int32_t)1 << 24)) {
+        /* |h| < 1/4: p·4 (Q30) fits, and q ⊗ p is a near-unit Q30 quaternion */
+        for (i = 0; i < 4u; i++) p[i] *= 4;
+        dq_quat_mul(q, p, qq);
+        g = dq_dot3_q30(qq + 1, qq + 1) + dq_mul_s32_s32_q30(qq[0], qq[0]) - DQ_ONE_Q30;
+        if (g >= -16 && g <= 16) {
+            /* |q|² within 16 LSB (1.5e-8) of 1: already unit at Q30 resolution; the drift this
+             * leaves is bounded (larger g is corrected) and the particle filter normalises q⁺ */
+            for (i = 0; i < 4u; i++) out[i] = qq[i];
+            return;
+        }
+        if (g > -16384 && g < 16384) {
+            for (i = 0; i < 4u; i++) out[i] = qq[i] - dq_mul_s32_s32_q31(qq[i], g);
+            return;
+        }
+    } else {
+        dq_quat_mul(q, p, qq);                          /* Q28 · Q30 → |qq| ≈ 1/4 */
+    }
     dq_quat_normalize(qq, out);
 }
 
-/* m ← m + s + ½ φ × s, s = φ × m, φ = −ω·lag·dt (rad Q30, saturated at ±2 rad). */
+/* out = a × b by Q30 products (a Q30, b any Q): wide = false, the differences in int32 (the
+ * caller guarantees |a_i·b_j| / 2^30 < 2^30); wide = true, in int64 saturated to int32. */
+static void cross_q30(const int32_t a[3], const int32_t b[3], int32_t out[3], bool wide)
+{
+    int32_t p[6];
+    p[0] = dq_mul_s32_s32_q30(a[1], b[2]); p[1] = dq_mul_s32_s32_q30(a[2], b[1]);
+    p[2] = dq_mul_s32_s32_q30(a[2], b[0]); p[3] = dq_mul_s32_s32_q30(a[0], b[2]);
+    p[4] = dq_mul_s32_s32_q30(a[0], b[1]); p[5] = dq_mul_s32_s32_q30(a[1], b[0]);
+    if (wide) {
+        out[0] = dq_sat32((int64_t)p[0] - p[1]);
+        out[1] = dq_sat32((int64_t)p[2] - p[3]);
+        out[2] = dq_sat32((int64_t)p[4] - p[5]);
+    } else {
+        out[0] = p[0] - p[1];
+        out[1] = p[2] - p[3];
+        out[2] = p[4] - p[5];
+    }
+}
+
+/* m ← m + s + ½ φ × s, s = φ × m, φ = −ω·lag·dt (rad Q30, saturated at ±2 rad), saturated to
+ * ±VEC_LIMIT. φ = Q30 product of 2ω and lag_dt·2^6 when |lag_dt| < 2^25 (|2ω| < 2^31 as
+ * |ω| < 2^30: the same value as the shift-23 product). For max|φ_i| <= 2^29 (0.5 rad) and
+ * |m_i| <= VEC_LIMIT: |s_i| <= 2^29, |t_i| <= 2^29, every sum fits int32 and the saturations
+ * never act (the same values as the int64 path, which is kept for larger φ). */
 static void compensate_mag_lag(int32_t mag[3], const int32_t gyr_q23[3], int32_t lag_dt_q30)
 {
     int32_t phi[3], s[3], t[3];
+    uint32_t mx = 0u;
     unsigned i;
+    bool small = lag_dt_q30 > -((int32_t)1 << 25) && lag_dt_q30 < ((int32_t)1 << 25), wide;
     if (lag_dt_q30 == 0) return;
-    for (i = 0; i < 3u; i++) phi[i] = -dq_mul_s32_s32_shr(gyr_q23[i], lag_dt_q30, 23u);
-    s[0] = dq_sat32((int64_t)dq_mul_s32_s32_q30(phi[1], mag[2]) - dq_mul_s32_s32_q30(phi[2], mag[1]));
-    s[1] = dq_sat32((int64_t)dq_mul_s32_s32_q30(phi[2], mag[0]) - dq_mul_s32_s32_q30(phi[0], mag[2]));
-    s[2] = dq_sat32((int64_t)dq_mul_s32_s32_q30(phi[0], mag[1]) - dq_mul_s32_s32_q30(phi[1], mag[0]));
-    t[0] = dq_sat32((int64_t)dq_mul_s32_s32_q30(phi[1], s[2]) - dq_mul_s32_s32_q30(phi[2], s[1]));
-    t[1] = dq_sat32((int64_t)dq_mul_s32_s32_q30(phi[2], s[0]) - dq_mul_s32_s32_q30(phi[0], s[2]));
-    t[2] = dq_sat32((int64_t)dq_mul_s32_s32_q30(phi[0], s[1]) - dq_mul_s32_s32_q30(phi[1], s[0]));
+    for (i = 0; i < 3u; i++) {
+        phi[i] = -(small ? dq_mul_s32_s32_q30(gyr_q23[i] * 2, lag_dt_q30 * 64)
+                         : dq_mul_s32_s32_shr(gyr_q23[i], lag_dt_q30, 23u));
+        if (dq_abs32(phi[i]) > mx) mx = dq_abs32(phi[i]);
+    }
+    wide = mx > ((uint32_t)1 << 29);
+    cross_q30(phi, mag, s, wide);
+    cross_q30(phi, s, t, wide);
     for (i = 0; i < 3u; i++) {
         int64_t v = (int64_t)mag[i] + s[i] + dq_rshr32(t[i], 1u);
         mag[i] = (v > VEC_LIMIT) ? VEC_LIMIT : ((v < -VEC_LIMIT) ? -VEC_LIMIT : (int32_t)v);
     }
 }
 
-static int32_t sub_sat(int32_t a, int32_t b) { return dq_sat32((int64_t)a - b); }
+/* a − b saturated to int32 (the value of dq_sat32((int64_t)a − b)): the difference modulo 2^32
+ * overflowed iff a and b differ in sign and the result's sign is not a's (sign tests only). */
+DQ_FORCE_INLINE int32_t sub_sat(int32_t a, int32_t b)
+{
+    int32_t r = dq_u2s32((uint32_t)a - (uint32_t)b);
+    if ((a < 0) != (b < 0) && (r < 0) != (a < 0)) return (a < 0) ? INT32_MIN : INT32_MAX;
+    return r;
+}
 
 /* state ← state + (x − state)·alpha with the state carried as hi + lo/2^30 (lo in [0, 2^30)):
  * the product is exact, so slow low-passes have no rounding dead band (a Q16 state with
- * alpha = dt/τ ≈ 1e-3 would ignore differences below 0.5/alpha LSB). */
+ * alpha = dt/τ ≈ 1e-3 would ignore differences below 0.5/alpha LSB).
+ * t = lo + d·alpha in 32-bit halves: d·alpha = P_h·2^32 + P_l (|d·alpha| <= 2^61, so
+ * |P_h| < 2^29), L = P_l + lo with its carry into H = P_h + carry; floor(t / 2^30) =
+ * 4H + (L >> 30) and t mod 2^30 = L mod 2^30: the values of the int64 form. */
 static void lowpass(int32_t hi[3], int32_t lo[3], const int32_t x[3], int32_t alpha)
 {
     unsigned i;
     for (i = 0; i < 3u; i++) {
-        int64_t t = (int64_t)lo[i] + dq_mul_s32_s32_s64(sub_sat(x[i], hi[i]), alpha);    /* |·| < 2^62 */
-        /* t = h·2^32 + l (h signed, l unsigned): floor(t / 2^30) = 4h + (l >> 30) and the
-         * remainder is l mod 2^30; no 64-bit shift */
-        uint64_t u = (uint64_t)t;
-        int32_t h = dq_u2s32((uint32_t)(u >> 32));
-        uint32_t l = (uint32_t)u;
-        int64_t carry = (int64_t)h * 4 + (int64_t)(l >> 30);
-        hi[i] = dq_sat32((int64_t)hi[i] + carry);
+        uint64_t u = (uint64_t)dq_mul_s32_s32_s64(sub_sat(x[i], hi[i]), alpha);
+        uint32_t pl = (uint32_t)u, l = pl + (uint32_t)lo[i];
+        int32_t h = dq_u2s32((uint32_t)(u >> 32)) + ((l < pl) ? 1 : 0);
+        hi[i] = dq_sat32((int64_t)hi[i] + (int64_t)h * 4 + (int64_t)(l >> 30));
         lo[i] = (int32_t)(l & 0x3FFFFFFFu);
     }
 }
@@ -231,7 +291,8 @@ static void update_one(dipahrs_state_t *st, const dipahrs_raw_t *raw, uint32_t d
     }
 
     track_bias(st, gyr_raw, an, dt_us);
-    for (i = 0; i < 3u; i++) gyr[i] = sub_sat(gyr_raw[i], st->bias_q23[i]);
+    /* |gyr_raw|, |bias| <= VEC_LIMIT (the bias is a low-pass of calibrated samples): exact */
+    for (i = 0; i < 3u; i++) gyr[i] = gyr_raw[i] - st->bias_q23[i];
     compensate_mag_lag(mag, gyr, st->lag_dt_q30);
     propagate(st->q, gyr, st->half_dt_q30, q_prior);
     quasi = detect_quasistatic(&st->cfg, an);
@@ -294,12 +355,20 @@ static void update_one(dipahrs_state_t *st, const dipahrs_raw_t *raw, uint32_t d
     if (s->lp_follow) {
         /* earth-frame correction c = q⁺ ⊗ q⁻*: rotate the low-pass states with it */
         int32_t cq[4], v[3];
+        const int32_t lim = (int32_t)1 << 22;
         dq_quat_mul_conj(q_post, q_prior, cq);
-        dq_rotmat(cq, r);
+        if (cq[1] > -lim && cq[1] < lim && cq[2] > -lim && cq[2] < lim && cq[3] > -lim && cq[3] < lim
+            && cq[0] > DQ_ONE_Q30 - 32768 && cq[0] < DQ_ONE_Q30 + 32767) {
+            dq_rotmat_near_identity(cq, r);             /* |c_v| < 2^-8: 16-bit products */
+        } else {
+            dq_rotmat(cq, r);
+        }
         dq_rotate(r, st->acc_e_q16, v);
         for (i = 0; i < 3u; i++) st->acc_e_q16[i] = v[i];
-        dq_rotate(r, st->acc_e1_q16, v);
-        for (i = 0; i < 3u; i++) st->acc_e1_q16[i] = v[i];
+        if (s->acc_order == 2u) {      /* the first stage is zero (and stays so) otherwise */
+            dq_rotate(r, st->acc_e1_q16, v);
+            for (i = 0; i < 3u; i++) st->acc_e1_q16[i] = v[i];
+        }
         dq_rotate(r, st->mag_e_q16, v);
         for (i = 0; i < 3u; i++) st->mag_e_q16[i] = v[i];
     }

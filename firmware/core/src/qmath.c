@@ -191,14 +191,16 @@ int32_t dq_dot3_mixed(const int32_t a_q30[3], const int32_t v[3]) { return dq_do
  * components permuted per output, the signs as a mask (bit i: term i subtracted). */
 static void quat_sums(const int32_t a[4], const int32_t b[4], const uint8_t neg[4], int32_t out[4])
 {
+    /* one inlined dq_sum_q30 in a loop over the permuted copies (four inlined copies cost
+     * 1.2 KB of MSP430 flash) */
     int32_t p1[4], p2[4], p3[4], o[4];
+    const int32_t *bp[4];
+    unsigned i;
     p1[0] = b[1]; p1[1] = b[0]; p1[2] = b[3]; p1[3] = b[2];
     p2[0] = b[2]; p2[1] = b[3]; p2[2] = b[0]; p2[3] = b[1];
     p3[0] = b[3]; p3[1] = b[2]; p3[2] = b[1]; p3[3] = b[0];
-    o[0] = dq_sum_q30(a, b, 4u, neg[0]);
-    o[1] = dq_sum_q30(a, p1, 4u, neg[1]);
-    o[2] = dq_sum_q30(a, p2, 4u, neg[2]);
-    o[3] = dq_sum_q30(a, p3, 4u, neg[3]);
+    bp[0] = b; bp[1] = p1; bp[2] = p2; bp[3] = p3;
+    for (i = 0; i < 4u; i++) o[i] = dq_sum_q30(a, bp[i], 4u, neg[i]);
     out[0] = o[0]; out[1] = o[1]; out[2] = o[2]; out[3] = o[3];
 }
 
@@ -228,21 +230,27 @@ void dq_quat_mul_conj(const int32_t a[4], const int32_t b[4], int32_t out[4])
     dq_quat_mul(a, bc, out);
 }
 
+/* The nine Q30 products, then the entries in int64 saturated to int32. For a unit q (|q|² < 1.5)
+ * every entry is within int32 and the saturation never acts: computed modulo 2^32 (uint32,
+ * two's complement) the entries are the same bits, without the int64 sums (2.2 KB of MSP430
+ * flash and ~1,500 cycles). */
 void dq_rotmat(const int32_t q[4], int32_t r[9])
 {
-    int64_t xx = M30(q[1], q[1]), yy = M30(q[2], q[2]), zz = M30(q[3], q[3]);
-    int64_t xy = M30(q[1], q[2]), xz = M30(q[1], q[3]), yz = M30(q[2], q[3]);
-    int64_t wx = M30(q[0], q[1]), wy = M30(q[0], q[2]), wz = M30(q[0], q[3]);
-    const int64_t one = DQ_ONE_Q30;
-    r[0] = dq_sat32(one - 2 * (yy + zz));
-    r[1] = dq_sat32(2 * (xy - wz));
-    r[2] = dq_sat32(2 * (xz + wy));
-    r[3] = dq_sat32(2 * (xy + wz));
-    r[4] = dq_sat32(one - 2 * (xx + zz));
-    r[5] = dq_sat32(2 * (yz - wx));
-    r[6] = dq_sat32(2 * (xz - wy));
-    r[7] = dq_sat32(2 * (yz + wx));
-    r[8] = dq_sat32(one - 2 * (xx + yy));
+#define U30(a, b) ((uint32_t)dq_mul_s32_s32_q30((a), (b)))
+    uint32_t xx = U30(q[1], q[1]), yy = U30(q[2], q[2]), zz = U30(q[3], q[3]);
+    uint32_t xy = U30(q[1], q[2]), xz = U30(q[1], q[3]), yz = U30(q[2], q[3]);
+    uint32_t wx = U30(q[0], q[1]), wy = U30(q[0], q[2]), wz = U30(q[0], q[3]);
+#undef U30
+    const uint32_t one = (uint32_t)DQ_ONE_Q30;
+    r[0] = dq_u2s32(one - 2u * (yy + zz));
+    r[1] = dq_u2s32(2u * (xy - wz));
+    r[2] = dq_u2s32(2u * (xz + wy));
+    r[3] = dq_u2s32(2u * (xy + wz));
+    r[4] = dq_u2s32(one - 2u * (xx + zz));
+    r[5] = dq_u2s32(2u * (yz - wx));
+    r[6] = dq_u2s32(2u * (xz - wy));
+    r[7] = dq_u2s32(2u * (yz + wx));
+    r[8] = dq_u2s32(one - 2u * (xx + yy));
 }
 
 void dq_rotate(const int32_t r[9], const int32_t v[3], int32_t out[3])
@@ -415,4 +423,48 @@ int32_t dq_atan2_fast_ba(int32_t y, int32_t x)
     if (x < 0) th = 0x80000000u - th;
     if (y < 0) th = 0u - th;
     return dq_u2s32(th);
+}
+
+/* ---- rotations (engineer B) -------------------------------------------------------------- */
+
+/* floor((p + 2^15) / 2^16) and floor((p + 2^22) / 2^23) of the 16×16 products here
+ * (|p| <= 2^30 + 2^23): the high word of p + 2^15 (resp. p + 2^22), the latter shifted 7 more
+ * as a 16-bit word (unsigned shift of the sign-folded value: floor for negatives too). */
+DQ_FORCE_INLINE int16_t hw16_of(uint32_t y)
+{
+    uint16_t hu = (uint16_t)(y >> 16);
+    return (hu < 0x8000u) ? (int16_t)hu : (int16_t)((int32_t)hu - 65536);
+}
+
+DQ_FORCE_INLINE int32_t round16(int32_t p) { return hw16_of((uint32_t)p + 0x8000u); }
+
+DQ_FORCE_INLINE int32_t round23(int32_t p)
+{
+    int16_t h = hw16_of((uint32_t)p + 0x400000u);
+    uint16_t m = (h < 0) ? 0xFFFFu : 0u;
+    uint16_t u = (uint16_t)(((uint16_t)((uint16_t)h ^ m) >> 7) ^ m);
+    return (u < 0x8000u) ? (int32_t)u : (int32_t)u - 65536;
+}
+
+void dq_rotmat_near_identity(const int32_t c[4], int32_t r[9])
+{
+    int16_t h[3], d = (int16_t)(DQ_ONE_Q30 - c[0]);
+    int32_t wc[3], xx, yy, zz, xy, xz, yz;
+    const int32_t one = DQ_ONE_Q30;
+    unsigned i;
+    for (i = 0; i < 3u; i++) {
+        h[i] = (int16_t)dq_asr32(c[i + 1u], 7u);
+        wc[i] = c[i + 1u] - round23(dq_mul_s16(h[i], d));
+    }
+    xx = round16(dq_mul_s16(h[0], h[0])); yy = round16(dq_mul_s16(h[1], h[1])); zz = round16(dq_mul_s16(h[2], h[2]));
+    xy = round16(dq_mul_s16(h[0], h[1])); xz = round16(dq_mul_s16(h[0], h[2])); yz = round16(dq_mul_s16(h[1], h[2]));
+    r[0] = one - 2 * (yy + zz);
+    r[1] = 2 * (xy - wc[2]);
+    r[2] = 2 * (xz + wc[1]);
+    r[3] = 2 * (xy + wc[2]);
+    r[4] = one - 2 * (xx + zz);
+    r[5] = 2 * (yz - wc[0]);
+    r[6] = 2 * (xz - wc[1]);
+    r[7] = 2 * (yz + wc[0]);
+    r[8] = one - 2 * (xx + yy);
 }
