@@ -71,7 +71,7 @@ def main(argv=None) -> int:
     body = "\n".join([
         f"`python scripts/bench_node.py` (`make bench-node`): BROAD {args.trial}, first {res['samples_in']} "
         f"samples, `calib_s=0.5`, the default settings otherwise ({s.particles} particles); "
-        "clang 14, the core `-Oz -fno-inline`, the rest `-Oz`; mspdebug 0.22 cycle counts (over-counted: upper bounds).",
+        "clang 14, the core `-Os -fno-inline` (as the filter bench image), the rest `-Oz`; mspdebug 0.22 cycle counts (over-counted: upper bounds).",
         "",
         "| | |",
         "|---|---|",

@@ -39,8 +39,9 @@ DEFAULT_ELF = ROOT / "build/mcu/msp430f1611/filter_bench.elf"
 DEFAULT_TRIAL = "36_disturbed_attached_magnet_5cm"
 SECTION = "## MSP430"
 #: measured on the way (16 particles, clean updates, same trial; the first row is the baseline
-#: `make mcu-bench` before any optimisation, N = 8: 328,591). Every step kept the outputs
-#: bit-identical (host and MCU, and the host outputs equal to the merge base's on all 16 trials).
+#: `make mcu-bench` before any optimisation, N = 8: 328,591). Every step kept the MSP430 outputs
+#: bit-identical to the host's; the wip/* rows (the second session: format changes) changed the
+#: outputs within the equivalence targets. "≈" rows are profile-tool estimates, not bench runs.
 HISTORY = [
     ("baseline: the first filter image (-Os -fno-inline; 8 particles 328,591, 32 not measured)", 428779),
     ("16x16 products, constant shifts and the PRNG step always inline (DQ_FORCE_INLINE)", 308894),
@@ -62,6 +63,25 @@ HISTORY = [
     ("dq_sum_q30 always inline on the MSP430", 145782),
     ("pf_update: R(q-)^T e_z from the caller's rotation matrix", 144591),
     ("dq_rshr32 with a constant n in 8..11: byte swaps + RRA/RRC steps", 143407),
+    ('wip/cold: calibration sample reuses the acc unit vector, reduce64 in 32-bit words, d² as a 16x16 product; DQ_COLD on set-up/API (calibration sample 43,699 -> 39,378; per update unchanged)', 143463),
+    ('wip/cold: table-driven settings validator (generated); dq_udiv64_32 as two 32-bit digits, dq_isqrt64 on the 32-bit root (flash 40,212 -> 38,600 B)', 143463),
+    ("wip/cold: calibration output's heading field by Rodrigues from u (no rotation matrix; within 2e-4 deg of the float TRIAD); one add64; mean_std via dq_sat32 (calibration sample ~37,300-38,500; flash 39,282 B)", 143463),
+    ("wip/cold: dq__shsub32 skips zero digits and leading zeros (calibration's last sample 1,062,638 -> 139,274; distorted updates 140,661 -> 139,496; flash 39,384 B)", 143463),
+    ('wip/cold: calib_output normalises q_t itself (calibration sample: mean 43,699 -> 37,904 in `make mcu-bench`; flash 39,572 B)', 143463),
+    ("wip/meas: fast atan2 (24-bit division + degree-3 polynomial) for heading, dip, TRIAD; dip from the tilt-corrected field (no dq_rotate_t of 'down'); k = 1 skips k·δψ (≈ from the call-site profile)", '≈ 139,900'),
+    ('wip/meas: small-angle tilt quaternion (no normalisation); the division loop in MSP430 assembly (≈ profile)', '≈ 133,300'),
+    ('wip/meas: quat_rot_z_mul by a small-angle series (+ doublings) instead of dq_sincos_ba; dq_quat_normalize one Newton step near |q| = 2^-k (≈ profile)', '≈ 131,000'),
+    ('wip/meas: atan2 without upscaling, inline Horner rounding; one division site in detect_distortion (measured, `make mcu-bench`)', 129959),
+    ('wip/pf: particles linear in the draws (f = e_v + G·g, G = K·M per sample), xorshift32 in assembly, MPYS/MACS sums, mean draw Γ/W and a small-angle posterior (pf_update 64,539 → 31,713 cycles, profile tool; not a `make mcu-bench` run)', '≈ 112,000'),
+    ('wip/pf: e from Δ = q⁻ − σq̃ with 16×16 products, Q15 conversions and the 16-bit 1/sqrt on carry chains, variable shifts in assembly, one a*⊗b of int16 quaternions (pf_update 26,151; 8 / 32 particles 96,133 / 122,926; flash 39,740)', 105077),
+    ('wip/pf: G = a_t·K + (K·w)uᵀ and v = a_t·ḡ + w(u·ḡ) without forming M, the three draws with the lane in registers (pf_update 25,514; 8 / 32 particles 95,602 / 122,081; flash 39,892, stack 1,034)', 104439),
+    ('wip/rot: propagate by Q30 products of pre-scaled operands + one Newton step; dq_rotmat modulo 2^32; mag-lag int32 cross products (arithmetic change: Newton step)', 136407),
+    ('wip/rot: lp_follow R(c) from 16-bit products (dq_rotmat_near_identity; arithmetic change); mag-lag phi as a Q30 product; quat_sums one inlined sum', 135423),
+    ('wip/rot: R(q-)^T up back on the Q30 dq_rotate_t (Q15 operands flipped distortion decisions)', 136185),
+    ('wip/rot: no Newton step when |q|^2 is within 16 LSB of 1 (arithmetic change)', 135652),
+    ('wip/rot: dq_rotmat_near_identity compacted (flash 39,996 B)', 135661),
+    ('wip/rot: low-pass carry in 32-bit halves, inline sub_sat, calib_apply without a zero shift', 135028),
+    ("merged: wip/cold + wip/meas + wip/pf + wip/rot (each row above was measured on its own branch from 143,463)", 83073),
 ]
 
 
@@ -226,10 +246,15 @@ def write_docs(doc: Path, data: dict, baseline=None):
                      f"{r['updates']} ({r['distorted_updates']}) |")
     lines += ["", f"Flash {data['flash_bytes']:,} bytes (without the bench's input slot), static RAM "
                   f"{data['ram_bytes']:,} bytes, stack high-water {data['stack_bytes']:,} bytes.", ""]
-    lines += ["How the 16-particle figure came down (clean updates; every step keeps the MSP430 bit-identical "
-              "to the host build; all but dq_sum_q30 also keep the host's outputs):", "",
+    lines += ["How the 16-particle figure came down (clean updates, mspdebug; every step keeps the MSP430 "
+              "bit-identical to the host build; the rows before the wip/* ones also keep the host's outputs "
+              "(but dq_sum_q30), the wip/* rows change them within the equivalence targets and were each "
+              "measured on its own branch; \"≈\": a profile-tool estimate):", "",
               "| step | cycles/update |", "|---|---|"]
-    lines += [f"| {what} | {c:,} |" for what, c in HISTORY]
+    def cell(t):
+        return t.replace("|", "\\|")
+    lines += [f"| {cell(what)} | {c:,} |" if isinstance(c, int) else f"| {cell(what)} | {c} |"
+              for what, c in HISTORY]
     r16 = next((r for r in data["results"] if r["particles"] == 16), data["results"][0])
     t16 = r16.get("slau049") or {}
     clean_dbg = r16["cycles_per_update_clean"] or r16["cycles_per_update"]
