@@ -131,6 +131,37 @@ def _wr(mem, st, out, addr, val, byte):
 
 
 @njit(cache=True)
+def _source(mem, st, regs, as_, reg, byte, mask):
+    """The source operand (value, address) of addressing mode As on register reg, the
+    constant generators included (R3: 0, 1, 2, -1; R2 in modes 2, 3: 4, 8); the extension
+    word and @Rn+ advance the registers."""
+    addr = 0
+    if as_ == 0:
+        return (0 if reg == 3 else regs[reg] & mask), addr
+    if as_ == 1:
+        if reg == 3:
+            return 1, addr
+        ext = np.int64(mem[regs[0]]) | (np.int64(mem[regs[0] + 1]) << 8)
+        regs[0] = (regs[0] + 2) & 0xFFFF
+        addr = ext if reg == 2 else (ext + regs[reg]) & 0xFFFF
+        return _rd(mem, st, addr, byte), addr
+    if as_ == 2:
+        if reg == 2:
+            return 4, addr
+        if reg == 3:
+            return 2, addr
+        addr = regs[reg]
+        return _rd(mem, st, addr, byte), addr
+    if reg == 2:
+        return 8, addr
+    if reg == 3:
+        return mask, addr
+    addr = regs[reg]
+    regs[reg] = (addr + (1 if (byte and reg != 0) else 2)) & 0xFFFF
+    return _rd(mem, st, addr, byte), addr
+
+
+@njit(cache=True)
 def _run(mem, regs, st, out, stops, prof, max_insns):
     """Execute until the PC is at one of ``stops`` (checked before each instruction, not
     at the first one) or ``max_insns`` instructions ran. Returns the stop index, or -1."""
@@ -163,32 +194,7 @@ def _run(mem, regs, st, out, stops, prof, max_insns):
             msb = 0x80 if byte else 0x8000
             # source
             cg = (sreg == 3) or (sreg == 2 and as_ >= 2)
-            if as_ == 0:
-                src = 0 if sreg == 3 else regs[sreg] & mask
-            elif as_ == 1:
-                if sreg == 3:
-                    src = 1
-                else:
-                    ext = np.int64(mem[regs[0]]) | (np.int64(mem[regs[0] + 1]) << 8)
-                    regs[0] = (regs[0] + 2) & 0xFFFF
-                    a = ext if sreg == 2 else (ext + regs[sreg]) & 0xFFFF
-                    src = _rd(mem, st, a, byte)
-            elif as_ == 2:
-                if sreg == 2:
-                    src = 4
-                elif sreg == 3:
-                    src = 2
-                else:
-                    src = _rd(mem, st, regs[sreg], byte)
-            else:
-                if sreg == 2:
-                    src = 8
-                elif sreg == 3:
-                    src = mask
-                else:
-                    a = regs[sreg]
-                    regs[sreg] = (a + (1 if (byte and sreg != 0) else 2)) & 0xFFFF
-                    src = _rd(mem, st, a, byte)
+            src, _a = _source(mem, st, regs, as_, sreg, byte, mask)
             # destination
             daddr = 0
             if ad == 0:
@@ -325,34 +331,7 @@ def _run(mem, regs, st, out, stops, prof, max_insns):
             mask = 0xFF if byte else 0xFFFF
             msb = 0x80 if byte else 0x8000
             cg = (reg == 3) or (reg == 2 and as_ >= 2)
-            addr = 0
-            if as_ == 0:
-                src = 0 if reg == 3 else regs[reg] & mask
-            elif as_ == 1:
-                if reg == 3:
-                    src = 1
-                else:
-                    ext = np.int64(mem[regs[0]]) | (np.int64(mem[regs[0] + 1]) << 8)
-                    regs[0] = (regs[0] + 2) & 0xFFFF
-                    addr = ext if reg == 2 else (ext + regs[reg]) & 0xFFFF
-                    src = _rd(mem, st, addr, byte)
-            elif as_ == 2:
-                if reg == 2:
-                    src = 4
-                elif reg == 3:
-                    src = 2
-                else:
-                    addr = regs[reg]
-                    src = _rd(mem, st, addr, byte)
-            else:
-                if reg == 2:
-                    src = 8
-                elif reg == 3:
-                    src = mask
-                else:
-                    addr = regs[reg]
-                    regs[reg] = (addr + (1 if (byte and reg != 0) else 2)) & 0xFFFF
-                    src = _rd(mem, st, addr, byte)
+            src, addr = _source(mem, st, regs, as_, reg, byte, mask)
             smode = 0 if cg else as_
             dbg = 4 if as_ == 1 else (1 if as_ == 0 else 5)
             if opc <= 3:                                   # RRC, SWPB, RRA, SXT
