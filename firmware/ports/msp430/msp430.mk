@@ -57,6 +57,8 @@ mcu_cc = @echo "  CC $@" && mkdir -p $(@D) && $(MSP430_TIMEOUT) $(MSP430_CC) $(M
 # so an image links only the ones its code calls.
 MCU_RT_SRC := $(MCU_PORT)/src
 
+MCU_MPY_BASE_msp430f1611  := 0x0130
+MCU_MPY_BASE_msp430f5437a := 0x04C0
 define mcu_rt_rules
 $(MCU_OUT)/$(1)/rt/crt0.o: $(MCU_RT_SRC)/crt0.S
 	$$(call mcu_cc,$(1),)
@@ -72,9 +74,13 @@ $(MCU_OUT)/$(1)/rt/mspabi_shift.o: $(MCU_RT_SRC)/mspabi_shift.S
 	$$(call mcu_cc,$(1),)
 $(MCU_OUT)/$(1)/rt/mem.o: $(MCU_RT_SRC)/mem.c
 	$$(call mcu_cc,$(1),-mhwmult=none -fno-builtin)
+# engineer E (wip/asm): the Q30 product / sum-of-products kernels of mul.h's MPY16 path
+$(MCU_OUT)/$(1)/rt/qmath_msp430.o: firmware/core/src/msp430/qmath_msp430.S
+	$$(call mcu_cc,$(1),-DDQ_ASM_MPY_BASE=$(MCU_MPY_BASE_$(1)))
 $(MCU_OUT)/$(1)/libdqrt.a: $(MCU_OUT)/$(1)/rt/mspabi.o $(MCU_OUT)/$(1)/rt/mspabi_ll.o \
                            $(MCU_OUT)/$(1)/rt/mspabi_hw.o $(MCU_OUT)/$(1)/rt/mspabi_f5hw.o \
-                           $(MCU_OUT)/$(1)/rt/mem.o $(MCU_OUT)/$(1)/rt/mspabi_shift.o
+                           $(MCU_OUT)/$(1)/rt/mem.o $(MCU_OUT)/$(1)/rt/mspabi_shift.o \
+                           $(MCU_OUT)/$(1)/rt/qmath_msp430.o
 	@rm -f $$@ && $(MSP430_AR) rcs $$@ $$^
 endef
 $(foreach m,$(MCUS),$(eval $(call mcu_rt_rules,$(m))))
@@ -133,7 +139,7 @@ $(MCU_T)/rt/mspabi_f5hw_at130.o: $(MCU_RT_SRC)/mspabi_hw.c
 	$(call mcu_cc,$(MCU_F1),-mhwmult=none -DDQ_RT_SUFFIX=_f5hw -DDQ_RT_MPY_BASE=0x0130u)
 $(MCU_T)/libdqrt_test.a: $(MCU_F1OUT)/rt/mspabi.o $(MCU_F1OUT)/rt/mspabi_ll.o \
                          $(MCU_F1OUT)/rt/mspabi_hw.o $(MCU_T)/rt/mspabi_f5hw_at130.o \
-                         $(MCU_F1OUT)/rt/mspabi_shift.o
+                         $(MCU_F1OUT)/rt/mspabi_shift.o $(MCU_F1OUT)/rt/qmath_msp430.o
 	@rm -f $@ && $(MSP430_AR) rcs $@ $^
 
 MUL_H := firmware/core/include/dipahrs/mul.h firmware/core/include/dipahrs/qmath.h $(MCU_BENCH)/bench.h

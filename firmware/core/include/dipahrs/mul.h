@@ -387,6 +387,30 @@ static inline int32_t dq_mul_s32_s16_q15(int32_t a, int16_t b)
 #define DQ__MUL_S32_S32_TOP48(a, b, w1, w2, w3) DQ__MUL_S32_S32_COLS(a, b, (void)0, w1, w2, w3)
 #define DQ__MUL_S32_S32_ALL64(a, b, w0, w1, w2, w3) DQ__MUL_S32_S32_COLS(a, b, (w0) = DQ__RESLO, w1, w2, w3)
 
+/* ---- engineer E (wip/asm): assembly kernels ------------------------------------
+ * On the F1611 (MPY16 at 0x0130, clang, DIPAHRS_MUL_IRQ_SAFE == 0) the Q30 product and the
+ * Q30 sum of products are hand-written assembly (firmware/core/src/msp430/qmath_msp430.S,
+ * linked through libdqrt.a): the same exact results as the C below (and the portable C),
+ * about half the cycles. -DDIPAHRS_MUL_NO_ASM keeps the C. The MPY32 build keeps the C. */
+#if DIPAHRS_MUL_IMPL == DIPAHRS_MUL_MSP430_MPY16 && DIPAHRS_MUL_MPY_BASE == 0x0130u && \
+    DIPAHRS_MUL_IRQ_SAFE == 0 && defined(__clang__) && !defined(DIPAHRS_MUL_NO_ASM)
+#define DQ__ASM 1
+#else
+#define DQ__ASM 0
+#endif
+#if DQ__ASM
+/* floor((a*b + 2^29) / 2^30) saturated (= dq_mul_s32_s32_q30) */
+int32_t dq__msp430_mul_q30(int32_t a, int32_t b);
+/* the sum of dq_sum_q30 with ctl = neg | (1 << n), 1 <= n <= 14 */
+int32_t dq__msp430_sum_q30(const int32_t *a, const int32_t *b, unsigned ctl);
+#endif
+
+#if DQ__ASM
+DQ_FORCE_INLINE int32_t dq_mul_s32_s32_q30(int32_t a, int32_t b)
+{
+    return dq__msp430_mul_q30(a, b);
+}
+#else
 static inline int32_t dq_mul_s32_s32_q30(int32_t a, int32_t b)
 {
     uint16_t w1, w2, w3;
@@ -403,6 +427,7 @@ static inline int32_t dq_mul_s32_s32_q30(int32_t a, int32_t b)
             : "+r"(w1), "+r"(w2), "+r"(w3));
     return dq__join(w3, w2);
 }
+#endif /* DQ__ASM */
 
 static inline int32_t dq_mul_s32_s32_q31(int32_t a, int32_t b)
 {
@@ -480,6 +505,12 @@ static inline int32_t dq_mul_s32_s32_rshr(int32_t a, int32_t b, unsigned n)
  * 45..63 agree. */
 DQ_FORCE_INLINE int32_t dq_sum_q30(const int32_t *a, const int32_t *b, unsigned n, unsigned neg)
 {
+#if DQ__ASM
+    if (n >= 1u && n <= 14u) {     /* n is a constant at every call: the test folds away */
+        return dq__msp430_sum_q30(a, b, (neg & ((1u << n) - 1u)) | (1u << n));
+    }
+#endif
+    {
     uint16_t y0 = 0x2000u, y1 = 0u, y2 = 0u, y3 = 0u;
     unsigned i;
     for (i = 0; i < n; i++) {
@@ -506,8 +537,10 @@ DQ_FORCE_INLINE int32_t dq_sum_q30(const int32_t *a, const int32_t *b, unsigned 
     __asm__("rla %0\n\trlc %1\n\trlc %2\n\trla %0\n\trlc %1\n\trlc %2"
             : "+r"(y0), "+r"(y1), "+r"(y2));
     return dq__join(y2, y1);
+    }
 }
 
+#undef DQ__ASM
 #undef DQ__MUL_S32_S32_TOP48
 #undef DQ__MUL_S32_S32_ALL64
 #undef DQ__MUL_S32_S32_COLS

@@ -1,0 +1,234 @@
+/*
+ * qmath_msp430.S -- the Q30 sum of products and the Q30 product in MSP430 assembly on the
+ * 16x16 hardware multiplier (MPY16 register file; SLAU049 ch. 7). Bit-identical to the
+ * portable C of mul.h (dq_sum_q30, dq_mul_s32_s32_q30): the same exact integer results,
+ * checked against the Python models (tests/test_msp430_mul.py, tests/test_msp430_asm.py)
+ * and by the whole-filter MSP430-vs-host bit-exact tests.
+ *
+ * Linked into the MSP430 images through libdqrt.a (firmware/ports/msp430/msp430.mk) and
+ * called by mul.h when DIPAHRS_MUL_IMPL == DIPAHRS_MUL_MSP430_MPY16 (clang, multiplier at
+ * 0x0130, DIPAHRS_MUL_IRQ_SAFE == 0: these routines do not disable interrupts, so
+ * ISRs must not multiply -- mul.h's rule). DQ_ASM_MPY_BASE sets the register file's base
+ * (default 0x0130; the MPY32's 16-bit-compatible registers sit at the same offsets).
+ *
+ * Calling convention (clang 14 / MSP430 EABI): arguments R12..R15, 32-bit result R12 (low)
+ * : R13 (high); R11..R15 caller-saved, R4..R10 callee-saved (pushed/popped here).
+ * Results are always read with absolute addressing (&RESLO etc.), allowed right after the
+ * OP2 write.
+ *
+ * The 64-bit signed product of a = ah:al and b = bh:bl (ah, bh signed, al, bl unsigned) is
+ * the unsigned product minus (ah < 0 ? b : 0) * 2^32 minus (bh < 0 ? a : 0) * 2^32, and its
+ * bits 16..63 (floor(p / 2^16)) are
+ *     hi(al*bl) + (al*bh + ah*bl) * 2^16 + ah*bh * 2^32 - corrections * 2^16
+ * (bits 0..15 of p are exactly lo(al*bl), nothing else reaches them). Every partial
+ * product is added straight into the accumulator words with ADD/ADDC chains. The sum's
+ * accumulator is exact beyond 64 bits, so there the corrections use the unsigned a and b
+ * (a_u = a + 2^32 [a < 0]) and add back 2^64 when both are negative:
+ *     a*b = a_u*b_u - 2^32 b_u [a < 0] - 2^32 a_u [b < 0] + 2^64 [a < 0][b < 0].
+ * The product routine works modulo 2^64 (its result fits), where that last term vanishes.
+ */
+
+#ifndef DQ_ASM_MPY_BASE
+#define DQ_ASM_MPY_BASE 0x0130
+#endif
+#define MPY    (DQ_ASM_MPY_BASE + 0x0)
+#define MPYS   (DQ_ASM_MPY_BASE + 0x2)
+#define MAC    (DQ_ASM_MPY_BASE + 0x4)
+#define OP2    (DQ_ASM_MPY_BASE + 0x8)
+#define RESLO  (DQ_ASM_MPY_BASE + 0xA)
+#define RESHI  (DQ_ASM_MPY_BASE + 0xC)
+#define SUMEXT (DQ_ASM_MPY_BASE + 0xE)
+
+/*
+ * int32_t dq__msp430_sum_q30(const int32_t *a, const int32_t *b, unsigned ctl)
+ *   R12 = a, R13 = b, R14 = ctl = neg | (1 << n), 1 <= n <= 14 (bit i of neg, i < n:
+ *   term i is subtracted). Result: Y = 2^13 + sum_i (+-) floor(a_i*b_i / 2^16) (exact,
+ *   64-bit accumulator y3:y2:y1:y0 = R10:R9:R8:R7), then floor(Y / 2^14) saturated to
+ *   int32 -- round half up of the exact sum of the Q30 products, one rounding, as the C.
+ *   Registers: R15 = ah, R11 = bh of the current term.
+ */
+    .section .text.dq__msp430_sum_q30, "ax", @progbits
+    .global dq__msp430_sum_q30
+    .type dq__msp430_sum_q30, @function
+dq__msp430_sum_q30:
+    push    r10
+    push    r9
+    push    r8
+    push    r7
+    mov     #0x2000, r7             /* y = 2^13 */
+    clr     r8
+    clr     r9
+    clr     r10
+.Lsum_next:
+    mov     2(r12), r15             /* ah */
+    mov     2(r13), r11             /* bh */
+    rra     r14                     /* C = neg bit of this term */
+    jc      .Lsum_sub
+    /* ---- y += term ---- */
+    mov     @r12, &MPY              /* al * bl: its high word at y0 */
+    mov     @r13, &OP2
+    add     &RESHI, r7
+    adc     r8
+    adc     r9
+    adc     r10
+    mov     @r12, &MPY              /* al * bh + ah * bl (SUMEXT = carry) at y0 */
+    mov     r11, &OP2
+    mov     r15, &MAC
+    mov     @r13, &OP2
+    add     &RESLO, r7
+    addc    &RESHI, r8
+    addc    &SUMEXT, r9
+    adc     r10
+    mov     r15, &MPY               /* ah * bh at y1 */
+    mov     r11, &OP2
+    add     &RESLO, r8
+    addc    &RESHI, r9
+    adc     r10
+    tst     r15                     /* ah < 0: - b at y1 */
+    jge     1f
+    sub     @r13, r8
+    subc    r11, r9
+    sbc     r10
+1:  tst     r11                     /* bh < 0: - a at y1 */
+    jge     .Lsum_step
+    sub     @r12, r8
+    subc    r15, r9
+    sbc     r10
+    tst     r15                     /* both < 0: + 2^48 (the unsigned a's 2^32 * b's 2^32) */
+    jge     .Lsum_step
+    inc     r10
+    jmp     .Lsum_step
+.Lsum_sub:
+    /* ---- y -= term ---- */
+    mov     @r12, &MPY
+    mov     @r13, &OP2
+    sub     &RESHI, r7
+    sbc     r8
+    sbc     r9
+    sbc     r10
+    mov     @r12, &MPY
+    mov     r11, &OP2
+    mov     r15, &MAC
+    mov     @r13, &OP2
+    sub     &RESLO, r7
+    subc    &RESHI, r8
+    subc    &SUMEXT, r9
+    sbc     r10
+    mov     r15, &MPY
+    mov     r11, &OP2
+    sub     &RESLO, r8
+    subc    &RESHI, r9
+    sbc     r10
+    tst     r15                     /* ah < 0: + b at y1 */
+    jge     1f
+    add     @r13, r8
+    addc    r11, r9
+    adc     r10
+1:  tst     r11                     /* bh < 0: + a at y1 */
+    jge     .Lsum_step
+    add     @r12, r8
+    addc    r15, r9
+    adc     r10
+    tst     r15                     /* both < 0: - 2^48 */
+    jge     .Lsum_step
+    dec     r10
+.Lsum_step:
+    add     #4, r12
+    add     #4, r13
+    cmp     #1, r14
+    jne     .Lsum_next
+    /* ---- result = bits 14..45 of Y; it fits iff bits 45..63 agree ---- */
+    tst     r10
+    jnz     .Lsum_hi
+    cmp     #0x2000, r9
+    jhs     .Lsum_max
+.Lsum_ok:
+    rla     r7
+    rlc     r8
+    rlc     r9
+    rla     r7
+    rlc     r8
+    rlc     r9
+    mov     r8, r12
+    mov     r9, r13
+.Lsum_ret:
+    pop     r7
+    pop     r8
+    pop     r9
+    pop     r10
+    ret
+.Lsum_hi:
+    cmp     #-1, r10
+    jne     .Lsum_big
+    cmp     #0xE000, r9
+    jhs     .Lsum_ok
+.Lsum_min:
+    clr     r12
+    mov     #0x8000, r13
+    jmp     .Lsum_ret
+.Lsum_big:
+    tst     r10
+    jn      .Lsum_min
+.Lsum_max:
+    mov     #-1, r12
+    mov     #0x7FFF, r13
+    jmp     .Lsum_ret
+    .size dq__msp430_sum_q30, . - dq__msp430_sum_q30
+
+/*
+ * int32_t dq__msp430_mul_q30(int32_t a, int32_t b)
+ *   a = R13:R12, b = R15:R14. floor((a*b + 2^29) / 2^30) saturated to int32 (round half
+ *   up; only a*b >= 2^61 - 2^29 or < -2^61 - 2^29 saturates), as dq_mul_s32_s32_q30.
+ *   The corrections are subtracted from the multiplier's accumulator before the last MAC,
+ *   so only one extra register (R11, caller-saved) holds bits 16..31 of the product.
+ */
+    .section .text.dq__msp430_mul_q30, "ax", @progbits
+    .global dq__msp430_mul_q30
+    .type dq__msp430_mul_q30, @function
+dq__msp430_mul_q30:
+    mov     r12, &MPY               /* al * bl, its high word */
+    mov     r14, &OP2
+    mov     &RESHI, &RESLO
+    mov     #0, &RESHI
+    mov     r12, &MAC               /* + al * bh */
+    mov     r15, &OP2
+    mov     r13, &MAC               /* + ah * bl (SUMEXT = carry) */
+    mov     r14, &OP2
+    mov     &RESLO, r11             /* w1 = bits 16..31 */
+    mov     &RESHI, &RESLO          /* column 2: carry word + SUMEXT * 2^16 ... */
+    mov     &SUMEXT, &RESHI
+    tst     r13                     /* ... - (ah < 0 ? b : 0) ... */
+    jge     1f
+    sub     r14, &RESLO
+    subc    r15, &RESHI
+1:  tst     r15                     /* ... - (bh < 0 ? a : 0) (mod 2^32) ... */
+    jge     2f
+    sub     r12, &RESLO
+    subc    r13, &RESHI
+2:  mov     r13, &MAC               /* ... + ah * bh = w3:w2 */
+    mov     r15, &OP2
+    mov     &RESLO, r12
+    mov     &RESHI, r13
+    add     #0x2000, r11            /* Y = p + 2^29 */
+    adc     r12
+    adc     r13
+    cmp     #0x2000, r13            /* result = bits 30..61 of Y; fits iff bits 61..63 agree */
+    jge     .Lmul_max
+    cmp     #0xE000, r13
+    jl      .Lmul_min
+    rla     r11
+    rlc     r12
+    rlc     r13
+    rla     r11
+    rlc     r12
+    rlc     r13
+    ret
+.Lmul_max:
+    mov     #-1, r12
+    mov     #0x7FFF, r13
+    ret
+.Lmul_min:
+    clr     r12
+    mov     #0x8000, r13
+    ret
+    .size dq__msp430_mul_q30, . - dq__msp430_mul_q30
