@@ -219,6 +219,20 @@ $(HOST_OUT)/mul_bench: $(HOST_BENCH) $(MCU_TSRC)/mul_kernel.c $(MUL_H)
 	@mkdir -p $(@D)
 	$(HOST_CC) $(HOST_CFLAGS) -o $@ $(filter %.c,$^)
 
+# engineer E (wip/asm): the assembly kernels called directly (tests/test_msp430_asm.py writes
+# its blocks into the image's 8 KB slot)
+$(MCU_T)/asm_kernel.o: $(MCU_TSRC)/asm_kernel.c $(MUL_H)
+	$(call mcu_cc,$(MCU_F1),)
+$(MCU_T)/asm_block_empty.bin: host/dipahrs/mspsim.py
+	@mkdir -p $(@D)
+	$(MCU_PY) -c "import sys; from dipahrs.mspsim import bench_block; sys.stdout.buffer.write(bench_block([], 33))" > $@
+$(MCU_T)/asm_block.o: $(MCU_BENCH)/blob.S $(MCU_T)/asm_block_empty.bin
+	$(call mcu_cc,$(MCU_F1),-DDQ_BENCH_BLOB='"$(MCU_T)/asm_block_empty.bin"' -DDQ_BENCH_RESERVE=8192)
+$(MCU_T)/asm.elf: $(MCU_TBENCH) $(MCU_T)/asm_kernel.o $(MCU_T)/asm_block.o $(MCU_T)/libdqrt_test.a \
+                  $(MCU_LDDIR)/$(MCU_F1).ld $(MCU_LDDIR)/dipahrs_sections.ld
+	$(call mcu_link,$(MCU_F1),$@,$(filter %.o %.a,$^))
+MCU_TEST_IMAGES += $(MCU_T)/asm.elf
+
 mcu-test-images: $(MCU_TEST_IMAGES) $(MCU_TEST_BLOCKS) $(MCU_OUT)/msp430f5437a/toy_bench.elf \
                  $(HOST_OUT)/toy_bench $(HOST_OUT)/mul_bench
 
