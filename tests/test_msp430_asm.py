@@ -1,6 +1,6 @@
 """The MSP430 assembly kernels of mul.h's MPY16 path (firmware/core/src/msp430/qmath_msp430.S)
 called directly in the simulated MSP430F1611 (mspdebug), against the Python integer models
-(dipahrs.fixedpoint.mul_q / sum_q30): saturation corners, INT32_MIN, every sign pattern and
+(dipahrs.fixedpoint.mul_q / sum_q30, the quaternion sums with b permuted as in quat_mul): saturation corners, INT32_MIN, every sign pattern and
 subtraction mask for n = 1..8, and seeded random operands. The whole-filter MSP430-vs-host
 tests (test_msp430_filter.py, test_msp430_iss.py) check them in use."""
 from __future__ import annotations
@@ -54,11 +54,14 @@ CASES = _cases()
 
 def _expected(a, b, n, neg):
     ctl = (neg & ((1 << n) - 1)) | (1 << n)      # the kernel's third value: dq_sum_q30(a, b, 3, ctl)
-    return (fp.mul_q(a[0], b[0], 30), fp.sum_q30(a[:n], b[:n], neg), fp.sum_q30(a[:3], b[:3], ctl & 7))
+    negs = [ctl & 15, (ctl >> 4) & 15, (ctl >> 2) & 15, (ctl >> 1) & 15]
+    quat = [fp.sum_q30(a[:4], [b[i ^ k] for i in range(4)], negs[k]) for k in range(4)]
+    return (fp.mul_q(a[0], b[0], 30), fp.sum_q30(a[:n], b[:n], neg), fp.sum_q30(a[:3], b[:3], ctl & 7),
+            *quat, *quat)
 
 
 def _decode(rec: bytes):
-    return tuple(int.from_bytes(rec[i:i + 4], "little", signed=True) for i in (0, 4, 8))
+    return tuple(int.from_bytes(rec[i:i + 4], "little", signed=True) for i in range(0, 44, 4))
 
 
 def _blocks(elf):

@@ -191,6 +191,11 @@ int32_t dq_dot3_mixed(const int32_t a_q30[3], const int32_t v[3]) { return dq_do
  * components permuted per output, the signs as a mask (bit i: term i subtracted). */
 static void quat_sums(const int32_t a[4], const int32_t b[4], const uint8_t neg[4], int32_t out[4])
 {
+#if defined(DIPAHRS_MUL_ASM) && DIPAHRS_MUL_ASM
+    /* MSP430 MPY16: the four sums in one assembly routine (mul.h; b's permutations walked
+     * in place, no copies) -- the same values */
+    dq__msp430_quat_sums(a, b, neg, out);
+#else
     /* one inlined dq_sum_q30 in a loop over the permuted copies (four inlined copies cost
      * 1.2 KB of MSP430 flash) */
     int32_t p1[4], p2[4], p3[4], o[4];
@@ -202,6 +207,7 @@ static void quat_sums(const int32_t a[4], const int32_t b[4], const uint8_t neg[
     bp[0] = b; bp[1] = p1; bp[2] = p2; bp[3] = p3;
     for (i = 0; i < 4u; i++) o[i] = dq_sum_q30(a, bp[i], 4u, neg[i]);
     out[0] = o[0]; out[1] = o[1]; out[2] = o[2]; out[3] = o[3];
+#endif
 }
 
 void dq_quat_mul(const int32_t a[4], const int32_t b[4], int32_t out[4])

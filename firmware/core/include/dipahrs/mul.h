@@ -391,21 +391,25 @@ static inline int32_t dq_mul_s32_s16_q15(int32_t a, int16_t b)
  * On the F1611 (MPY16 at 0x0130, clang, DIPAHRS_MUL_IRQ_SAFE == 0) the Q30 product and the
  * Q30 sum of products are hand-written assembly (firmware/core/src/msp430/qmath_msp430.S,
  * linked through libdqrt.a): the same exact results as the C below (and the portable C),
- * about half the cycles. -DDIPAHRS_MUL_NO_ASM keeps the C. The MPY32 build keeps the C. */
+ * about half the cycles. -DDIPAHRS_MUL_NO_ASM keeps the C. The MPY32 build keeps the C.
+ * DIPAHRS_MUL_ASM (0/1) tells the C which (qmath.c's quat_sums uses it too). */
 #if DIPAHRS_MUL_IMPL == DIPAHRS_MUL_MSP430_MPY16 && DIPAHRS_MUL_MPY_BASE == 0x0130u && \
     DIPAHRS_MUL_IRQ_SAFE == 0 && defined(__clang__) && !defined(DIPAHRS_MUL_NO_ASM)
-#define DQ__ASM 1
+#define DIPAHRS_MUL_ASM 1
 #else
-#define DQ__ASM 0
+#define DIPAHRS_MUL_ASM 0
 #endif
-#if DQ__ASM
+#if DIPAHRS_MUL_ASM
 /* floor((a*b + 2^29) / 2^30) saturated (= dq_mul_s32_s32_q30) */
 int32_t dq__msp430_mul_q30(int32_t a, int32_t b);
 /* the sum of dq_sum_q30 with ctl = neg | (1 << n), 1 <= n <= 14 */
 int32_t dq__msp430_sum_q30(const int32_t *a, const int32_t *b, unsigned ctl);
+/* out[k] = dq_sum_q30(a, (b[0^k], b[1^k], b[2^k], b[3^k]), 4, neg[k]), k = 0..3; out may
+ * alias a or b (qmath.c's quaternion products) */
+void dq__msp430_quat_sums(const int32_t *a, const int32_t *b, const uint8_t *neg, int32_t *out);
 #endif
 
-#if DQ__ASM
+#if DIPAHRS_MUL_ASM
 DQ_FORCE_INLINE int32_t dq_mul_s32_s32_q30(int32_t a, int32_t b)
 {
     return dq__msp430_mul_q30(a, b);
@@ -427,7 +431,7 @@ static inline int32_t dq_mul_s32_s32_q30(int32_t a, int32_t b)
             : "+r"(w1), "+r"(w2), "+r"(w3));
     return dq__join(w3, w2);
 }
-#endif /* DQ__ASM */
+#endif /* DIPAHRS_MUL_ASM */
 
 static inline int32_t dq_mul_s32_s32_q31(int32_t a, int32_t b)
 {
@@ -505,7 +509,7 @@ static inline int32_t dq_mul_s32_s32_rshr(int32_t a, int32_t b, unsigned n)
  * 45..63 agree. */
 DQ_FORCE_INLINE int32_t dq_sum_q30(const int32_t *a, const int32_t *b, unsigned n, unsigned neg)
 {
-#if DQ__ASM
+#if DIPAHRS_MUL_ASM
     if (n >= 1u && n <= 14u) {     /* n is a constant at every call: the test folds away */
         return dq__msp430_sum_q30(a, b, (neg & ((1u << n) - 1u)) | (1u << n));
     }
@@ -540,7 +544,6 @@ DQ_FORCE_INLINE int32_t dq_sum_q30(const int32_t *a, const int32_t *b, unsigned 
     }
 }
 
-#undef DQ__ASM
 #undef DQ__MUL_S32_S32_TOP48
 #undef DQ__MUL_S32_S32_ALL64
 #undef DQ__MUL_S32_S32_COLS

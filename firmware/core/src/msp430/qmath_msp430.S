@@ -40,31 +40,10 @@
 #define SUMEXT (DQ_ASM_MPY_BASE + 0xE)
 
 /*
- * int32_t dq__msp430_sum_q30(const int32_t *a, const int32_t *b, unsigned ctl)
- *   R12 = a, R13 = b, R14 = ctl = neg | (1 << n), 1 <= n <= 14 (bit i of neg, i < n:
- *   term i is subtracted). Result: Y = 2^13 + sum_i (+-) floor(a_i*b_i / 2^16) (exact,
- *   64-bit accumulator y3:y2:y1:y0 = R10:R9:R8:R7), then floor(Y / 2^14) saturated to
- *   int32 -- round half up of the exact sum of the Q30 products, one rounding, as the C.
- *   Registers: R15 = ah, R11 = bh of the current term.
+ * The term bodies: y (R10:R9:R8:R7) += / -= floor(a_i*b_i / 2^16) with R12 -> a_i,
+ * R13 -> b_i, R15 = ah, R11 = bh already loaded. Local labels 1, 2 only.
  */
-    .section .text.dq__msp430_sum_q30, "ax", @progbits
-    .global dq__msp430_sum_q30
-    .type dq__msp430_sum_q30, @function
-dq__msp430_sum_q30:
-    push    r10
-    push    r9
-    push    r8
-    push    r7
-    mov     #0x2000, r7             /* y = 2^13 */
-    clr     r8
-    clr     r9
-    clr     r10
-.Lsum_next:
-    mov     2(r12), r15             /* ah */
-    mov     2(r13), r11             /* bh */
-    rra     r14                     /* C = neg bit of this term */
-    jc      .Lsum_sub
-    /* ---- y += term ---- */
+    .macro TERM_ADD
     mov     @r12, &MPY              /* al * bl: its high word at y0 */
     mov     @r13, &OP2
     add     &RESHI, r7
@@ -90,16 +69,17 @@ dq__msp430_sum_q30:
     subc    r11, r9
     sbc     r10
 1:  tst     r11                     /* bh < 0: - a at y1 */
-    jge     .Lsum_step
+    jge     2f
     sub     @r12, r8
     subc    r15, r9
     sbc     r10
     tst     r15                     /* both < 0: + 2^48 (the unsigned a's 2^32 * b's 2^32) */
-    jge     .Lsum_step
+    jge     2f
     inc     r10
-    jmp     .Lsum_step
-.Lsum_sub:
-    /* ---- y -= term ---- */
+2:
+    .endm
+
+    .macro TERM_SUB
     mov     @r12, &MPY
     mov     @r13, &OP2
     sub     &RESHI, r7
@@ -125,25 +105,24 @@ dq__msp430_sum_q30:
     addc    r11, r9
     adc     r10
 1:  tst     r11                     /* bh < 0: + a at y1 */
-    jge     .Lsum_step
+    jge     2f
     add     @r12, r8
     addc    r15, r9
     adc     r10
     tst     r15                     /* both < 0: - 2^48 */
-    jge     .Lsum_step
+    jge     2f
     dec     r10
-.Lsum_step:
-    add     #4, r12
-    add     #4, r13
-    cmp     #1, r14
-    jne     .Lsum_next
-    /* ---- result = bits 14..45 of Y; it fits iff bits 45..63 agree ---- */
+2:
+    .endm
+
+/* result = bits 14..45 of Y into R13:R12, saturated: it fits iff bits 45..63 agree.
+ * Local labels 3..8 only. */
+    .macro SUM_FINISH
     tst     r10
-    jnz     .Lsum_hi
+    jnz     3f
     cmp     #0x2000, r9
-    jhs     .Lsum_max
-.Lsum_ok:
-    rla     r7
+    jhs     5f
+4:  rla     r7
     rlc     r8
     rlc     r9
     rla     r7
@@ -151,29 +130,166 @@ dq__msp430_sum_q30:
     rlc     r9
     mov     r8, r12
     mov     r9, r13
-.Lsum_ret:
+    jmp     7f
+3:  cmp     #-1, r10
+    jne     6f
+    cmp     #0xE000, r9
+    jhs     4b
+8:  clr     r12
+    mov     #0x8000, r13
+    jmp     7f
+6:  tst     r10
+    jn      8b
+5:  mov     #-1, r12
+    mov     #0x7FFF, r13
+7:
+    .endm
+
+/*
+ * int32_t dq__msp430_sum_q30(const int32_t *a, const int32_t *b, unsigned ctl)
+ *   R12 = a, R13 = b, R14 = ctl = neg | (1 << n), 1 <= n <= 14 (bit i of neg, i < n:
+ *   term i is subtracted). Result: Y = 2^13 + sum_i (+-) floor(a_i*b_i / 2^16) (exact,
+ *   64-bit accumulator y3:y2:y1:y0 = R10:R9:R8:R7), then floor(Y / 2^14) saturated to
+ *   int32 -- round half up of the exact sum of the Q30 products, one rounding, as the C.
+ *   Registers: R15 = ah, R11 = bh of the current term.
+ */
+    .section .text.dq__msp430_sum_q30, "ax", @progbits
+    .global dq__msp430_sum_q30
+    .type dq__msp430_sum_q30, @function
+dq__msp430_sum_q30:
+    push    r10
+    push    r9
+    push    r8
+    push    r7
+    mov     #0x2000, r7             /* y = 2^13 */
+    clr     r8
+    clr     r9
+    clr     r10
+.Lsum_next:
+    mov     2(r12), r15             /* ah */
+    mov     2(r13), r11             /* bh */
+    rra     r14                     /* C = neg bit of this term */
+    jc      .Lsum_sub
+    TERM_ADD
+    add     #4, r12
+    add     #4, r13
+    cmp     #1, r14
+    jne     .Lsum_next
+    jmp     .Lsum_fin
+.Lsum_sub:
+    TERM_SUB
+    add     #4, r12
+    add     #4, r13
+    cmp     #1, r14
+    jne     .Lsum_next
+.Lsum_fin:
+    SUM_FINISH
     pop     r7
     pop     r8
     pop     r9
     pop     r10
     ret
-.Lsum_hi:
-    cmp     #-1, r10
-    jne     .Lsum_big
-    cmp     #0xE000, r9
-    jhs     .Lsum_ok
-.Lsum_min:
-    clr     r12
-    mov     #0x8000, r13
-    jmp     .Lsum_ret
-.Lsum_big:
-    tst     r10
-    jn      .Lsum_min
-.Lsum_max:
-    mov     #-1, r12
-    mov     #0x7FFF, r13
-    jmp     .Lsum_ret
     .size dq__msp430_sum_q30, . - dq__msp430_sum_q30
+
+/*
+ * void dq__msp430_quat_sums(const int32_t a[4], const int32_t b[4], const uint8_t neg[4],
+ *                           int32_t out[4])
+ *   out[k] = dq_sum_q30(a, (b[0^k], b[1^k], b[2^k], b[3^k]), 4, neg[k]) for k = 0..3 (the
+ *   quaternion products of qmath.c's quat_sums); out may alias a or b (the four results
+ *   are kept on the stack and stored at the end). b's permuted order is walked with a
+ *   start offset and two alternating pointer steps per k (.Lqtab): R6 = step, R5 = step1 ^
+ *   step2. Stack: 0 a, 2 b, 4 neg pointer, 6 result pointer, 8 out, 10..25 the results.
+ */
+    .section .rodata.dq__msp430_quat_tab, "a", @progbits
+    .p2align 1
+.Lqtab:
+    .word   0, 4, 0                 /* k = 0: b0 b1 b2 b3 */
+    .word   4, -4, 0xFFF0           /* k = 1: b1 b0 b3 b2: -4 +12 -4 */
+    .word   8, 4, 0xFFF0            /* k = 2: b2 b3 b0 b1: +4 -12 +4 */
+    .word   12, -4, 0               /* k = 3: b3 b2 b1 b0 */
+.Lqtab_end:
+
+    .section .text.dq__msp430_quat_sums, "ax", @progbits
+    .global dq__msp430_quat_sums
+    .type dq__msp430_quat_sums, @function
+dq__msp430_quat_sums:
+    push    r10
+    push    r9
+    push    r8
+    push    r7
+    push    r6
+    push    r5
+    push    r4
+    sub     #16, r1                 /* the four results */
+    push    r15                     /* out */
+    mov     r1, r4
+    add     #2, r4
+    push    r4                      /* result pointer */
+    push    r14                     /* neg */
+    push    r13                     /* b */
+    push    r12                     /* a */
+    mov     #.Lqtab, r4
+.Lq_next:
+    mov     @r1, r12
+    mov     2(r1), r13
+    add     @r4+, r13               /* b + 4 (0 ^ k) */
+    mov     @r4+, r6
+    mov     @r4+, r5
+    mov     4(r1), r14
+    mov.b   @r14, r14
+    inc     4(r1)
+    and     #15, r14
+    bis     #16, r14                /* ctl = neg[k] | (1 << 4) */
+    mov     #0x2000, r7
+    clr     r8
+    clr     r9
+    clr     r10
+.Lq_term:
+    mov     2(r12), r15
+    mov     2(r13), r11
+    rra     r14
+    jc      .Lq_sub
+    TERM_ADD
+    add     #4, r12
+    add     r6, r13
+    xor     r5, r6
+    cmp     #1, r14
+    jne     .Lq_term
+    jmp     .Lq_fin
+.Lq_sub:
+    TERM_SUB
+    add     #4, r12
+    add     r6, r13
+    xor     r5, r6
+    cmp     #1, r14
+    jne     .Lq_term
+.Lq_fin:
+    SUM_FINISH
+    mov     6(r1), r15
+    mov     r12, 0(r15)
+    mov     r13, 2(r15)
+    add     #4, 6(r1)
+    cmp     #.Lqtab_end, r4
+    jne     .Lq_next
+    mov     8(r1), r15              /* out[] = the results */
+    mov     10(r1), 0(r15)
+    mov     12(r1), 2(r15)
+    mov     14(r1), 4(r15)
+    mov     16(r1), 6(r15)
+    mov     18(r1), 8(r15)
+    mov     20(r1), 10(r15)
+    mov     22(r1), 12(r15)
+    mov     24(r1), 14(r15)
+    add     #26, r1
+    pop     r4
+    pop     r5
+    pop     r6
+    pop     r7
+    pop     r8
+    pop     r9
+    pop     r10
+    ret
+    .size dq__msp430_quat_sums, . - dq__msp430_quat_sums
 
 /*
  * int32_t dq__msp430_mul_q30(int32_t a, int32_t b)
