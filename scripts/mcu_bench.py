@@ -62,6 +62,10 @@ HISTORY = [
     ("dq_sum_q30 always inline on the MSP430", 145782),
     ("pf_update: R(q-)^T e_z from the caller's rotation matrix", 144591),
     ("dq_rshr32 with a constant n in 8..11: byte swaps + RRA/RRC steps", 143407),
+    # wip/asm (engineer E; quick bench: 200 updates, 16 particles, mspdebug clean updates;
+    # SLAU049 from main's 79,125: 72,186 then 71,834)
+    ("MPY16 assembly: dq_mul_s32_s32_q30 and dq_sum_q30 (qmath_msp430.S; same values)", 76168),
+    ("MPY16 assembly: the four quaternion sums in one routine, b permuted in place", 75760),
 ]
 
 
