@@ -1,7 +1,8 @@
 /*
- * qmath_msp430.S -- the Q30 sum of products and the Q30 product in MSP430 assembly on the
- * 16x16 hardware multiplier (MPY16 register file; SLAU049 ch. 7). Bit-identical to the
- * portable C of mul.h (dq_sum_q30, dq_mul_s32_s32_q30): the same exact integer results,
+ * qmath_msp430.S -- the Q30 sum of products, the Q30 product and the four sums of a
+ * quaternion product in MSP430 assembly on the 16x16 hardware multiplier (MPY16 register
+ * file; SLAU049 ch. 7). Bit-identical to the portable C of mul.h / qmath.c (dq_sum_q30,
+ * dq_mul_s32_s32_q30, quat_sums): the same exact integer results,
  * checked against the Python models (tests/test_msp430_mul.py, tests/test_msp430_asm.py)
  * and by the whole-filter MSP430-vs-host bit-exact tests.
  *
