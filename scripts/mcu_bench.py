@@ -82,6 +82,10 @@ HISTORY = [
     ('wip/rot: dq_rotmat_near_identity compacted (flash 39,996 B)', 135661),
     ('wip/rot: low-pass carry in 32-bit halves, inline sub_sat, calib_apply without a zero shift', 135028),
     ("merged: wip/cold + wip/meas + wip/pf + wip/rot (each row above was measured on its own branch from 143,463)", 83073),
+    # wip/asm (engineer E; quick bench: 200 updates, 16 particles, mspdebug clean updates;
+    # SLAU049 from main's 79,125: 72,186 then 71,834)
+    ("MPY16 assembly: dq_mul_s32_s32_q30 and dq_sum_q30 (qmath_msp430.S; same values)", 76168),
+    ("MPY16 assembly: the four quaternion sums in one routine, b permuted in place", 75760),
 ]
 
 

@@ -57,6 +57,8 @@ mcu_cc = @echo "  CC $@" && mkdir -p $(@D) && $(MSP430_TIMEOUT) $(MSP430_CC) $(M
 # so an image links only the ones its code calls.
 MCU_RT_SRC := $(MCU_PORT)/src
 
+MCU_MPY_BASE_msp430f1611  := 0x0130
+MCU_MPY_BASE_msp430f5437a := 0x04C0
 define mcu_rt_rules
 $(MCU_OUT)/$(1)/rt/crt0.o: $(MCU_RT_SRC)/crt0.S
 	$$(call mcu_cc,$(1),)
@@ -72,9 +74,13 @@ $(MCU_OUT)/$(1)/rt/mspabi_shift.o: $(MCU_RT_SRC)/mspabi_shift.S
 	$$(call mcu_cc,$(1),)
 $(MCU_OUT)/$(1)/rt/mem.o: $(MCU_RT_SRC)/mem.c
 	$$(call mcu_cc,$(1),-mhwmult=none -fno-builtin)
+# engineer E (wip/asm): the Q30 product / sum-of-products kernels of mul.h's MPY16 path
+$(MCU_OUT)/$(1)/rt/qmath_msp430.o: firmware/core/src/msp430/qmath_msp430.S
+	$$(call mcu_cc,$(1),-DDQ_ASM_MPY_BASE=$(MCU_MPY_BASE_$(1)))
 $(MCU_OUT)/$(1)/libdqrt.a: $(MCU_OUT)/$(1)/rt/mspabi.o $(MCU_OUT)/$(1)/rt/mspabi_ll.o \
                            $(MCU_OUT)/$(1)/rt/mspabi_hw.o $(MCU_OUT)/$(1)/rt/mspabi_f5hw.o \
-                           $(MCU_OUT)/$(1)/rt/mem.o $(MCU_OUT)/$(1)/rt/mspabi_shift.o
+                           $(MCU_OUT)/$(1)/rt/mem.o $(MCU_OUT)/$(1)/rt/mspabi_shift.o \
+                           $(MCU_OUT)/$(1)/rt/qmath_msp430.o
 	@rm -f $$@ && $(MSP430_AR) rcs $$@ $$^
 endef
 $(foreach m,$(MCUS),$(eval $(call mcu_rt_rules,$(m))))
@@ -133,7 +139,7 @@ $(MCU_T)/rt/mspabi_f5hw_at130.o: $(MCU_RT_SRC)/mspabi_hw.c
 	$(call mcu_cc,$(MCU_F1),-mhwmult=none -DDQ_RT_SUFFIX=_f5hw -DDQ_RT_MPY_BASE=0x0130u)
 $(MCU_T)/libdqrt_test.a: $(MCU_F1OUT)/rt/mspabi.o $(MCU_F1OUT)/rt/mspabi_ll.o \
                          $(MCU_F1OUT)/rt/mspabi_hw.o $(MCU_T)/rt/mspabi_f5hw_at130.o \
-                         $(MCU_F1OUT)/rt/mspabi_shift.o
+                         $(MCU_F1OUT)/rt/mspabi_shift.o $(MCU_F1OUT)/rt/qmath_msp430.o
 	@rm -f $@ && $(MSP430_AR) rcs $@ $^
 
 MUL_H := firmware/core/include/dipahrs/mul.h firmware/core/include/dipahrs/qmath.h $(MCU_BENCH)/bench.h
@@ -212,6 +218,20 @@ $(HOST_OUT)/toy_bench: $(HOST_BENCH) $(MCU_BENCH)/toy_kernel.c $(MUL_H)
 $(HOST_OUT)/mul_bench: $(HOST_BENCH) $(MCU_TSRC)/mul_kernel.c $(MUL_H)
 	@mkdir -p $(@D)
 	$(HOST_CC) $(HOST_CFLAGS) -o $@ $(filter %.c,$^)
+
+# engineer E (wip/asm): the assembly kernels called directly (tests/test_msp430_asm.py writes
+# its blocks into the image's 8 KB slot)
+$(MCU_T)/asm_kernel.o: $(MCU_TSRC)/asm_kernel.c $(MUL_H)
+	$(call mcu_cc,$(MCU_F1),)
+$(MCU_T)/asm_block_empty.bin: host/dipahrs/mspsim.py
+	@mkdir -p $(@D)
+	$(MCU_PY) -c "import sys; from dipahrs.mspsim import bench_block; sys.stdout.buffer.write(bench_block([], 33))" > $@
+$(MCU_T)/asm_block.o: $(MCU_BENCH)/blob.S $(MCU_T)/asm_block_empty.bin
+	$(call mcu_cc,$(MCU_F1),-DDQ_BENCH_BLOB='"$(MCU_T)/asm_block_empty.bin"' -DDQ_BENCH_RESERVE=8192)
+$(MCU_T)/asm.elf: $(MCU_TBENCH) $(MCU_T)/asm_kernel.o $(MCU_T)/asm_block.o $(MCU_T)/libdqrt_test.a \
+                  $(MCU_LDDIR)/$(MCU_F1).ld $(MCU_LDDIR)/dipahrs_sections.ld
+	$(call mcu_link,$(MCU_F1),$@,$(filter %.o %.a,$^))
+MCU_TEST_IMAGES += $(MCU_T)/asm.elf
 
 mcu-test-images: $(MCU_TEST_IMAGES) $(MCU_TEST_BLOCKS) $(MCU_OUT)/msp430f5437a/toy_bench.elf \
                  $(HOST_OUT)/toy_bench $(HOST_OUT)/mul_bench
