@@ -51,6 +51,18 @@ DQ_FORCE_INLINE uint16_t norm16(uint32_t v, int *x)
 {
     uint16_t hi = (uint16_t)(v >> 16), lo = (uint16_t)v;
     int e = 16;
+#if defined(__MSP430__)
+    /* engineer F (round 2): the same steps as branches (clang made selects of them) */
+    uint16_t t;
+    __asm__("tst %0\n\tjnz 1f\n\tmov %1, %0\n\tclr %1\n\tclr %2\n"
+            "1:\n\tcmp #0x100, %0\n\tjhs 2f\n\t"
+            "swpb %0\n\tmov %1, %3\n\tswpb %3\n\tmov.b %3, %3\n\tbis %3, %0\n\t"
+            "mov.b %1, %1\n\tswpb %1\n\tsub #8, %2\n"
+            "2:\n\ttst %0\n\tjn 4f\n"
+            "3:\n\trla %1\n\trlc %0\n\tdec %2\n\ttst %0\n\tjge 3b\n"
+            "4:"
+            : "+r"(hi), "+r"(lo), "+r"(e), "=&r"(t));
+#else
     if (hi == 0u) { hi = lo; lo = 0u; e = 0; }
     if (hi < 0x100u) {
         hi = (uint16_t)((uint16_t)(hi << 8) | (uint16_t)(lo >> 8));
@@ -58,14 +70,11 @@ DQ_FORCE_INLINE uint16_t norm16(uint32_t v, int *x)
         e -= 8;
     }
     while ((hi & 0x8000u) == 0u) {
-#if defined(__MSP430__)
-        __asm__("rla %0\n\trlc %1" : "+r"(lo), "+r"(hi));
-#else
         hi = (uint16_t)((uint16_t)(hi << 1) | (uint16_t)(lo >> 15));
         lo = (uint16_t)(lo << 1);
-#endif
         e--;
     }
+#endif
     *x = e;
     return hi;
 }
