@@ -229,8 +229,10 @@ DQ_FORCE_INLINE int16_t pf_gauss_hl(uint16_t *xh, uint16_t *xl)
 DQ_FORCE_INLINE void pf_gauss3(uint32_t *lane, int16_t *g)
 {
     uint16_t lo = (uint16_t)*lane, hi = (uint16_t)(*lane >> 16);
-    unsigned k;
-    for (k = 0; k < 3u; k++) g[k] = pf_gauss_hl(&hi, &lo);
+    /* unrolled (engineer F, round 2): no index arithmetic per draw */
+    g[0] = pf_gauss_hl(&hi, &lo);
+    g[1] = pf_gauss_hl(&hi, &lo);
+    g[2] = pf_gauss_hl(&hi, &lo);
     *lane = ((uint32_t)hi << 16) | lo;
 }
 #else
