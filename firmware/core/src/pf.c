@@ -248,7 +248,6 @@ DQ_FORCE_INLINE void pf_gauss3(uint32_t *lane, int16_t *g)
  *   dot3_s16  a0·b0 + a1·b1 + a2·b2            (int32)
  *   dot3c_s16 c + a0·b0 + a1·b1 + a2·b2        (int32)
  *   cross3_s16 a0·b0 + a1·b1 − a2·b2           (int32; a2 != −2^15)
- *   sq2c_u32  c + a² + b²                      (uint32, c < 2^31, modulo 2^32 = exact here)
  * On the MSP430 multiplier one MPYS/MACS chain accumulating in RESHI:RESLO (c preloaded),
  * the 32-bit sum never leaves the peripheral; portable C elsewhere. */
 #if defined(__MSP430__) && DIPAHRS_MUL_IMPL != DIPAHRS_MUL_PORTABLE
@@ -296,17 +295,6 @@ DQ_FORCE_INLINE int32_t dot4_s16(int16_t a0, int16_t b0, int16_t a1, int16_t b1,
     DQ__IRQ_RESTORE();
     return dq__join(hi, lo);
 }
-DQ_FORCE_INLINE uint32_t sq2c_u32(int16_t a, int16_t b, uint32_t c)
-{
-    uint16_t lo, hi;
-    DQ__IRQ_SAVE();
-    DQ__RESLO = (uint16_t)c; DQ__RESHI = (uint16_t)(c >> 16);
-    DQ__MACS = (uint16_t)a; DQ__OP2 = (uint16_t)a;
-    DQ__MACS = (uint16_t)b; DQ__OP2 = (uint16_t)b;
-    lo = DQ__RESLO; hi = DQ__RESHI;
-    DQ__IRQ_RESTORE();
-    return ((uint32_t)hi << 16) | lo;
-}
 #else
 DQ_FORCE_INLINE int32_t dot3_s16(int16_t a0, int16_t b0, int16_t a1, int16_t b1, int16_t a2, int16_t b2)
 {
@@ -321,10 +309,6 @@ DQ_FORCE_INLINE int32_t dot4_s16(int16_t a0, int16_t b0, int16_t a1, int16_t b1,
                                  int16_t a3, int16_t b3)
 {
     return dq_mul_s16(a0, b0) + dq_mul_s16(a1, b1) + dq_mul_s16(a2, b2) + dq_mul_s16(a3, b3);
-}
-DQ_FORCE_INLINE uint32_t sq2c_u32(int16_t a, int16_t b, uint32_t c)
-{
-    return c + (uint32_t)dq_mul_s16(a, a) + (uint32_t)dq_mul_s16(b, b);
 }
 #endif
 /* out = a* ⊗ b of Q15-like int16 quaternions, exact int32 sums of 16×16 products (one
@@ -566,7 +550,10 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
             uint16_t ma = 0u, mb = 0u, mcc = 0u;
             if (eps_small) {
                 /* ε₁ < 2^31 and every square <= 2^30: the sums fit 32 bits (same values) */
-                uint32_t A = sq2c_u32(fy, fz, eps32), B = sq2c_u32(fx, fz, eps32), C = sq2c_u32(fx, fy, eps32);
+                /* three squares, then the sums in registers (engineer F, round 2) */
+                uint32_t px = (uint32_t)dq_mul_s16(fx, fx), py = (uint32_t)dq_mul_s16(fy, fy);
+                uint32_t pz = (uint32_t)dq_mul_s16(fz, fz) + eps32;
+                uint32_t A = py + pz, B = px + pz, C = px + py + eps32;
                 if (A != 0u && B != 0u && C != 0u) {
                     ma = norm16(A, &xa); mb = norm16(B, &xb); mcc = norm16(C, &xcc);
                 }
