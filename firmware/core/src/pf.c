@@ -329,16 +329,19 @@ static void qconjmul16(const int16_t a[4], const int16_t b[4], int32_t out[4], b
 static int32_t pf_macs_sum(const int16_t *g, const uint16_t *l, unsigned n)
 {
 #if defined(__MSP430__) && DIPAHRS_MUL_IMPL != DIPAHRS_MUL_PORTABLE
-    uint16_t lo, hi;
+    /* engineer F (round 2): the loop in assembly on the multiplier's registers, addressed
+     * from one base register (MPY16 layout, mul.h: MACS +6, OP2 +8, RESLO +10, RESHI +12) */
+    uint16_t lo, hi, t;
+    volatile uint16_t *mb = &DQ__MPY;
     DQ__IRQ_SAVE();
-    DQ__RESLO = 0u;
-    DQ__RESHI = 0u;
-    for (; n != 0u; n--) {
-        DQ__MACS = (uint16_t)*g;
-        DQ__OP2 = *l++;
-        g += 3;
-    }
-    lo = DQ__RESLO; hi = DQ__RESHI;
+    __asm__ volatile("clr 10(%[b])\n\tclr 12(%[b])\n\ttst %[n]\n\tjz 2f\n"
+                     "1:\n\tmov @%[g], 6(%[b])\n\tmov @%[l]+, %[t]\n\tmov %[t], 8(%[b])\n\tadd #6, %[g]\n\t"
+                     "dec %[n]\n\tjnz 1b\n"
+                     "2:\n\tmov 10(%[b]), %[lo]\n\tmov 12(%[b]), %[hi]"
+                     : [g] "+r"(g), [l] "+r"(l), [n] "+r"(n), [lo] "=&r"(lo), [hi] "=&r"(hi),
+                       [t] "=&r"(t)
+                     : [b] "r"(mb)
+                     : "memory");
     DQ__IRQ_RESTORE();
     return dq__join(hi, lo);
 #else
