@@ -354,6 +354,44 @@ static int32_t pf_macs_sum(const int16_t *g, const uint16_t *l, unsigned n)
 #endif
 }
 
+/* The second pass's alignment (engineer F, round 2): l_j = floor(L_j / 2^(xmax − x_j)) in
+ * place (the high word of L·2^(16−k) for k = 1..15, 0 for k >= 16; xmax >= every x_j), and
+ * returns W = Σ l_j (exact, n <= 64). On the MSP430 one assembly loop on the multiplier. */
+static uint32_t pf_align(uint16_t *lm, const int16_t *lx, unsigned n, int xmax)
+{
+#if defined(__MSP430__) && DIPAHRS_MUL_IMPL != DIPAHRS_MUL_PORTABLE
+    uint16_t wlo = 0u, whi = 0u, l, d;
+    volatile uint16_t *mb = &DQ__MPY;
+    const uint16_t *pw = pf_pow2;
+    DQ__IRQ_SAVE();
+    __asm__ volatile("tst %[n]\n\tjz 5f\n"
+                     "1:\n\tmov %[xm], %[d]\n\tsub @%[px]+, %[d]\n\tmov @%[pl], %[l]\n\t"
+                     "tst %[d]\n\tjz 3f\n\tcmp #16, %[d]\n\tjl 2f\n\tclr %[l]\n\tjmp 4f\n"
+                     "2:\n\tmov %[l], 0(%[b])\n\trla %[d]\n\tadd %[pw], %[d]\n\t"
+                     "mov @%[d], 8(%[b])\n\tmov 12(%[b]), %[l]\n"
+                     "4:\n\tmov %[l], 0(%[pl])\n"
+                     "3:\n\tadd %[l], %[wlo]\n\tadc %[whi]\n\tincd %[pl]\n\tdec %[n]\n\tjnz 1b\n"
+                     "5:"
+                     : [pl] "+r"(lm), [px] "+r"(lx), [n] "+r"(n), [wlo] "+r"(wlo), [whi] "+r"(whi),
+                       [l] "=&r"(l), [d] "=&r"(d)
+                     : [b] "r"(mb), [pw] "r"(pw), [xm] "r"(xmax)
+                     : "memory");
+    DQ__IRQ_RESTORE();
+    return ((uint32_t)whi << 16) | wlo;
+#else
+    uint32_t w = 0u;
+    unsigned j;
+    for (j = 0; j < n; j++) {
+        int diff = xmax - lx[j];
+        uint16_t l = lm[j];
+        if (diff != 0) l = (diff >= 16) ? 0u : (uint16_t)(dq_mul_u16(l, pf_pow2[diff]) >> 16);
+        lm[j] = l;
+        w += l;
+    }
+    return w;
+#endif
+}
+
 /* sat16(floor(y / 2^9)) (the rounding offset is in y already): on the MSP430 one RRA/RRC
  * and a byte swap on the halves. */
 DQ_FORCE_INLINE int16_t asr9_sat16(int32_t y)
@@ -595,13 +633,7 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
 
     /* second pass: common exponent (l_j = L_j aligned, in place), then W = ΣL and
      * Γ = ΣL·g as four exact multiply-accumulate sums (|L·g| < 2^24, N <= 64) */
-    for (j = 0; j < n; j++) {
-        int diff = xmax - lx[j];
-        uint16_t l = lm[j];
-        if (diff != 0) l = (diff >= 16) ? 0u : (uint16_t)(dq_mul_u16(l, pf_pow2[diff]) >> 16);
-        lm[j] = l;
-        w_sum += l;
-    }
+    w_sum = pf_align(lm, lx, n, xmax);
     gam[0] = pf_macs_sum(gj, lm, n);
     gam[1] = pf_macs_sum(gj + 1, lm, n);
     gam[2] = pf_macs_sum(gj + 2, lm, n);
