@@ -245,6 +245,7 @@ DQ_FORCE_INLINE void pf_gauss3(uint32_t *lane, int16_t *g)
 #endif
 
 /* Sums of 16×16 products, exact (every partial sum fits the stated type by the caller):
+ *   dot2_s16  a0·b0 + a1·b1                    (int32)
  *   dot3_s16  a0·b0 + a1·b1 + a2·b2            (int32)
  *   dot3c_s16 c + a0·b0 + a1·b1 + a2·b2        (int32)
  *   cross3_s16 a0·b0 + a1·b1 − a2·b2           (int32; a2 != −2^15)
@@ -258,6 +259,16 @@ DQ_FORCE_INLINE void pf_gauss3(uint32_t *lane, int16_t *g)
 #define DQ__IRQ_SAVE() ((void)0)
 #define DQ__IRQ_RESTORE() ((void)0)
 #endif
+DQ_FORCE_INLINE int32_t dot2_s16(int16_t a0, int16_t b0, int16_t a1, int16_t b1)
+{
+    uint16_t lo, hi;
+    DQ__IRQ_SAVE();
+    DQ__MPYS = (uint16_t)a0; DQ__OP2 = (uint16_t)b0;
+    DQ__MACS = (uint16_t)a1; DQ__OP2 = (uint16_t)b1;
+    lo = DQ__RESLO; hi = DQ__RESHI;
+    DQ__IRQ_RESTORE();
+    return dq__join(hi, lo);
+}
 DQ_FORCE_INLINE int32_t dot3_s16(int16_t a0, int16_t b0, int16_t a1, int16_t b1, int16_t a2, int16_t b2)
 {
     uint16_t lo, hi;
@@ -296,6 +307,10 @@ DQ_FORCE_INLINE int32_t dot4_s16(int16_t a0, int16_t b0, int16_t a1, int16_t b1,
     return dq__join(hi, lo);
 }
 #else
+DQ_FORCE_INLINE int32_t dot2_s16(int16_t a0, int16_t b0, int16_t a1, int16_t b1)
+{
+    return dq_mul_s16(a0, b0) + dq_mul_s16(a1, b1);
+}
 DQ_FORCE_INLINE int32_t dot3_s16(int16_t a0, int16_t b0, int16_t a1, int16_t b1, int16_t a2, int16_t b2)
 {
     return dq_mul_s16(a0, b0) + dq_mul_s16(a1, b1) + dq_mul_s16(a2, b2);
@@ -550,7 +565,7 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
         for (i = 0; i < 3u; i++) {
             for (k = 0; k < 3u; k++) {
                 unsigned ik = i + i + i + k;
-                G[ik] = rshr15_sat16(dq_mul_s16(at, K[ik]) + dq_mul_s16(kw[i], u16[k]));
+                G[ik] = rshr15_sat16(dot2_s16(at, K[ik], kw[i], u16[k]));
             }
         }
     }
