@@ -10,6 +10,8 @@ import math
 
 import numpy as np
 import pytest
+
+from msp430_support import mcu_build  # noqa: F401  (the session build of the MSP430 images)
 from hypothesis import given, settings as hsettings, strategies as st
 
 from dipahrs.compare import angle_deg
@@ -143,6 +145,26 @@ int main(int argc, char **argv)
             printf("%d %d %d %lu\n", g[0], g[1], g[2], (unsigned long)l);
             break;
         }
+        case 'd': printf("%ld\n", (long)dot2_s16((int16_t)a, (int16_t)(b & 0xFFFF), (int16_t)(a >> 16),
+                                                 (int16_t)(b >> 16))); break;
+        case 'w': {                 /* engineer F: pf_align on n = a (<= 64) weights from seed b */
+            uint16_t lm[64];
+            int16_t lx[64];
+            unsigned k, n = (unsigned)a;
+            uint32_t s = (uint32_t)b, w;
+            int xm = -32768;
+            for (k = 0; k < n; k++) {
+                s ^= s << 13; s ^= s >> 17; s ^= s << 5;
+                lm[k] = (uint16_t)(s & 0x7FFFu);
+                lx[k] = (int16_t)((int)((s >> 16) % 41u) - 20);
+                if (lx[k] > xm) xm = lx[k];
+            }
+            w = pf_align(lm, lx, n, xm);
+            printf("%lu", (unsigned long)w);
+            for (k = 0; k < n; k++) printf(" %u %d", (unsigned)lm[k], (int)lx[k]);
+            printf("\n");
+            break;
+        }
         default: return 2;
         }
     }
@@ -244,3 +266,86 @@ def test_gauss_matches_reference_rng(harness, lanes):
             x ^= (x << 5) & 0xFFFFFFFF
             want.append(gauss_int_py(x))
         assert [int(v) for v in row] == want + [x]
+
+
+# ------------------------------------------------ engineer F (round 2): helpers of the loop
+def _xs32(s):
+    s ^= (s << 13) & 0xFFFFFFFF
+    s ^= s >> 17
+    s ^= (s << 5) & 0xFFFFFFFF
+    return s
+
+
+@hsettings(max_examples=30)
+@given(cases=st.lists(st.tuples(st.integers(1, 64), st.integers(1, 2 ** 32 - 1)), min_size=1, max_size=20))
+def test_pf_align_portable_matches_model(harness, cases):
+    """pf_align (the second pass: alignment to the largest exponent, W) = fixedpoint.pf_align;
+    exponent spreads of 0..40 cover the shifted, unshifted and zeroed (>= 16) weights."""
+    from dipahrs import fixedpoint as fx
+    got = harness("w", cases)
+    for row, (n, s) in zip(got, cases):
+        lm, lx = [], []
+        for _ in range(n):
+            s = _xs32(s)
+            lm.append(s & 0x7FFF)
+            lx.append((s >> 16) % 41 - 20)
+        want, w = fx.pf_align(lm, lx, max(lx))
+        vals = [int(v) for v in row]
+        assert vals[0] == w
+        assert vals[1::2] == want and vals[2::2] == lx
+
+
+@hsettings(max_examples=30)
+@given(q=st.lists(st.tuples(*[st.integers(-32768, 32767)] * 4), min_size=1, max_size=40))
+def test_dot2_matches_model(harness, q):
+    """dot2_s16 (the G entries' MPYS/MACS pair): the exact int32 a0·b0 + a1·b1 (|sum| < 2^31)."""
+    q = [t for t in q if abs(t[0] * t[1] + t[2] * t[3]) < 2 ** 31]
+    if not q:
+        return
+    pairs = [((a0 & 0xFFFF) | (a1 << 16), (b0 & 0xFFFF) | (b1 << 16)) for a0, b0, a1, b1 in q]
+    got = harness("d", pairs)
+    assert [int(r[0]) for r in got] == [a0 * b0 + a1 * b1 for a0, b0, a1, b1 in q]
+
+
+def _pf_kernel_expected(rec):
+    from dipahrs import fixedpoint as fx
+    w = list(rec)
+    v = w[1] << 16 | w[0]
+    out = [fx.pf_norm16(v | 1), fx.pf_norm16((v >> (w[2] & 31)) | 1)]
+    n = (w[3] & 7) + 1
+    lm = [(w[k & 3] ^ ((0x9E37 * k) & 0xFFFF)) & 0x7FFF for k in range(n)]
+    lx = [(w[(k + 1) & 3] >> (k & 7)) & 31 for k in range(n)]
+    g = [((w[i & 3] >> (i % 5)) % 1021) - 510 for i in range(3 * n)]
+    al, wsum = fx.pf_align(lm, lx, max(0, max(lx)))
+    return out, wsum, al, fx.pf_macs_sum(g, al)
+
+
+def test_msp430_assembly_helpers_match_models(mcu_build):  # noqa: F811
+    """The MSP430 assembly of norm16, pf_align and pf_macs_sum (pf_kernel.c in the simulated
+    F1611, MPY16) = the Python models, record by record of the mul block (random + edge words)."""
+    from dipahrs import mspsim
+    from msp430_support import block_records, image
+    elf = image("pf_helpers")
+    res = mspsim.run_bench(elf)
+    assert res.info == ["pf helpers"]
+    recs = block_records(elf)
+    assert len(recs) > 800 and len(res.records) == len(recs)
+    bad = []
+    for rec, out in zip(recs, res.records):
+        (n1, n2), wsum, al, gam = _pf_kernel_expected(rec)
+        u = lambda p, k: int.from_bytes(out[p:p + k], "little")
+        s = lambda p, k: int.from_bytes(out[p:p + k], "little", signed=True)
+        got_n = [(u(0, 2), s(2, 2)), (u(4, 2), s(6, 2))]
+        p = 8
+        got_w = u(p, 4)
+        p += 4
+        got_l = [u(p + 2 * k, 2) for k in range(len(al))]
+        p += 2 * len(al)
+        got_g = [s(p + 4 * k, 4) for k in range(3)]
+        assert p + 12 == len(out)
+        if (got_n, got_w, got_l, got_g) != ([n1, n2], wsum, al, gam):
+            bad.append((rec, got_n, got_w, got_l, got_g))
+    assert bad == []
+    # the block exercises every norm16 step and every alignment case
+    norm_x = {_pf_kernel_expected(r)[0][1][1] for r in recs}
+    assert min(norm_x) < 0 and max(norm_x) == 16

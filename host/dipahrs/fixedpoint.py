@@ -463,3 +463,24 @@ def rotmat_near_identity(c):
     return [one - 2 * (yy + zz), 2 * (xy - wz), 2 * (xz + wy),
             2 * (xy + wz), one - 2 * (xx + zz), 2 * (yz - wx),
             2 * (xz - wy), 2 * (yz + wx), one - 2 * (xx + yy)]
+
+
+# ------------------------------------------------- particle loop helpers (engineer F, round 2)
+def pf_norm16(v):
+    """pf.c norm16: v > 0 (uint32) → (m, x), m = the top 16 bits (truncating), v ≈ m·2^x."""
+    x = v.bit_length() - 16
+    return (v >> x if x >= 0 else v << -x), x
+
+
+def pf_align(lm, lx, xmax):
+    """pf.c pf_align: l_j = floor(L_j / 2^(xmax − x_j)) (0 for a difference >= 16) and
+    W = Σ l_j (exact). Returns (aligned list, W)."""
+    out = [l if xmax == x else (0 if xmax - x >= 16 else (l * (1 << (16 - (xmax - x)))) >> 16)
+           for l, x in zip(lm, lx)]
+    return out, sum(out)
+
+
+def pf_macs_sum(g, l):
+    """pf.c pf_macs_sum(g + k, l, n): Σ_j g[3j + k]·l_j, exact, for k = 0, 1, 2."""
+    n = len(l)
+    return [sum(g[3 * j + k] * l[j] for j in range(n)) for k in range(3)]

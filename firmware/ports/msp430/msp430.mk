@@ -275,3 +275,10 @@ FUNC ?= update_one
 .PHONY: mcu-profile
 mcu-profile: setup $(MCU_OUT)/msp430f1611/filter_bench.elf
 	$(PY) scripts/mcu_profile.py $(MCU_OUT)/msp430f1611/filter_bench.elf $(FUNC) --broad $(BROAD)
+
+# engineer F (round 2): pf.c's MSP430 assembly helpers in a test image (pf_kernel.c includes
+# pf.c; the core objects minus pf.o resolve its references), tests/test_core_pf.py
+$(MCU_T)/pf_kernel.o: $(MCU_TSRC)/pf_kernel.c firmware/core/src/pf.c $(CORE_HDRS) $(MCU_BENCH)/bench.h
+	$(call mcu_cc,$(MCU_F1),-pedantic $(MCU_CORE_OPT_msp430f1611))
+$(eval $(call mcu_test_image,pf_helpers,$(MCU_T)/pf_kernel.o $(filter-out %/core/pf.o,$(patsubst firmware/core/src/%.c,$(MCU_OUT)/$(MCU_F1)/core/%.o,$(CORE_SRCS))),mul))
+mcu-test-images: $(MCU_T)/pf_helpers.elf
