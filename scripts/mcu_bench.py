@@ -62,6 +62,14 @@ HISTORY = [
     ("dq_sum_q30 always inline on the MSP430", 145782),
     ("pf_update: R(q-)^T e_z from the caller's rotation matrix", 144591),
     ("dq_rshr32 with a constant n in 8..11: byte swaps + RRA/RRC steps", 143407),
+    # wip/pf2 (engineer F, round 2; quick bench: 200 updates, 16 particles, clean updates;
+    # from main's 83,073 mspdebug / 79,125 SLAU049)
+    ("pf.c norm16: word/byte steps as branches in inline asm (SLAU049 78,564)", 82853),
+    ("pf.c draws unrolled on the MSP430 (SLAU049 78,158)", 82431),
+    ("pf.c A/B/C from three MPYS squares + register sums (SLAU049 78,014)", 82447),
+    ("pf.c pf_macs_sum loop in assembly (SLAU049 77,864)", 82345),
+    ("pf.c second pass: alignment + W in one assembly loop (pf_align; SLAU049 77,597)", 82046),
+    ("pf.c G entries as one MPYS/MACS pair (SLAU049 77,489)", 81920),
 ]
 
 

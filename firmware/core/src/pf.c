@@ -26,8 +26,9 @@
 #include "internal.h"
 
 #define L_INF_EXP 16383                 /* L = ∞ (c + ε = 0): dominates every finite weight */
-#define L_EXP_LIM 16000                 /* finite exponents are clamped to ±L_EXP_LIM: the
-                                         * differences stay inside a 16-bit int */
+#define L_EXP_LIM 16000                 /* finite exponents are within ±L_EXP_LIM (|x| < 200 by
+                                         * construction, no clamp): the differences stay
+                                         * inside a 16-bit int */
 /* the |f| bound factors (qconst.h, Q24) in Q12, rounded up */
 #define PF_K1_Q12 ((DQ_FBOUND_K1_Q24 + 4095) >> 12)
 #define PF_K2_Q12 ((DQ_FBOUND_K2_Q24 + 4095) >> 12)
@@ -641,7 +642,9 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
             xe = -22 - ee / 2;
             lm[j] = pf_invsqrt_u16(ms);
             if (lm[j] > 32767u) lm[j] = 32767u;    /* 2^15 → 2^15 − 1: signed MACS operand */
-            lx[j] = (int16_t)((xe > L_EXP_LIM) ? L_EXP_LIM : ((xe < -L_EXP_LIM) ? -L_EXP_LIM : xe));
+            /* |xe| < 200 here (each factor exponent in [−15, 16 + 31], xc <= 3·47 + 32):
+             * inside ±L_EXP_LIM without a clamp (engineer F, round 2; same values) */
+            lx[j] = (int16_t)xe;
         }
         if (lx[j] > xmax) xmax = lx[j];
     }
