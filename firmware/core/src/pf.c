@@ -638,8 +638,15 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
              * 16 is r = 15: ee = xc, made even by one more right shift of the mantissa */
             int ee = xc;
             uint16_t ms = mc;
+#if defined(__MSP430__)
+            /* the same as below: one conditional RRC and an exact RRA of the even ee */
+            __asm__("bit #1, %0\n\tjz 1f\n\tclrc\n\trrc %1\n\tinc %0\n1:\n\trra %0"
+                    : "+r"(ee), "+r"(ms));
+            xe = -22 - ee;
+#else
             if (ee & 1) { ms = (uint16_t)(mc >> 1); ee++; }
             xe = -22 - ee / 2;
+#endif
             lm[j] = pf_invsqrt_u16(ms);
             if (lm[j] > 32767u) lm[j] = 32767u;    /* 2^15 → 2^15 − 1: signed MACS operand */
             /* |xe| < 200 here (each factor exponent in [−15, 16 + 31], xc <= 3·47 + 32):
