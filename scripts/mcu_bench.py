@@ -70,6 +70,8 @@ HISTORY = [
     ("pf.c pf_macs_sum loop in assembly (SLAU049 77,864)", 82345),
     ("pf.c second pass: alignment + W in one assembly loop (pf_align; SLAU049 77,597)", 82046),
     ("pf.c G entries as one MPYS/MACS pair (SLAU049 77,489)", 81920),
+    ("pf.c no clamp of L's exponent (bounded by construction; SLAU049 77,470)", 81901),
+    ("pf.c L's exponent parity/halving as RRC/RRA (SLAU049 77,165)", 81578),
 ]
 
 
