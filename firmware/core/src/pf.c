@@ -26,8 +26,9 @@
 #include "internal.h"
 
 #define L_INF_EXP 16383                 /* L = ∞ (c + ε = 0): dominates every finite weight */
-#define L_EXP_LIM 16000                 /* finite exponents are clamped to ±L_EXP_LIM: the
-                                         * differences stay inside a 16-bit int */
+#define L_EXP_LIM 16000                 /* finite exponents are within ±L_EXP_LIM (|x| < 200 by
+                                         * construction, no clamp): the differences stay
+                                         * inside a 16-bit int */
 /* the |f| bound factors (qconst.h, Q24) in Q12, rounded up */
 #define PF_K1_Q12 ((DQ_FBOUND_K1_Q24 + 4095) >> 12)
 #define PF_K2_Q12 ((DQ_FBOUND_K2_Q24 + 4095) >> 12)
@@ -51,6 +52,18 @@ DQ_FORCE_INLINE uint16_t norm16(uint32_t v, int *x)
 {
     uint16_t hi = (uint16_t)(v >> 16), lo = (uint16_t)v;
     int e = 16;
+#if defined(__MSP430__)
+    /* engineer F (round 2): the same steps as branches (clang made selects of them) */
+    uint16_t t;
+    __asm__("tst %0\n\tjnz 1f\n\tmov %1, %0\n\tclr %1\n\tclr %2\n"
+            "1:\n\tcmp #0x100, %0\n\tjhs 2f\n\t"
+            "swpb %0\n\tmov %1, %3\n\tswpb %3\n\tmov.b %3, %3\n\tbis %3, %0\n\t"
+            "mov.b %1, %1\n\tswpb %1\n\tsub #8, %2\n"
+            "2:\n\ttst %0\n\tjn 4f\n"
+            "3:\n\trla %1\n\trlc %0\n\tdec %2\n\ttst %0\n\tjge 3b\n"
+            "4:"
+            : "+r"(hi), "+r"(lo), "+r"(e), "=&r"(t));
+#else
     if (hi == 0u) { hi = lo; lo = 0u; e = 0; }
     if (hi < 0x100u) {
         hi = (uint16_t)((uint16_t)(hi << 8) | (uint16_t)(lo >> 8));
@@ -58,14 +71,11 @@ DQ_FORCE_INLINE uint16_t norm16(uint32_t v, int *x)
         e -= 8;
     }
     while ((hi & 0x8000u) == 0u) {
-#if defined(__MSP430__)
-        __asm__("rla %0\n\trlc %1" : "+r"(lo), "+r"(hi));
-#else
         hi = (uint16_t)((uint16_t)(hi << 1) | (uint16_t)(lo >> 15));
         lo = (uint16_t)(lo << 1);
-#endif
         e--;
     }
+#endif
     *x = e;
     return hi;
 }
@@ -220,8 +230,10 @@ DQ_FORCE_INLINE int16_t pf_gauss_hl(uint16_t *xh, uint16_t *xl)
 DQ_FORCE_INLINE void pf_gauss3(uint32_t *lane, int16_t *g)
 {
     uint16_t lo = (uint16_t)*lane, hi = (uint16_t)(*lane >> 16);
-    unsigned k;
-    for (k = 0; k < 3u; k++) g[k] = pf_gauss_hl(&hi, &lo);
+    /* unrolled (engineer F, round 2): no index arithmetic per draw */
+    g[0] = pf_gauss_hl(&hi, &lo);
+    g[1] = pf_gauss_hl(&hi, &lo);
+    g[2] = pf_gauss_hl(&hi, &lo);
     *lane = ((uint32_t)hi << 16) | lo;
 }
 #else
@@ -234,10 +246,10 @@ DQ_FORCE_INLINE void pf_gauss3(uint32_t *lane, int16_t *g)
 #endif
 
 /* Sums of 16×16 products, exact (every partial sum fits the stated type by the caller):
+ *   dot2_s16  a0·b0 + a1·b1                    (int32)
  *   dot3_s16  a0·b0 + a1·b1 + a2·b2            (int32)
  *   dot3c_s16 c + a0·b0 + a1·b1 + a2·b2        (int32)
  *   cross3_s16 a0·b0 + a1·b1 − a2·b2           (int32; a2 != −2^15)
- *   sq2c_u32  c + a² + b²                      (uint32, c < 2^31, modulo 2^32 = exact here)
  * On the MSP430 multiplier one MPYS/MACS chain accumulating in RESHI:RESLO (c preloaded),
  * the 32-bit sum never leaves the peripheral; portable C elsewhere. */
 #if defined(__MSP430__) && DIPAHRS_MUL_IMPL != DIPAHRS_MUL_PORTABLE
@@ -248,6 +260,16 @@ DQ_FORCE_INLINE void pf_gauss3(uint32_t *lane, int16_t *g)
 #define DQ__IRQ_SAVE() ((void)0)
 #define DQ__IRQ_RESTORE() ((void)0)
 #endif
+DQ_FORCE_INLINE int32_t dot2_s16(int16_t a0, int16_t b0, int16_t a1, int16_t b1)
+{
+    uint16_t lo, hi;
+    DQ__IRQ_SAVE();
+    DQ__MPYS = (uint16_t)a0; DQ__OP2 = (uint16_t)b0;
+    DQ__MACS = (uint16_t)a1; DQ__OP2 = (uint16_t)b1;
+    lo = DQ__RESLO; hi = DQ__RESHI;
+    DQ__IRQ_RESTORE();
+    return dq__join(hi, lo);
+}
 DQ_FORCE_INLINE int32_t dot3_s16(int16_t a0, int16_t b0, int16_t a1, int16_t b1, int16_t a2, int16_t b2)
 {
     uint16_t lo, hi;
@@ -285,18 +307,11 @@ DQ_FORCE_INLINE int32_t dot4_s16(int16_t a0, int16_t b0, int16_t a1, int16_t b1,
     DQ__IRQ_RESTORE();
     return dq__join(hi, lo);
 }
-DQ_FORCE_INLINE uint32_t sq2c_u32(int16_t a, int16_t b, uint32_t c)
-{
-    uint16_t lo, hi;
-    DQ__IRQ_SAVE();
-    DQ__RESLO = (uint16_t)c; DQ__RESHI = (uint16_t)(c >> 16);
-    DQ__MACS = (uint16_t)a; DQ__OP2 = (uint16_t)a;
-    DQ__MACS = (uint16_t)b; DQ__OP2 = (uint16_t)b;
-    lo = DQ__RESLO; hi = DQ__RESHI;
-    DQ__IRQ_RESTORE();
-    return ((uint32_t)hi << 16) | lo;
-}
 #else
+DQ_FORCE_INLINE int32_t dot2_s16(int16_t a0, int16_t b0, int16_t a1, int16_t b1)
+{
+    return dq_mul_s16(a0, b0) + dq_mul_s16(a1, b1);
+}
 DQ_FORCE_INLINE int32_t dot3_s16(int16_t a0, int16_t b0, int16_t a1, int16_t b1, int16_t a2, int16_t b2)
 {
     return dq_mul_s16(a0, b0) + dq_mul_s16(a1, b1) + dq_mul_s16(a2, b2);
@@ -310,10 +325,6 @@ DQ_FORCE_INLINE int32_t dot4_s16(int16_t a0, int16_t b0, int16_t a1, int16_t b1,
                                  int16_t a3, int16_t b3)
 {
     return dq_mul_s16(a0, b0) + dq_mul_s16(a1, b1) + dq_mul_s16(a2, b2) + dq_mul_s16(a3, b3);
-}
-DQ_FORCE_INLINE uint32_t sq2c_u32(int16_t a, int16_t b, uint32_t c)
-{
-    return c + (uint32_t)dq_mul_s16(a, a) + (uint32_t)dq_mul_s16(b, b);
 }
 #endif
 /* out = a* ⊗ b of Q15-like int16 quaternions, exact int32 sums of 16×16 products (one
@@ -334,16 +345,19 @@ static void qconjmul16(const int16_t a[4], const int16_t b[4], int32_t out[4], b
 static int32_t pf_macs_sum(const int16_t *g, const uint16_t *l, unsigned n)
 {
 #if defined(__MSP430__) && DIPAHRS_MUL_IMPL != DIPAHRS_MUL_PORTABLE
-    uint16_t lo, hi;
+    /* engineer F (round 2): the loop in assembly on the multiplier's registers, addressed
+     * from one base register (MPY16 layout, mul.h: MACS +6, OP2 +8, RESLO +10, RESHI +12) */
+    uint16_t lo, hi, t;
+    volatile uint16_t *mb = &DQ__MPY;
     DQ__IRQ_SAVE();
-    DQ__RESLO = 0u;
-    DQ__RESHI = 0u;
-    for (; n != 0u; n--) {
-        DQ__MACS = (uint16_t)*g;
-        DQ__OP2 = *l++;
-        g += 3;
-    }
-    lo = DQ__RESLO; hi = DQ__RESHI;
+    __asm__ volatile("clr 10(%[b])\n\tclr 12(%[b])\n\ttst %[n]\n\tjz 2f\n"
+                     "1:\n\tmov @%[g], 6(%[b])\n\tmov @%[l]+, %[t]\n\tmov %[t], 8(%[b])\n\tadd #6, %[g]\n\t"
+                     "dec %[n]\n\tjnz 1b\n"
+                     "2:\n\tmov 10(%[b]), %[lo]\n\tmov 12(%[b]), %[hi]"
+                     : [g] "+r"(g), [l] "+r"(l), [n] "+r"(n), [lo] "=&r"(lo), [hi] "=&r"(hi),
+                       [t] "=&r"(t)
+                     : [b] "r"(mb)
+                     : "memory");
     DQ__IRQ_RESTORE();
     return dq__join(hi, lo);
 #else
@@ -353,6 +367,44 @@ static int32_t pf_macs_sum(const int16_t *g, const uint16_t *l, unsigned n)
         g += 3;
     }
     return s;
+#endif
+}
+
+/* The second pass's alignment (engineer F, round 2): l_j = floor(L_j / 2^(xmax − x_j)) in
+ * place (the high word of L·2^(16−k) for k = 1..15, 0 for k >= 16; xmax >= every x_j), and
+ * returns W = Σ l_j (exact, n <= 64). On the MSP430 one assembly loop on the multiplier. */
+static uint32_t pf_align(uint16_t *lm, const int16_t *lx, unsigned n, int xmax)
+{
+#if defined(__MSP430__) && DIPAHRS_MUL_IMPL != DIPAHRS_MUL_PORTABLE
+    uint16_t wlo = 0u, whi = 0u, l, d;
+    volatile uint16_t *mb = &DQ__MPY;
+    const uint16_t *pw = pf_pow2;
+    DQ__IRQ_SAVE();
+    __asm__ volatile("tst %[n]\n\tjz 5f\n"
+                     "1:\n\tmov %[xm], %[d]\n\tsub @%[px]+, %[d]\n\tmov @%[pl], %[l]\n\t"
+                     "tst %[d]\n\tjz 3f\n\tcmp #16, %[d]\n\tjl 2f\n\tclr %[l]\n\tjmp 4f\n"
+                     "2:\n\tmov %[l], 0(%[b])\n\trla %[d]\n\tadd %[pw], %[d]\n\t"
+                     "mov @%[d], 8(%[b])\n\tmov 12(%[b]), %[l]\n"
+                     "4:\n\tmov %[l], 0(%[pl])\n"
+                     "3:\n\tadd %[l], %[wlo]\n\tadc %[whi]\n\tincd %[pl]\n\tdec %[n]\n\tjnz 1b\n"
+                     "5:"
+                     : [pl] "+r"(lm), [px] "+r"(lx), [n] "+r"(n), [wlo] "+r"(wlo), [whi] "+r"(whi),
+                       [l] "=&r"(l), [d] "=&r"(d)
+                     : [b] "r"(mb), [pw] "r"(pw), [xm] "r"(xmax)
+                     : "memory");
+    DQ__IRQ_RESTORE();
+    return ((uint32_t)whi << 16) | wlo;
+#else
+    uint32_t w = 0u;
+    unsigned j;
+    for (j = 0; j < n; j++) {
+        int diff = xmax - lx[j];
+        uint16_t l = lm[j];
+        if (diff != 0) l = (diff >= 16) ? 0u : (uint16_t)(dq_mul_u16(l, pf_pow2[diff]) >> 16);
+        lm[j] = l;
+        w += l;
+    }
+    return w;
 #endif
 }
 
@@ -514,7 +566,7 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
         for (i = 0; i < 3u; i++) {
             for (k = 0; k < 3u; k++) {
                 unsigned ik = i + i + i + k;
-                G[ik] = rshr15_sat16(dq_mul_s16(at, K[ik]) + dq_mul_s16(kw[i], u16[k]));
+                G[ik] = rshr15_sat16(dot2_s16(at, K[ik], kw[i], u16[k]));
             }
         }
     }
@@ -555,7 +607,10 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
             uint16_t ma = 0u, mb = 0u, mcc = 0u;
             if (eps_small) {
                 /* ε₁ < 2^31 and every square <= 2^30: the sums fit 32 bits (same values) */
-                uint32_t A = sq2c_u32(fy, fz, eps32), B = sq2c_u32(fx, fz, eps32), C = sq2c_u32(fx, fy, eps32);
+                /* three squares, then the sums in registers (engineer F, round 2) */
+                uint32_t px = (uint32_t)dq_mul_s16(fx, fx), py = (uint32_t)dq_mul_s16(fy, fy);
+                uint32_t pz = (uint32_t)dq_mul_s16(fz, fz) + eps32;
+                uint32_t A = py + pz, B = px + pz, C = px + py + eps32;
                 if (A != 0u && B != 0u && C != 0u) {
                     ma = norm16(A, &xa); mb = norm16(B, &xb); mcc = norm16(C, &xcc);
                 }
@@ -583,24 +638,27 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
              * 16 is r = 15: ee = xc, made even by one more right shift of the mantissa */
             int ee = xc;
             uint16_t ms = mc;
+#if defined(__MSP430__)
+            /* the same as below: one conditional RRC and an exact RRA of the even ee */
+            __asm__("bit #1, %0\n\tjz 1f\n\tclrc\n\trrc %1\n\tinc %0\n1:\n\trra %0"
+                    : "+r"(ee), "+r"(ms));
+            xe = -22 - ee;
+#else
             if (ee & 1) { ms = (uint16_t)(mc >> 1); ee++; }
             xe = -22 - ee / 2;
+#endif
             lm[j] = pf_invsqrt_u16(ms);
             if (lm[j] > 32767u) lm[j] = 32767u;    /* 2^15 → 2^15 − 1: signed MACS operand */
-            lx[j] = (int16_t)((xe > L_EXP_LIM) ? L_EXP_LIM : ((xe < -L_EXP_LIM) ? -L_EXP_LIM : xe));
+            /* |xe| < 200 here (each factor exponent in [−15, 16 + 31], xc <= 3·47 + 32):
+             * inside ±L_EXP_LIM without a clamp (engineer F, round 2; same values) */
+            lx[j] = (int16_t)xe;
         }
         if (lx[j] > xmax) xmax = lx[j];
     }
 
     /* second pass: common exponent (l_j = L_j aligned, in place), then W = ΣL and
      * Γ = ΣL·g as four exact multiply-accumulate sums (|L·g| < 2^24, N <= 64) */
-    for (j = 0; j < n; j++) {
-        int diff = xmax - lx[j];
-        uint16_t l = lm[j];
-        if (diff != 0) l = (diff >= 16) ? 0u : (uint16_t)(dq_mul_u16(l, pf_pow2[diff]) >> 16);
-        lm[j] = l;
-        w_sum += l;
-    }
+    w_sum = pf_align(lm, lx, n, xmax);
     gam[0] = pf_macs_sum(gj, lm, n);
     gam[1] = pf_macs_sum(gj + 1, lm, n);
     gam[2] = pf_macs_sum(gj + 2, lm, n);
