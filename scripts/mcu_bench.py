@@ -84,18 +84,18 @@ HISTORY = [
     ("merged: wip/cold + wip/meas + wip/pf + wip/rot (each row above was measured on its own branch from 143,463)", 83073),
     # wip/asm (engineer E; quick bench: 200 updates, 16 particles, mspdebug clean updates;
     # SLAU049 from main's 79,125: 72,186 then 71,834)
-    ("MPY16 assembly: dq_mul_s32_s32_q30 and dq_sum_q30 (qmath_msp430.S; same values)", 76168),
-    ("MPY16 assembly: the four quaternion sums in one routine, b permuted in place", 75760),
+    ("wip/asm: MPY16 assembly: dq_mul_s32_s32_q30 and dq_sum_q30 (qmath_msp430.S; same values)", 76168),
+    ("wip/asm: MPY16 assembly: the four quaternion sums in one routine, b permuted in place", 75760),
     # wip/pf2 (engineer F, round 2; quick bench: 200 updates, 16 particles, clean updates;
     # from main's 83,073 mspdebug / 79,125 SLAU049)
-    ("pf.c norm16: word/byte steps as branches in inline asm (SLAU049 78,564)", 82853),
-    ("pf.c draws unrolled on the MSP430 (SLAU049 78,158)", 82431),
-    ("pf.c A/B/C from three MPYS squares + register sums (SLAU049 78,014)", 82447),
-    ("pf.c pf_macs_sum loop in assembly (SLAU049 77,864)", 82345),
-    ("pf.c second pass: alignment + W in one assembly loop (pf_align; SLAU049 77,597)", 82046),
-    ("pf.c G entries as one MPYS/MACS pair (SLAU049 77,489)", 81920),
-    ("pf.c no clamp of L's exponent (bounded by construction; SLAU049 77,470)", 81901),
-    ("pf.c L's exponent parity/halving as RRC/RRA (SLAU049 77,165)", 81578),
+    ("wip/pf2: pf.c norm16: word/byte steps as branches in inline asm (SLAU049 78,564)", 82853),
+    ("wip/pf2: pf.c draws unrolled on the MSP430 (SLAU049 78,158)", 82431),
+    ("wip/pf2: pf.c A/B/C from three MPYS squares + register sums (SLAU049 78,014)", 82447),
+    ("wip/pf2: pf.c pf_macs_sum loop in assembly (SLAU049 77,864)", 82345),
+    ("wip/pf2: pf.c second pass: alignment + W in one assembly loop (pf_align; SLAU049 77,597)", 82046),
+    ("wip/pf2: pf.c G entries as one MPYS/MACS pair (SLAU049 77,489)", 81920),
+    ("wip/pf2: pf.c no clamp of L's exponent (bounded by construction; SLAU049 77,470)", 81901),
+    ("wip/pf2: pf.c L's exponent parity/halving as RRC/RRA (SLAU049 77,165)", 81578),
 ]
 
 
