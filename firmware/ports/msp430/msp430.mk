@@ -263,14 +263,15 @@ MCU_CORE_OPT_msp430f5437a ?= -Oz -fno-inline -DDIPAHRS_NO_FORCE_INLINE
 define mcu_filter_rules
 $(MCU_OUT)/$(1)/core/%.o: firmware/core/src/%.c $(CORE_HDRS)
 	$$(call mcu_cc,$(1),-pedantic $(MCU_CORE_OPT_$(1)))
+# (the slot object is named by its size: changing MCU_FILTER_RESERVE_* rebuilds it)
 $(MCU_OUT)/$(1)/bench/filter_kernel.o: $(MCU_BENCH)/filter_kernel.c $(MCU_BENCH)/bench.h $(CORE_HDRS)
 	$$(call mcu_cc,$(1),-pedantic)
-$(MCU_OUT)/$(1)/bench/filter_block.o: $(MCU_BENCH)/blob.S $(MCU_OUT)/filter_block_empty.bin
+$(MCU_OUT)/$(1)/bench/filter_block_$(MCU_FILTER_RESERVE_$(1)).o: $(MCU_BENCH)/blob.S $(MCU_OUT)/filter_block_empty.bin
 	$$(call mcu_cc,$(1),-DDQ_BENCH_BLOB='"$(MCU_OUT)/filter_block_empty.bin"' -DDQ_BENCH_RESERVE=$(MCU_FILTER_RESERVE_$(1)))
 $(MCU_OUT)/$(1)/filter_bench.elf: $(MCU_OUT)/$(1)/rt/crt0.o $(MCU_OUT)/$(1)/bench/bench_msp430.o \
         $(MCU_OUT)/$(1)/bench/bench_run.o $(MCU_OUT)/$(1)/bench/filter_kernel.o \
         $(patsubst firmware/core/src/%.c,$(MCU_OUT)/$(1)/core/%.o,$(CORE_SRCS)) \
-        $(MCU_OUT)/$(1)/bench/filter_block.o $$(call mcu_rtlib,$(1)) $(if $(MCU_IS_GCC),$(MCU_OUT)/$(1)/rt/mem.o) \
+        $(MCU_OUT)/$(1)/bench/filter_block_$(MCU_FILTER_RESERVE_$(1)).o $$(call mcu_rtlib,$(1)) $(if $(MCU_IS_GCC),$(MCU_OUT)/$(1)/rt/mem.o) \
         $(MCU_LDDIR)/$(1).ld \
         $(MCU_LDDIR)/dipahrs_sections.ld
 	$$(call mcu_link,$(1),$$@,$$(filter %.o %.a,$$^))
