@@ -157,6 +157,7 @@ def _exact_tilt(q, up):
 
 
 SMALLU = st.integers(-(2 ** 25) + 1, 2 ** 25 - 1)
+TILT16_BOUND = 1e-6         # the 16-bit T ⊗ q (engineer G): h_i = round(t_i / 2^9), measure.c
 
 
 @given(SMALLU, SMALLU, QUAT)
@@ -164,9 +165,14 @@ def test_tilt_small_bit_exact_and_error_bound(ux, uy, qv):
     uz = int(round(math.sqrt(2 ** 60 - ux * ux - uy * uy)))      # unit 'up' near e_z
     q = _unit_q(qv)
     out = FFI.new("int32_t[4]")
-    LIB.measure_tilt(q, [ux, uy, uz], out)
+    th = FFI.new("int16_t[3]")
+    fast = LIB.measure_tilt(q, [ux, uy, uz], out, th)
     assert list(out) == fx.measure_tilt_small(q, [ux, uy, uz])
-    assert _qdist(list(out), _exact_tilt(q, [ux, uy, uz])) < 1e-8
+    t = fx.tilt_th(fx.tilt_small_T([ux, uy, uz]))
+    assert fast == (t is not None)
+    if fast:
+        assert list(th) == t
+    assert _qdist(list(out), _exact_tilt(q, [ux, uy, uz])) < TILT16_BOUND
 
 
 @pytest.mark.parametrize("ux,uy", [(2 ** 25 - 1, 0), (0, -(2 ** 25) + 1), (2 ** 25 - 1, 2 ** 25 - 1),
@@ -176,22 +182,24 @@ def test_tilt_small_and_exact_paths_agree_at_the_bound(ux, uy):
     q = _unit_q([0.9, 0.1, -0.3, 0.2])
     uz = int(round(math.sqrt(2 ** 60 - ux * ux - uy * uy)))
     out = FFI.new("int32_t[4]")
-    LIB.measure_tilt(q, [ux, uy, uz], out)
+    th = FFI.new("int16_t[3]")
+    fast = LIB.measure_tilt(q, [ux, uy, uz], out, th)
     small = fx.measure_tilt_small(q, [ux, uy, uz])
     if abs(ux) < 2 ** 25 and abs(uy) < 2 ** 25:
         assert list(out) == small
     else:
-        assert small is None
-    assert _qdist(list(out), _exact_tilt(q, [ux, uy, uz])) < 1e-8
+        assert small is None and not fast
+    assert _qdist(list(out), _exact_tilt(q, [ux, uy, uz])) < (TILT16_BOUND if fast else 1e-8)
 
 
 def test_tilt_upside_down_and_horizontal_take_the_exact_path():
     q = _unit_q([1.0, 0.0, 0.0, 0.0])
     out = FFI.new("int32_t[4]")
-    LIB.measure_tilt(q, [0, 0, -(2 ** 30)], out)               # u_z <= 0: exact (upside down)
+    th = FFI.new("int16_t[3]")
+    assert not LIB.measure_tilt(q, [0, 0, -(2 ** 30)], out, th)   # u_z <= 0: exact (upside down)
     assert fx.measure_tilt_small(q, [0, 0, -(2 ** 30)]) is None
     assert [abs(v) for v in out] == [0, 2 ** 30, 0, 0]
-    LIB.measure_tilt(q, [0, 2 ** 30, 0], out)                   # horizontal unit up: 90° tilt
+    assert not LIB.measure_tilt(q, [0, 2 ** 30, 0], out, th)    # horizontal unit up: 90° tilt
     assert _qdist(list(out), _exact_tilt(q, [0, 2 ** 30, 0])) < 1e-8
 
 
@@ -239,3 +247,59 @@ def test_quat_normalize_newton_step_for_power_of_four_scales(qv, dn, k):
     assert list(out) == fx.quat_normalize(qs)
     assert abs(math.sqrt(sum(float(v) ** 2 for v in out)) / 2 ** 30 - 1) < 1e-8
     assert _qdist(list(out), [v / math.sqrt(sum(float(x) ** 2 for x in qs)) for v in qs]) < 2e-8
+
+
+# ------------------------------------------- 16-bit small-tilt field rotation (engineer G)
+def _exact_T(up):
+    u = [v / 2 ** 30 for v in up]
+    n = math.sqrt(sum(v * v for v in u))
+    u = [v / n for v in u]
+    t = [1 + u[2], u[1], -u[0], 0.0]
+    tn = math.sqrt(sum(v * v for v in t))
+    return [v / tn for v in t]
+
+
+def _rot(q, v):
+    w, x, y, z = q
+    r = [[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+         [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+         [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]]
+    return [sum(r[i][j] * v[j] for j in range(3)) for i in range(3)]
+
+
+VEC = st.integers(-(2 ** 29) + 1, 2 ** 29 - 1)
+
+
+@given(SMALLU, SMALLU, VEC, VEC, VEC)
+def test_tilt_rotate16_bit_exact_and_error_bound(ux, uy, v0, v1, v2):
+    uz = int(round(math.sqrt(2 ** 60 - ux * ux - uy * uy)))
+    up = [ux, uy, uz]
+    t = fx.tilt_small_T(up)
+    th = fx.tilt_th(t)
+    if th is None:
+        return
+    v = [v0, v1, v2]
+    out = FFI.new("int32_t[3]")
+    LIB.measure_tilt_rotate(th, v, out)
+    assert list(out) == fx.tilt_rotate16(th, v)
+    want = _rot(_exact_T(up), v)
+    n = math.sqrt(sum(a * a for a in v))
+    assert max(abs(a - b) for a, b in zip(out, want)) <= 2e-6 * n + 3
+
+
+E16 = 2 ** 25 - 2 ** 14     # about the largest |u_x| = |u_y| with |t_i| < 2^24 − 256
+
+
+@pytest.mark.parametrize("ux,uy", [(E16, E16), (-E16, E16), (-E16, -E16), (2 ** 25 - 2 ** 13, 0), (0, 0), (1, -1)])
+def test_tilt_rotate16_extremes(ux, uy):
+    # about the largest tilts of the 16-bit path and vectors of the calibrated limit (±VEC_LIMIT)
+    uz = int(round(math.sqrt(2 ** 60 - ux * ux - uy * uy)))
+    th = fx.tilt_th(fx.tilt_small_T([ux, uy, uz]))
+    assert th is not None and all(-32768 <= h < 32768 for h in th)
+    out = FFI.new("int32_t[3]")
+    lim = 2 ** 29 - 1
+    for v in ([lim, lim, lim], [-lim, lim, -lim], [lim, -lim, lim], [0, 0, lim], [-lim, 0, 0]):
+        LIB.measure_tilt_rotate(th, v, out)
+        assert list(out) == fx.tilt_rotate16(th, v)
+        want = _rot(_exact_T([ux, uy, uz]), v)
+        assert max(abs(a - b) for a, b in zip(out, want)) <= 2e-6 * math.sqrt(3) * lim + 3

@@ -444,9 +444,13 @@ def tilt_small_T(up):
 
 
 def measure_tilt_small(q_prior, up):
-    """measure_tilt on its small-tilt path: T ⊗ q⁻ (None outside the bound)."""
+    """measure_tilt on its small-tilt path: T ⊗ q⁻ (None outside the bound); the 16-bit
+    product (engineer G, tilt_mul16) when T's vector part fits tilt_th, else quat_mul."""
     t = tilt_small_T(up)
-    return None if t is None else quat_mul(t, q_prior)
+    if t is None:
+        return None
+    th = tilt_th(t)
+    return quat_mul(t, q_prior) if th is None else tilt_mul16(th, q_prior)
 
 
 # ------------------------------------------------------------ rotations (engineer B), bit-exact
@@ -463,3 +467,37 @@ def rotmat_near_identity(c):
     return [one - 2 * (yy + zz), 2 * (xy - wz), 2 * (xz + wy),
             2 * (xy + wz), one - 2 * (xx + zz), 2 * (yz - wx),
             2 * (xz - wy), 2 * (yz + wx), one - 2 * (xx + yy)]
+
+
+# ------------------------------------------------ measurement, round 2 (engineer G), bit-exact
+TILT_T16 = (1 << 24) - 256
+
+
+def tilt_th(t):
+    """measure_tilt's 16-bit T: (h_1, h_2, d_16) = (round(t_1/2^9), round(t_2/2^9),
+    min(2^15 − 1, round((2^30 − t_0)/8))), or None when |t_1| or |t_2| >= 2^24 − 256."""
+    if abs(t[1]) >= TILT_T16 or abs(t[2]) >= TILT_T16:
+        return None
+    return [rshr(t[1], 9), rshr(t[2], 9), min(32767, rshr((1 << 30) - t[0], 3))]
+
+
+def tilt_mul16(th, q):
+    """tilt_mul16 (measure.c): q − round(q·d_16/2^15 / 2^12) + round(Σ ±round(q_k·h_j/2^15) / 2^6)."""
+    h1, h2, d = th
+    m = lambda a, b: mul_q(a, b, 15)  # noqa: E731
+    s = [-m(q[1], h1) - m(q[2], h2), m(q[0], h1) + m(q[3], h2),
+         m(q[0], h2) - m(q[3], h1), m(q[2], h1) - m(q[1], h2)]
+    return [q[i] - rshr(m(q[i], d), 12) + rshr(s[i], 6) for i in range(4)]
+
+
+def tilt_rotate16(th, v):
+    """measure_tilt_rotate (measure.c): R(T)·v = v + E·v with E's 16-bit entries."""
+    h1, h2, d = th
+    m = lambda a, b: mul_q(a, b, 15)  # noqa: E731
+    a = h2 - rshr(d * h2, 27)
+    b = h1 - rshr(d * h1, 27)
+    p11, p22, p12 = rshr(h1 * h1, 15), rshr(h2 * h2, 15), rshr(h1 * h2, 15)
+    s0 = rshr(m(v[1], p12) - m(v[0], p22), 6) + m(v[2], a)
+    s1 = rshr(m(v[0], p12) - m(v[1], p11), 6) - m(v[2], b)
+    s2 = m(v[1], b) - m(v[0], a) - rshr(m(v[2], p11) + m(v[2], p22), 6)
+    return [v[0] + rshr(s0, 5), v[1] + rshr(s1, 5), v[2] + rshr(s2, 5)]
