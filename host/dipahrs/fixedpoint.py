@@ -482,22 +482,27 @@ def tilt_th(t):
 
 
 def tilt_mul16(th, q):
-    """tilt_mul16 (measure.c): q − round(q·d_16/2^15 / 2^12) + round(Σ ±round(q_k·h_j/2^15) / 2^6)."""
+    """tilt_mul16 (measure.c): q̂ = Q15 of q (rounded, saturated); q − round(q̂_i·d_16 / 2^12)
+    + round(Σ ±q̂_k·h_j / 2^6)."""
     h1, h2, d = th
-    m = lambda a, b: mul_q(a, b, 15)  # noqa: E731
-    s = [-m(q[1], h1) - m(q[2], h2), m(q[0], h1) + m(q[3], h2),
-         m(q[0], h2) - m(q[3], h1), m(q[2], h1) - m(q[1], h2)]
-    return [q[i] - rshr(m(q[i], d), 12) + rshr(s[i], 6) for i in range(4)]
+    c = [max(-32768, min(32767, rshr(v, 15))) for v in q]
+    s = [-c[1] * h1 - c[2] * h2, c[0] * h1 + c[3] * h2, c[0] * h2 - c[3] * h1, c[2] * h1 - c[1] * h2]
+    return [q[i] - rshr(c[i] * d, 12) + rshr(s[i], 6) for i in range(4)]
+
+
+def _mulw(e, v):
+    return e * (v >> 16) + ((e * (v & 0xFFFF)) >> 16)
 
 
 def tilt_rotate16(th, v):
-    """measure_tilt_rotate (measure.c): R(T)·v = v + E·v with E's 16-bit entries."""
+    """measure_tilt_rotate (measure.c): R(T)·v = v + E·v with E's 16-bit entries, the products
+    from v's 16-bit words (mulw)."""
     h1, h2, d = th
-    m = lambda a, b: mul_q(a, b, 15)  # noqa: E731
     a = h2 - rshr(d * h2, 27)
     b = h1 - rshr(d * h1, 27)
     p11, p22, p12 = rshr(h1 * h1, 15), rshr(h2 * h2, 15), rshr(h1 * h2, 15)
-    s0 = rshr(m(v[1], p12) - m(v[0], p22), 6) + m(v[2], a)
-    s1 = rshr(m(v[0], p12) - m(v[1], p11), 6) - m(v[2], b)
-    s2 = m(v[1], b) - m(v[0], a) - rshr(m(v[2], p11) + m(v[2], p22), 6)
-    return [v[0] + rshr(s0, 5), v[1] + rshr(s1, 5), v[2] + rshr(s2, 5)]
+    m = _mulw
+    s0 = m(a, v[2]) + rshr(m(p12, v[1]) - m(p22, v[0]), 6)
+    s1 = rshr(m(p12, v[0]) - m(p11, v[1]), 6) - m(b, v[2])
+    s2 = m(b, v[1]) - m(a, v[0]) - rshr(m(p11, v[2]) + m(p22, v[2]), 6)
+    return [v[0] + rshr(s0, 4), v[1] + rshr(s1, 4), v[2] + rshr(s2, 4)]

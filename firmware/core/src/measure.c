@@ -41,34 +41,49 @@ void quat_rot_z_mul(int32_t angle_ba, const int32_t q[4], int32_t out[4])
 #define TILT_SMALL ((int32_t)1 << 25)           /* |u_x|, |u_y| < 2^-5 (Q30): tilt < 2.5° */
 #define TILT_T16 (((int32_t)1 << 24) - 256)     /* |t_1|, |t_2| below: h_i = round(t_i / 2^9) is int16 */
 
-/* floor((a + 2^(s−1)) / 2^s), s a constant >= 1; |a| < 2^31 − 2^(s−1) here */
-#define RSH(a, s) dq_asr32((a) + ((int32_t)1 << ((s) - 1u)), (s))
+/* floor((a + 2^(s−1)) / 2^s), s a constant >= 1 (qmath.h's dq_rshr32: a few instructions on
+ * the MSP430 for s in 8..16) */
+#define RSH(a, s) dq_rshr32((a), (s))
 
-/* T ⊗ q with 16-bit T (engineer G). th = {h_1, h_2, d_16}: h_i = round(t_i / 2^9) (t_i Q30, so
- * h_i is t_i in Q21, |h_i| <= 2^15 − 1), d_16 = round(d / 8) with d = 2^30 − t_0 (Q27, < 2^15).
- * T ⊗ q = q − d·q + (0, t_1, t_2, 0) ⊗ q: the vector part's eight terms are 32×16 products
- * q_k·h_j / 2^15 (Q36, rounded) summed per component (|Σ| <= |t|·|q|·2^36 < 2^30.6) and rounded
- * once to Q30; d·q_i = q_i·d_16 / 2^15 (Q42) rounded to Q30. Error vs the exact product with T:
- * <= 2^-22·|q| per h_i plus 3 LSB (< 8e-7 in all); no saturation for |q| <= 1 + 2^-20. */
+/* T ⊗ q with 16-bit operands (engineer G). th = {h_1, h_2, d_16}: h_i = round(t_i / 2^9) (t_i
+ * Q30, so h_i is t_i in Q21, |h_i| <= 2^15 − 1), d_16 = min(2^15 − 1, round(d / 8)) with
+ * d = 2^30 − t_0 (Q27). q_k as Q15 int16 (q̂_k = dq_q30_to_q15: rounded, saturated):
+ * T ⊗ q = q − d·q + (0, t_1, t_2, 0) ⊗ q, the vector part's terms q̂_k·h_j exact 16×16
+ * products (Q36) summed per component (|Σ| <= |t|·|q|·2^36 < 2^30.6) and rounded once to Q30;
+ * d·q_i = q̂_i·d_16 (Q42) rounded to Q30. No saturation for |q| <= 1 + 2^-20. Error vs the
+ * exact T ⊗ q: <= 2^-16·(|t_1| + |t_2|) (q̂) + 2^-22·|q| (h) + 2 LSB per component, < 1e-6. */
 static void tilt_mul16(const int16_t th[3], const int32_t q[4], int32_t out[4])
 {
     const int16_t h1 = th[0], h2 = th[1];
+    int16_t c[4];
     int32_t s[4];
     unsigned i;
-    s[0] = -dq_mul_s32_s16_q15(q[1], h1) - dq_mul_s32_s16_q15(q[2], h2);
-    s[1] = dq_mul_s32_s16_q15(q[0], h1) + dq_mul_s32_s16_q15(q[3], h2);
-    s[2] = dq_mul_s32_s16_q15(q[0], h2) - dq_mul_s32_s16_q15(q[3], h1);
-    s[3] = dq_mul_s32_s16_q15(q[2], h1) - dq_mul_s32_s16_q15(q[1], h2);
-    for (i = 0; i < 4u; i++) out[i] = q[i] - RSH(dq_mul_s32_s16_q15(q[i], th[2]), 12u) + RSH(s[i], 6u);
+    for (i = 0; i < 4u; i++) c[i] = dq_q30_to_q15(q[i]);
+    s[0] = -dq_mul_s16(c[1], h1) - dq_mul_s16(c[2], h2);
+    s[1] = dq_mul_s16(c[0], h1) + dq_mul_s16(c[3], h2);
+    s[2] = dq_mul_s16(c[0], h2) - dq_mul_s16(c[3], h1);
+    s[3] = dq_mul_s16(c[2], h1) - dq_mul_s16(c[1], h2);
+    for (i = 0; i < 4u; i++) out[i] = q[i] - RSH(dq_mul_s16(c[i], th[2]), 12u) + RSH(s[i], 6u);
 }
 
-/* out = R(T)·v for the small tilt of measure_tilt (engineer G): v = R(q⁻)·m (any Q, |v_i| <= 2^29.8,
- * e.g. ±VEC_LIMIT vectors rotated), T = (t_0, t_1, t_2, 0) as th (see tilt_mul16). R(T) = I + E,
- * E = [[−2t₂², 2t₁t₂, a], [2t₁t₂, −2t₁², −b], [−a, b, −2t₁² − 2t₂²]] with the first-order
- * a = 2t₀t₂ = h_2 − round(d_16·h_2 / 2^27), b = 2t₀t₁ likewise (Q20, int16) and the second-order
- * p_ij = 2t_it_j = round(h_i·h_j / 2^15) (Q26, < 2^15). Row sums in v·2^5 units: first-order
- * terms v_j·a / 2^15 (rounded), second-order (v_j·p / 2^15 rounded) rounded by 2^6; each sum
- * (|·| < 2^30.9) rounded by 2^5 and added to v_i. Error vs R(T)·v: < 2^-20·|v| + 2 LSB. */
+/* e·v / 2^16 for int16 e and int32 v from v's words (v = v_h·2^16 + v_l, v_h signed, v_l
+ * unsigned): e·v_h + floor(e·v_l / 2^16) — two 16×16 products; floor(e·v / 2^16) or one
+ * more (|·| <= 2^15·(|v_h| + 1)). */
+static int32_t mulw(int16_t e, int16_t vh, uint16_t vl)
+{
+    uint16_t hu = (uint16_t)((uint32_t)dq_mul_s16_u16(e, vl) >> 16);
+    int32_t l = (hu < 0x8000u) ? (int32_t)hu : (int32_t)hu - 65536;
+    return dq_mul_s16(e, vh) + l;
+}
+
+/* out = R(T)·v for the small tilt of measure_tilt (engineer G): v = R(q⁻)·m (any Q,
+ * |v_i| <= 2^29.8, e.g. ±VEC_LIMIT vectors rotated), T = (t_0, t_1, t_2, 0) as th (see
+ * tilt_mul16). R(T) = I + E, E = [[−2t₂², 2t₁t₂, a], [2t₁t₂, −2t₁², −b], [−a, b, −2t₁² − 2t₂²]]
+ * with the first-order a = 2t₀t₂ = h_2 − round(d_16·h_2 / 2^27), b = 2t₀t₁ likewise (Q20,
+ * int16) and the second-order p_ij = 2t_it_j = round(h_i·h_j / 2^15) (Q26, < 2^15). Per row:
+ * A_1 = Σ mulw(first-order entry, v_j) (v·2^4 units), A_2 = Σ mulw(second-order, v_j)
+ * (v·2^10 units, |·| < 2^30), out_i = v_i + round((A_1 + round(A_2 / 2^6)) / 2^4). Error vs
+ * R(T)·v: < 2^-20·|v| (h) + 2 LSB. */
 void measure_tilt_rotate(const int16_t th[3], const int32_t v[3], int32_t out[3])
 {
     const int16_t h1 = th[0], h2 = th[1], d = th[2];
@@ -77,14 +92,22 @@ void measure_tilt_rotate(const int16_t th[3], const int32_t v[3], int32_t out[3]
     const int16_t p11 = (int16_t)RSH(dq_mul_s16(h1, h1), 15u);
     const int16_t p22 = (int16_t)RSH(dq_mul_s16(h2, h2), 15u);
     const int16_t p12 = (int16_t)RSH(dq_mul_s16(h1, h2), 15u);
+    int16_t vh[3];
+    uint16_t vl[3];
     int32_t s0, s1, s2;
-    s0 = RSH(dq_mul_s32_s16_q15(v[1], p12) - dq_mul_s32_s16_q15(v[0], p22), 6u) + dq_mul_s32_s16_q15(v[2], a);
-    s1 = RSH(dq_mul_s32_s16_q15(v[0], p12) - dq_mul_s32_s16_q15(v[1], p11), 6u) - dq_mul_s32_s16_q15(v[2], b);
-    s2 = dq_mul_s32_s16_q15(v[1], b) - dq_mul_s32_s16_q15(v[0], a)
-         - RSH(dq_mul_s32_s16_q15(v[2], p11) + dq_mul_s32_s16_q15(v[2], p22), 6u);
-    out[0] = v[0] + RSH(s0, 5u);
-    out[1] = v[1] + RSH(s1, 5u);
-    out[2] = v[2] + RSH(s2, 5u);
+    unsigned i;
+    for (i = 0; i < 3u; i++) {
+        uint16_t w = (uint16_t)((uint32_t)v[i] >> 16);
+        vh[i] = (w < 0x8000u) ? (int16_t)w : (int16_t)((int32_t)w - 65536);
+        vl[i] = (uint16_t)(uint32_t)v[i];
+    }
+    s0 = mulw(a, vh[2], vl[2]) + RSH(mulw(p12, vh[1], vl[1]) - mulw(p22, vh[0], vl[0]), 6u);
+    s1 = RSH(mulw(p12, vh[0], vl[0]) - mulw(p11, vh[1], vl[1]), 6u) - mulw(b, vh[2], vl[2]);
+    s2 = mulw(b, vh[1], vl[1]) - mulw(a, vh[0], vl[0])
+         - RSH(mulw(p11, vh[2], vl[2]) + mulw(p22, vh[2], vl[2]), 6u);
+    out[0] = v[0] + RSH(s0, 4u);
+    out[1] = v[1] + RSH(s1, 4u);
+    out[2] = v[2] + RSH(s2, 4u);
 }
 
 bool measure_tilt(const int32_t q_prior[4], const int32_t up_e[3], int32_t q_tilt[4], int16_t th[3])
