@@ -303,3 +303,42 @@ def test_tilt_rotate16_extremes(ux, uy):
         assert list(out) == fx.tilt_rotate16(th, v)
         want = _rot(_exact_T([ux, uy, uz]), v)
         assert max(abs(a - b) for a, b in zip(out, want)) <= 2e-6 * math.sqrt(3) * lim + 3
+
+
+# ------------------------------------------------------ direction-only unit vector (engineer G)
+DIR_LEN_BOUND = 2e-4
+
+
+def _check_dir(v):
+    u = FFI.new("int32_t[3]")
+    r = LIB.dq_vec3_dir(v, u)
+    want, nz = fx.vec3_dir(v)
+    assert (list(u), r) == (want, nz), v
+    if not any(v):
+        assert r == 0 and list(u) == [0, 0, 0]
+        return
+    n = math.sqrt(sum(float(x) * x for x in v))
+    ln = math.sqrt(sum(float(x) * x for x in u)) / 2 ** 30
+    assert abs(ln - 1) < DIR_LEN_BOUND, (v, ln)
+    # direction: u / |u| against v / |v| (v's own resolution bounds it for tiny v)
+    err = max(abs(a / (ln * 2 ** 30) - b / n) for a, b in zip(u, v))
+    assert err < 4e-9 + 2.0 / n, (v, err)
+
+
+@given(st.tuples(st.one_of(I32, SMALL), st.one_of(I32, SMALL), st.one_of(I32, SMALL)))
+def test_vec3_dir_bit_exact_length_and_direction(v):
+    _check_dir(list(v))
+
+
+@pytest.mark.parametrize("v", [[0, 0, 0], [1, 0, 0], [0, -1, 0], [0, 0, 2 ** 31 - 1], [-(2 ** 31), 0, 0],
+                               [-(2 ** 31), -(2 ** 31), -(2 ** 31)], [2 ** 31 - 1] * 3, [3, -4, 12],
+                               [2 ** 29, 2 ** 29, 2 ** 29], [2 ** 30, -(2 ** 30), 1], [642000, -1200, 31000],
+                               [2 ** 14, 2 ** 14, 2 ** 14], [46341, 46341, 0]])
+def test_vec3_dir_edges(v):
+    _check_dir(v)
+
+
+@given(st.integers(0, 2 ** 16 - 1), st.integers(0, 2 ** 16 - 1))
+def test_vec3_dir_length_over_the_two_scalings(a, b):
+    # n² on either side of 2^30 (e = 14 / e = 16): 'up'-like vectors near g in Q16
+    _check_dir([a * 9, -b * 7, 642000 + a])

@@ -506,3 +506,20 @@ def tilt_rotate16(th, v):
     s1 = rshr(m(p12, v[0]) - m(p11, v[1]), 6) - m(b, v[2])
     s2 = m(b, v[1]) - m(a, v[0]) - rshr(m(p11, v[2]) + m(p22, v[2]), 6)
     return [v[0] + rshr(s0, 4), v[1] + rshr(s1, 4), v[2] + rshr(s2, 4)]
+
+
+def vec3_dir(v):
+    """dq_vec3_dir (qmath.c): (u, nonzero) — one 16-bit inverse norm for all components."""
+    m = max(abs(x) for x in v)
+    if m == 0:
+        return [0, 0, 0], 0
+    k = m.bit_length()
+    w = [x << (30 - k) if k <= 30 else x >> (k - 30) for x in v]
+    n2 = sum((x >> 15) ** 2 for x in w)
+    e14 = n2 < (1 << 30)
+    z = invsqrt_u16(n2 >> 14 if e14 else n2 >> 16)
+    u = []
+    for x in w:
+        hp, lp = (x >> 16) * z, (x & 0xFFFF) * z
+        u.append(4 * hp + ((lp + 8192) >> 14) if e14 else 2 * hp + ((lp + 16384) >> 15))
+    return u, 1

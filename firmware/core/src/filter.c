@@ -313,9 +313,10 @@ static void update_one(dipahrs_state_t *st, const dipahrs_raw_t *raw, uint32_t d
         lowpass(st->acc_e_q16, st->acc_e_lo, a_w, st->alpha_acc);
     }
 
-    /* 'up' in the earth frame (tilt); 'down' for the dip is −e_z of the tilt-corrected frame */
+    /* 'up' in the earth frame (tilt; direction only, |up_e| = 1 within 2e-4); 'down' for the
+     * dip is −e_z of the tilt-corrected frame */
     up_e[0] = 0; up_e[1] = 0; up_e[2] = DQ_ONE_Q30;
-    if ((s->tilt_lowpass || quasi) && dq_vec3_unit(s->tilt_lowpass ? st->acc_e_q16 : a_w, up_e) == 0) {
+    if ((s->tilt_lowpass || quasi) && dq_vec3_dir(s->tilt_lowpass ? st->acc_e_q16 : a_w, up_e) == 0) {
         up_e[2] = DQ_ONE_Q30;                           /* zero vector (u = 0): keep e_z */
     }
     for (i = 0; i < 3u; i++) up_s[i] = r[6u + i];      /* R(q⁻)ᵀ·e_z for the particle filter */

@@ -468,3 +468,62 @@ void dq_rotmat_near_identity(const int32_t c[4], int32_t r[9])
     r[7] = 2 * (yz + wc[0]);
     r[8] = one - 2 * (xx + yy);
 }
+
+/* ---- measurement, round 2 (engineer G) ---------------------------------------------------- */
+
+/* x·2^s for 0 <= s <= 31 by one-bit steps (the caller guarantees |x|·2^s < 2^31): on the MSP430
+ * RLA/RLC per bit — a few cycles a bit where clang 14's variable shift is a helper call. */
+static int32_t shl_steps(int32_t x, unsigned s)
+{
+#if defined(__MSP430__)
+    uint16_t lo = (uint16_t)(uint32_t)x, hi = (uint16_t)((uint32_t)x >> 16);
+    for (; s != 0u; s--) __asm__("rla %0\n\trlc %1" : "+r"(lo), "+r"(hi));
+    return dq_u2s32(((uint32_t)hi << 16) | lo);
+#else
+    return dq_u2s32((uint32_t)x << s);
+#endif
+}
+
+/* Direction-only unit vector (engineer G). m = max|v_i|, k = bitlen(m), v'_i = v_i·2^(30−k)
+ * (exact; floor(v_i / 2^(k−30)) for k > 30), so max|v'_i| in [2^29, 2^30); w_i = floor(v'_i / 2^15)
+ * (int16, max |w_i| in [2^14, 2^15)); n² = Σ w_i² (exact, [2^28, 3·2^30)); m16 = floor(n² / 2^16)
+ * if n² >= 2^30 (e = 16), else floor(n² / 2^14) (e = 14), in [2^14, 2^16); z = dq_invsqrt_u16(m16)
+ * (Q15); u_i = round(v'_i·z / 2^15) (e = 16) or round(v'_i·z / 2^14) (e = 14) from v'_i's words:
+ * 2^(16−15+δ)·(v_h·z) + floor((v_l·z + 2^(14−δ)) / 2^(15−δ)), δ = (e == 14). All components
+ * share one z: the direction is v's to the rounding of u (~1 LSB Q30 plus v's own bits for
+ * small v), the length is 1 within 2e-4 (the 16-bit n² and z; tested). Zero vector: u = 0,
+ * returns 0; else returns 1. No norm (dq_vec3_unit when |v| is needed). */
+int dq_vec3_dir(const int32_t v[3], int32_t u[3])
+{
+    uint32_t m = 0, n2 = 0;
+    int32_t w[3];
+    uint16_t z;
+    unsigned i, k, e14;
+    for (i = 0; i < 3u; i++) {
+        uint32_t a = dq_abs32(v[i]);
+        if (a > m) m = a;
+    }
+    if (m == 0u) {
+        for (i = 0; i < 3u; i++) u[i] = 0;
+        return 0;
+    }
+    k = dq_bitlen32(m);
+    for (i = 0; i < 3u; i++) {
+        int16_t wi;
+        uint16_t hw;
+        w[i] = (k <= 30u) ? shl_steps(v[i], 30u - k) : dq_asr32(v[i], k - 30u);
+        hw = (uint16_t)(((uint32_t)w[i] << 1) >> 16);                /* floor(v' / 2^15) */
+        wi = (hw < 0x8000u) ? (int16_t)hw : (int16_t)((int32_t)hw - 65536);
+        n2 += (uint32_t)dq_mul_s16(wi, wi);
+    }
+    e14 = (n2 < ((uint32_t)1 << 30)) ? 1u : 0u;
+    z = dq_invsqrt_u16((uint16_t)(e14 ? (n2 >> 14) : (n2 >> 16)));
+    for (i = 0; i < 3u; i++) {
+        uint16_t hu = (uint16_t)((uint32_t)w[i] >> 16), lo = (uint16_t)(uint32_t)w[i];
+        int16_t vh = (hu < 0x8000u) ? (int16_t)hu : (int16_t)((int32_t)hu - 65536);
+        int32_t hp = dq_mul_s16_u16(vh, z);                          /* |·| < 2^29 */
+        uint32_t lp = dq_mul_u16(lo, z);
+        u[i] = e14 ? (4 * hp + (int32_t)((lp + 8192u) >> 14)) : (2 * hp + (int32_t)((lp + 16384u) >> 15));
+    }
+    return 1;
+}

@@ -325,4 +325,13 @@ int32_t dq_atan2_fast_ba(int32_t y, int32_t x);
  * (Q30) of dq_rotmat(c) (tested). Nine Q30 products less than dq_rotmat. */
 void dq_rotmat_near_identity(const int32_t c[4], int32_t r[9]);
 
+/* ---- measurement, round 2 (engineer G) ---------------------------------------------------- */
+
+/* Direction-only unit vector of v (any scale): u in Q30 with |u| = 1 within 2e-4, the
+ * direction v's (one 16-bit inverse norm z for all components: u_i = round(v'_i·z / 2^15),
+ * v' = v block-normalised to [2^29, 2^30)). Zero vector → u = 0, returns 0; else 1. For the
+ * tilt's 'up' (measure_tilt's small-tilt series takes u_x, u_y to first order: the length
+ * error moves the tilt by < 2e-4 of itself). dq_vec3_unit where the norm is needed. */
+int dq_vec3_dir(const int32_t v[3], int32_t u[3]);
+
 #endif /* DIPAHRS_QMATH_H */
