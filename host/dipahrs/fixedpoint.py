@@ -516,10 +516,6 @@ def vec3_dir(v):
     k = m.bit_length()
     w = [x << (30 - k) if k <= 30 else x >> (k - 30) for x in v]
     n2 = sum((x >> 15) ** 2 for x in w)
-    e14 = n2 < (1 << 30)
-    z = invsqrt_u16(n2 >> 14 if e14 else n2 >> 16)
-    u = []
-    for x in w:
-        hp, lp = (x >> 16) * z, (x & 0xFFFF) * z
-        u.append(4 * hp + ((lp + 8192) >> 14) if e14 else 2 * hp + ((lp + 16384) >> 15))
-    return u, 1
+    e = 1 if n2 < (1 << 30) else 0
+    z = invsqrt_u16((n2 << (2 * e)) >> 16)
+    return [(2 * (x >> 16) * z + (((x & 0xFFFF) * z + 16384) >> 15)) << e for x in w], 1

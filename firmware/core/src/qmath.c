@@ -486,19 +486,20 @@ static int32_t shl_steps(int32_t x, unsigned s)
 
 /* Direction-only unit vector (engineer G). m = max|v_i|, k = bitlen(m), v'_i = v_i·2^(30−k)
  * (exact; floor(v_i / 2^(k−30)) for k > 30), so max|v'_i| in [2^29, 2^30); w_i = floor(v'_i / 2^15)
- * (int16, max |w_i| in [2^14, 2^15)); n² = Σ w_i² (exact, [2^28, 3·2^30)); m16 = floor(n² / 2^16)
- * if n² >= 2^30 (e = 16), else floor(n² / 2^14) (e = 14), in [2^14, 2^16); z = dq_invsqrt_u16(m16)
- * (Q15); u_i = round(v'_i·z / 2^15) (e = 16) or round(v'_i·z / 2^14) (e = 14) from v'_i's words:
- * 2^(16−15+δ)·(v_h·z) + floor((v_l·z + 2^(14−δ)) / 2^(15−δ)), δ = (e == 14). All components
- * share one z: the direction is v's to the rounding of u (~1 LSB Q30 plus v's own bits for
- * small v), the length is 1 within 2e-4 (the 16-bit n² and z; tested). Zero vector: u = 0,
- * returns 0; else returns 1. No norm (dq_vec3_unit when |v| is needed). */
+ * (int16, max |w_i| in [2^14, 2^15)); n² = Σ w_i² (exact, [2^28, 3·2^30)), times 4 when below
+ * 2^30 (e = 1, else e = 0); z = dq_invsqrt_u16(floor(n²·4^e / 2^16)) (Q15);
+ * u_i = 2^e·round(v'_i·z / 2^15) from v'_i's words: 2·(v_h·z) + floor((v_l·z + 2^14) / 2^15).
+ * All components share one z: the direction is v's to the rounding of u (~2 LSB Q30 plus v's
+ * own bits for small v), the length is 1 within 2e-4 (the 16-bit n² and z; tested). Zero
+ * vector: u = 0, returns 0; else returns 1. No norm (dq_vec3_unit when |v| is needed). The
+ * 4^e and 2^e as masked additions: clang 14 otherwise folds the two cases into helper-call
+ * variable shifts. */
 int dq_vec3_dir(const int32_t v[3], int32_t u[3])
 {
-    uint32_t m = 0, n2 = 0;
+    uint32_t m = 0, n2 = 0, e;
     int32_t w[3];
     uint16_t z;
-    unsigned i, k, e14;
+    unsigned i, k;
     for (i = 0; i < 3u; i++) {
         uint32_t a = dq_abs32(v[i]);
         if (a > m) m = a;
@@ -516,14 +517,19 @@ int dq_vec3_dir(const int32_t v[3], int32_t u[3])
         wi = (hw < 0x8000u) ? (int16_t)hw : (int16_t)((int32_t)hw - 65536);
         n2 += (uint32_t)dq_mul_s16(wi, wi);
     }
-    e14 = (n2 < ((uint32_t)1 << 30)) ? 1u : 0u;
-    z = dq_invsqrt_u16((uint16_t)(e14 ? (n2 >> 14) : (n2 >> 16)));
+    e = (n2 < ((uint32_t)1 << 30)) ? 0xFFFFFFFFu : 0u;              /* mask */
+    n2 += n2 & e;
+    n2 += n2 & e;                                                     /* [2^30, 2^32) */
+    z = dq_invsqrt_u16((uint16_t)(n2 >> 16));
     for (i = 0; i < 3u; i++) {
         uint16_t hu = (uint16_t)((uint32_t)w[i] >> 16), lo = (uint16_t)(uint32_t)w[i];
         int16_t vh = (hu < 0x8000u) ? (int16_t)hu : (int16_t)((int32_t)hu - 65536);
-        int32_t hp = dq_mul_s16_u16(vh, z);                          /* |·| < 2^29 */
-        uint32_t lp = dq_mul_u16(lo, z);
-        u[i] = e14 ? (4 * hp + (int32_t)((lp + 8192u) >> 14)) : (2 * hp + (int32_t)((lp + 16384u) >> 15));
+        uint32_t lp = dq_mul_u16(lo, z) + 16384u;                     /* < 2^31 */
+        uint32_t x;
+        lp += lp;                                                     /* floor(·/2^15) = high word */
+        x = 2u * (uint32_t)dq_mul_s16_u16(vh, z) + (lp >> 16);       /* |·| < 2^30 */
+        x += x & e;
+        u[i] = dq_u2s32(x);
     }
     return 1;
 }
