@@ -342,3 +342,26 @@ def test_vec3_dir_edges(v):
 def test_vec3_dir_length_over_the_two_scalings(a, b):
     # n² on either side of 2^30 (e = 14 / e = 16): 'up'-like vectors near g in Q16
     _check_dir([a * 9, -b * 7, 642000 + a])
+
+
+# ------------------------------------------------------- asin with a 16-bit root (engineer G)
+ASIN_FAST_BOUND = 8e-5      # rad, documented in qmath.h
+
+
+@given(st.one_of(st.integers(-(2 ** 30) - 5, 2 ** 30 + 5),
+                 st.sampled_from([0, 2 ** 30, -(2 ** 30), 1, -1, 2 ** 30 - 1, -(2 ** 30) + 1, 2 ** 31 - 1,
+                                  -(2 ** 31), 759250125, -966367642])))
+def test_asin_fast_bit_exact_and_error_bound(s):
+    a = LIB.dq_asin_fast_ba(s)
+    assert a == fx.asin_fast_ba(s)
+    sc = max(-1.0, min(1.0, s / 2 ** 30))
+    assert abs(_ba_to_rad(a) - math.asin(sc)) < ASIN_FAST_BOUND, s
+
+
+def test_asin_fast_monotone_over_dips():
+    # the dip's range: non-decreasing in s on a grid (the detection compares it with a reference)
+    prev = -(2 ** 31)
+    for s in range(-(2 ** 30), 2 ** 30 + 1, 2 ** 30 // 4099):
+        a = LIB.dq_asin_fast_ba(s)
+        assert a >= prev - 1
+        prev = a

@@ -519,3 +519,18 @@ def vec3_dir(v):
     e = 1 if n2 < (1 << 30) else 0
     z = invsqrt_u16((n2 << (2 * e)) >> 16)
     return [(2 * (x >> 16) * z + (((x & 0xFFFF) * z + 16384) >> 15)) << e for x in w], 1
+
+
+def asin_fast_ba(s: int) -> int:
+    """dq_asin_fast_ba (qmath.c): atan2_fast_ba(s, c) with c = floor(m16·invsqrt_u16(m16) / 2^h)."""
+    s = max(-(1 << 30), min(1 << 30, s))
+    t = (1 << 30) - mul_q(s, s, 30)
+    c = 0
+    if t > 0:
+        h = 0
+        while t < (1 << 28):
+            t *= 4
+            h += 1
+        m16 = min(65535, t >> 14)
+        c = (m16 * invsqrt_u16(m16)) >> h
+    return atan2_fast_ba(s, c)

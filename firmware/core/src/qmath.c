@@ -533,3 +533,37 @@ int dq_vec3_dir(const int32_t v[3], int32_t u[3])
     }
     return 1;
 }
+
+/* asin(s) as a binary angle, s in Q30 clamped to [−1, 1], with a 16-bit √(1 − s²) (engineer G,
+ * the runtime dip of detect.c; calibration keeps dq_asin_ba). t = 2^30 − round(s²/2^30) (Q30);
+ * t = 0 → c = 0; else t·4^h in [2^28, 2^30) (h doublings), m16 = floor(t·4^h / 2^14) (in
+ * [2^14, 2^16); 2^16 − 1 for t = 2^30), c = floor(m16·dq_invsqrt_u16(m16) / 2^h) (√t in Q30 to 1.5e-4 relative: the
+ * 16-bit inverse root and m16's truncation), then dq_atan2_fast_ba(s, c) (ratio only). The
+ * relative error ε of c moves the angle by ε·|s|·c ≤ ε/2: max error 8e-5 rad (tested). */
+int32_t dq_asin_fast_ba(int32_t s)
+{
+    int32_t t;
+    uint32_t c = 0;
+    unsigned h = 0;
+    if (s > DQ_ONE_Q30) s = DQ_ONE_Q30;
+    if (s < -DQ_ONE_Q30) s = -DQ_ONE_Q30;
+    t = DQ_ONE_Q30 - dq_mul_s32_s32_q30(s, s);
+    if (t > 0) {
+        uint16_t m16;
+        uint32_t tu = (uint32_t)t;
+        while (tu < ((uint32_t)1 << 28)) { tu += tu; tu += tu; h++; }
+        /* floor(t / 2^14), 2^16 − 1 for t = 2^30 (s = 0) */
+        m16 = (tu >= ((uint32_t)1 << 30)) ? 65535u : (uint16_t)((tu << 2) >> 16);
+        c = dq_mul_u16(m16, dq_invsqrt_u16(m16));                  /* <= 2^30 */
+#if defined(__MSP430__)
+        {
+            uint16_t lo = (uint16_t)c, hi = (uint16_t)(c >> 16);
+            for (; h != 0u; h--) __asm__("clrc\n\trrc %1\n\trrc %0" : "+r"(lo), "+r"(hi));
+            c = ((uint32_t)hi << 16) | lo;
+        }
+#else
+        c >>= h;
+#endif
+    }
+    return dq_atan2_fast_ba(s, (int32_t)c);
+}

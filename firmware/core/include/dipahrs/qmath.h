@@ -334,4 +334,8 @@ void dq_rotmat_near_identity(const int32_t c[4], int32_t r[9]);
  * error moves the tilt by < 2e-4 of itself). dq_vec3_unit where the norm is needed. */
 int dq_vec3_dir(const int32_t v[3], int32_t u[3]);
 
+/* asin(s) (Q30, clamped to [−1, 1]) as a binary angle with a 16-bit √(1 − s²): atan2(s, c),
+ * c to 1.5e-4 relative; max error 8e-5 rad (tested). The runtime dip (detect.c). */
+int32_t dq_asin_fast_ba(int32_t s_q30);
+
 #endif /* DIPAHRS_QMATH_H */
