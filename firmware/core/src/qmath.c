@@ -381,8 +381,44 @@ static uint32_t frac24(uint32_t n, uint32_t d)
 #define ATF_A2 (-147829618L)
 #define ATF_A3 82962426L
 
-/* Q30 × Q17 (int16) → Q30: mul_s32_s16_q15 gives Q32, rounded again by 4 */
-static int32_t mul_u17(int32_t p, int16_t u) { return dq_asr32(dq_mul_s32_s16_q15(p, u) + 2, 2u); }   /* = rshr by 2: |·| < 2^29 */
+/* Q30 × Q17 (int16) → Q30: mul_s32_s16_q15 gives Q32, rounded again by 4 (= rshr by 2: |·| < 2^29).
+ * On the MSP430 (engineer G) the same value inline on the MPY for 0 <= u < 2^15, |p| < 2^29 (the
+ * Horner values here: no saturation, no sign correction for u): one MPY, one MACS, a carry chain. */
+#if DIPAHRS_MUL_IMPL != DIPAHRS_MUL_PORTABLE
+#if DIPAHRS_MUL_IRQ_SAFE                       /* as mul.h's (undefined at its end) */
+#define G__IRQ_SAVE() dq__irqstate_t g__sr = dq__irq_save()
+#define G__IRQ_RESTORE() dq__irq_restore(g__sr)
+#else
+#define G__IRQ_SAVE() ((void)0)
+#define G__IRQ_RESTORE() ((void)0)
+#endif
+#endif
+
+static int32_t mul_u17(int32_t p, int16_t u)
+{
+#if DIPAHRS_MUL_IMPL != DIPAHRS_MUL_PORTABLE
+    /* MPY p_l·u, then RES ← high word, MACS p_h·u: H = high(p_l·u) + p_h·u (u >= 0: no sign
+     * correction); Y = H·2^16 + low + 2^14, bits 15..46 of Y, + 2, two arithmetic right shifts */
+    uint16_t l, hlo, hhi;
+    G__IRQ_SAVE();
+    DQ__MPY = (uint16_t)(uint32_t)p;
+    DQ__OP2 = (uint16_t)u;
+    l = DQ__RESLO;
+    DQ__RESLO = DQ__RESHI;
+    DQ__RESHI = 0;
+    DQ__MACS = (uint16_t)((uint32_t)p >> 16);
+    DQ__OP2 = (uint16_t)u;
+    hlo = DQ__RESLO;
+    hhi = DQ__RESHI;
+    G__IRQ_RESTORE();
+    __asm__("add #0x4000, %0\n\tadc %1\n\tadc %2\n\trla %0\n\trlc %1\n\trlc %2\n\t"
+            "add #2, %1\n\tadc %2\n\trra %2\n\trrc %1\n\trra %2\n\trrc %1"
+            : "+r"(l), "+r"(hlo), "+r"(hhi));
+    return dq__join(hhi, hlo);
+#else
+    return dq_asr32(dq_mul_s32_s16_q15(p, u) + 2, 2u);
+#endif
+}
 
 static const int32_t atf_a[3] = {ATF_A2, ATF_A1, ATF_A0};
 
