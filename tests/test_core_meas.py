@@ -168,7 +168,7 @@ def test_tilt_small_bit_exact_and_error_bound(ux, uy, qv):
     th = FFI.new("int16_t[3]")
     fast = LIB.measure_tilt(q, [ux, uy, uz], out, th)
     assert list(out) == fx.measure_tilt_small(q, [ux, uy, uz])
-    t = fx.tilt_th(fx.tilt_small_T([ux, uy, uz]))
+    t = fx.tilt_th16([ux, uy, uz])
     assert fast == (t is not None)
     if fast:
         assert list(th) == t
@@ -275,7 +275,7 @@ def test_tilt_rotate16_bit_exact_and_error_bound(ux, uy, v0, v1, v2):
     uz = int(round(math.sqrt(2 ** 60 - ux * ux - uy * uy)))
     up = [ux, uy, uz]
     t = fx.tilt_small_T(up)
-    th = fx.tilt_th(t)
+    th = fx.tilt_th16(up)
     if th is None:
         return
     v = [v0, v1, v2]
@@ -294,7 +294,7 @@ E16 = 2 ** 25 - 2 ** 14     # about the largest |u_x| = |u_y| with |t_i| < 2^24 
 def test_tilt_rotate16_extremes(ux, uy):
     # about the largest tilts of the 16-bit path and vectors of the calibrated limit (±VEC_LIMIT)
     uz = int(round(math.sqrt(2 ** 60 - ux * ux - uy * uy)))
-    th = fx.tilt_th(fx.tilt_small_T([ux, uy, uz]))
+    th = fx.tilt_th16([ux, uy, uz])
     assert th is not None and all(-32768 <= h < 32768 for h in th)
     out = FFI.new("int32_t[3]")
     lim = 2 ** 29 - 1

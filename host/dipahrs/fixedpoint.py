@@ -445,11 +445,11 @@ def tilt_small_T(up):
 
 def measure_tilt_small(q_prior, up):
     """measure_tilt on its small-tilt path: T ⊗ q⁻ (None outside the bound); the 16-bit
-    product (engineer G, tilt_mul16) when T's vector part fits tilt_th, else quat_mul."""
+    product (engineer G, tilt_mul16) when tilt_th16 gives T, else quat_mul."""
     t = tilt_small_T(up)
     if t is None:
         return None
-    th = tilt_th(t)
+    th = tilt_th16(up)
     return quat_mul(t, q_prior) if th is None else tilt_mul16(th, q_prior)
 
 
@@ -470,15 +470,25 @@ def rotmat_near_identity(c):
 
 
 # ------------------------------------------------ measurement, round 2 (engineer G), bit-exact
-TILT_T16 = (1 << 24) - 256
-
-
-def tilt_th(t):
-    """measure_tilt's 16-bit T: (h_1, h_2, d_16) = (round(t_1/2^9), round(t_2/2^9),
-    min(2^15 − 1, round((2^30 − t_0)/8))), or None when |t_1| or |t_2| >= 2^24 − 256."""
-    if abs(t[1]) >= TILT_T16 or abs(t[2]) >= TILT_T16:
+def tilt_th16(up):
+    """measure_tilt's 16-bit T (tilt_th16, measure.c) from u: [h_1, h_2, d_16], or None (the
+    Q30 series then, or outside the small-tilt bound)."""
+    ux, uy, uz = up
+    if not (uz > 0 and abs(ux) < TILT_SMALL and abs(uy) < TILT_SMALL):
         return None
-    return [rshr(t[1], 9), rshr(t[2], 9), min(32767, rshr((1 << 30) - t[0], 3))]
+    x16, y16 = rshr(ux, 10), rshr(uy, 10)
+    if max(abs(x16), abs(y16)) > 32767:
+        return None
+    c = (x16 * x16 + y16 * y16) >> 16
+    h1 = y16 + rshr(y16 * c, 27)
+    h2 = -(x16 + rshr(x16 * c, 27))
+    if max(abs(h1), abs(h2)) > 32767:
+        return None
+    xh = (h1 * h1 + h2 * h2) >> 15
+    if xh >= 65535:
+        return None
+    d = ((xh + 1) >> 1) + ((xh * xh + (1 << 29)) >> 30)
+    return None if d > 32767 else [h1, h2, d]
 
 
 def tilt_mul16(th, q):

@@ -39,15 +39,13 @@ void quat_rot_z_mul(int32_t angle_ba, const int32_t q[4], int32_t out[4])
 }
 
 #define TILT_SMALL ((int32_t)1 << 25)           /* |u_x|, |u_y| < 2^-5 (Q30): tilt < 2.5° */
-#define TILT_T16 (((int32_t)1 << 24) - 256)     /* |t_1|, |t_2| below: h_i = round(t_i / 2^9) is int16 */
 
 /* floor((a + 2^(s−1)) / 2^s), s a constant >= 1 (qmath.h's dq_rshr32: a few instructions on
  * the MSP430 for s in 8..16) */
 #define RSH(a, s) dq_rshr32((a), (s))
 
-/* T ⊗ q with 16-bit operands (engineer G). th = {h_1, h_2, d_16}: h_i = round(t_i / 2^9) (t_i
- * Q30, so h_i is t_i in Q21, |h_i| <= 2^15 − 1), d_16 = min(2^15 − 1, round(d / 8)) with
- * d = 2^30 − t_0 (Q27). q_k as Q15 int16 (q̂_k = dq_q30_to_q15: rounded, saturated):
+/* T ⊗ q with 16-bit operands (engineer G). th = {h_1, h_2, d_16} (tilt_th16): h_i = t_i in Q21
+ * (|h_i| <= 2^15 − 1), d_16 = 1 − t_0 in Q27 (<= 2^15 − 1). q_k as Q15 int16 (q̂_k = dq_q30_to_q15: rounded, saturated):
  * T ⊗ q = q − d·q + (0, t_1, t_2, 0) ⊗ q, the vector part's terms q̂_k·h_j exact 16×16
  * products (Q36) summed per component (|Σ| <= |t|·|q|·2^36 < 2^30.6) and rounded once to Q30;
  * d·q_i = q̂_i·d_16 (Q42) rounded to Q30. No saturation for |q| <= 1 + 2^-20. Error vs the
@@ -110,32 +108,58 @@ void measure_tilt_rotate(const int16_t th[3], const int32_t v[3], int32_t out[3]
     out[2] = v[2] + RSH(s2, 4u);
 }
 
+/* The 16-bit T straight from u (engineer G), for |u_x|, |u_y| < 2^25 (Q30): û = round(u / 2^10)
+ * (Q20, so û_y is t_1 = u_y/2 in Q21), r̂² = û_x² + û_y² (Q40, exact), c = floor(r̂² / 2^16)
+ * (Q24, < 2^15); h_1 = û_y + round(û_y·c / 2^27), h_2 = −(û_x + round(û_x·c / 2^27)) (the
+ * 1 + r²/8 factor); x̂ = floor((h_1² + h_2²) / 2^15) (x = t_1² + t_2² in Q27, < 2^16);
+ * d_16 = round(x̂ / 2) + round(x̂² / 2^30) (x/2 + x²/8 in Q27), at most 2^15 − 1. Returns false
+ * (th unset) when |h_1| or |h_2| > 2^15 − 1 or d_16 > 2^15 − 1. Six 16×16 products where the
+ * Q30 series took seven Q30 and two general-shift products; T's error vs the exact tilt
+ * < 2^-21 per component (û's rounding) + 2^-27. */
+static bool tilt_th16(int32_t ux, int32_t uy, int16_t th[3])
+{
+    const int32_t xr = RSH(ux, 10u), yr = RSH(uy, 10u);        /* |·| <= 2^15 */
+    int16_t x16, y16, c;
+    int32_t r2, h1, h2;
+    uint32_t xh, d;
+    if (xr > INT16_MAX || yr > INT16_MAX || xr < -INT16_MAX || yr < -INT16_MAX) return false;
+    x16 = (int16_t)xr;
+    y16 = (int16_t)yr;
+    r2 = dq_mul_s16(x16, x16) + dq_mul_s16(y16, y16);                           /* < 2^31 */
+    c = (int16_t)(uint16_t)((uint32_t)r2 >> 16);                                /* < 2^15 */
+    h1 = y16 + RSH(dq_mul_s16(y16, c), 27u);
+    h2 = -(x16 + RSH(dq_mul_s16(x16, c), 27u));
+    if (h1 > INT16_MAX || h1 < -INT16_MAX || h2 > INT16_MAX || h2 < -INT16_MAX) return false;
+    xh = ((uint32_t)dq_mul_s16((int16_t)h1, (int16_t)h1) + (uint32_t)dq_mul_s16((int16_t)h2, (int16_t)h2)) >> 15;
+    if (xh >= 65535u) return false;
+    d = ((xh + 1u) >> 1) + ((dq_mul_u16((uint16_t)xh, (uint16_t)xh) + ((uint32_t)1 << 29)) >> 30);
+    if (d > (uint32_t)INT16_MAX) return false;
+    th[0] = (int16_t)h1;
+    th[1] = (int16_t)h2;
+    th[2] = (int16_t)d;
+    return true;
+}
+
 bool measure_tilt(const int32_t q_prior[4], const int32_t up_e[3], int32_t q_tilt[4], int16_t th[3])
 {
     int32_t t[4];
     const int32_t ux = up_e[0], uy = up_e[1];
     if (up_e[2] > 0 && dq_abs32(ux) < (uint32_t)TILT_SMALL && dq_abs32(uy) < (uint32_t)TILT_SMALL) {
+        int32_t g, x;
+        if (tilt_th16(ux, uy, th)) {                             /* 16-bit T (engineer G) */
+            tilt_mul16(th, q_prior, q_tilt);
+            return true;
+        }
         /* small tilt (engineer C): T = normalise(1 + u_z, u_y, −u_x, 0) of a unit u is
          * (t0, t1, t2, 0) with (t1, t2) = (u_y, −u_x)/2·(1 + r²/8), r² = u_x² + u_y²
          * (dropped 3r⁴/128·|u|/2 < 5e-10), t0 = 1 − x/2 − x²/8, x = t1² + t2² (dropped x³/16
-         * < 1e-12): seven Q30 products instead of a normalisation (out-of-line shifts and
-         * products: the F1611 flash is full) */
-        int32_t g = DQ_ONE_Q30 + dq_shift32(dq_mul_s32_s32_q30(ux, ux) + dq_mul_s32_s32_q30(uy, uy), -3);
-        int32_t x;                                              /* g = 1 + r²/8 */
+         * < 1e-12): seven Q30 products instead of a normalisation */
+        g = DQ_ONE_Q30 + dq_shift32(dq_mul_s32_s32_q30(ux, ux) + dq_mul_s32_s32_q30(uy, uy), -3);
         t[1] = dq_mul_s32_s32_shr(uy, g, 31u);                   /* u_y/2·g */
         t[2] = -dq_mul_s32_s32_shr(ux, g, 31u);
         x = dq_mul_s32_s32_q30(t[1], t[1]) + dq_mul_s32_s32_q30(t[2], t[2]);
         t[0] = DQ_ONE_Q30 - dq_shift32(x, -1) - dq_shift32(dq_mul_s32_s32_q30(x, x), -3);
         t[3] = 0;
-        if (dq_abs32(t[1]) < (uint32_t)TILT_T16 && dq_abs32(t[2]) < (uint32_t)TILT_T16) {
-            /* 16-bit T (engineer G): d = 2^30 − t0 < 2^18 (x < 2^19), d_16 <= 2^15 − 1 */
-            int32_t d16 = RSH(DQ_ONE_Q30 - t[0], 3u);
-            th[0] = (int16_t)RSH(t[1], 9u);
-            th[1] = (int16_t)RSH(t[2], 9u);
-            th[2] = (int16_t)((d16 > INT16_MAX) ? INT16_MAX : d16);
-            tilt_mul16(th, q_prior, q_tilt);
-            return true;
-        }
     } else {
         quat_from_up_to_z(up_e, t);
     }
