@@ -62,6 +62,13 @@ HISTORY = [
     ("dq_sum_q30 always inline on the MSP430", 145782),
     ("pf_update: R(q-)^T e_z from the caller's rotation matrix", 144591),
     ("dq_rshr32 with a constant n in 8..11: byte swaps + RRA/RRC steps", 143407),
+    # ---- wip/meas2 (engineer G, round 2; base: main 83,073) -------------------------------
+    ("wip/meas2: 16-bit small-tilt product T x q- (tilt_mul16) instead of dq_quat_mul", 81547),
+    ("wip/meas2: direction-only unit vector for the tilt's 'up' (dq_vec3_dir, 16-bit inverse norm)", 80176),
+    ("wip/meas2: dip asin with a 16-bit root (dq_asin_ba, shared with the calibration)", 79247),
+    ("wip/meas2: fast atan2's Q30 x Q17 Horner products inline on the MPY (same values)", 78539),
+    ("wip/meas2: the 16-bit T straight from 'up' (tilt_th16, six 16x16 products)", 77351),
+    ("wip/meas2: flash fit (R(q_tilt) kept for the field, dq_vec3_dir inside unit_n)", 77643),
 ]
 
 

@@ -15,6 +15,7 @@ FFI, LIB = fw.load()
 I32 = st.integers(-(2 ** 31), 2 ** 31 - 1)
 SMALL = st.integers(-2000, 2000)
 ATAN2_BOUND = 2e-6          # rad, documented in qmath.h and docs/FIXED_POINT.md
+ASIN_FAST_BOUND = 8e-5      # rad, dq_asin_ba with the 16-bit root (engineer G), qmath.h
 
 
 def _ba_to_rad(a):
@@ -93,8 +94,7 @@ def test_asin_on_fast_atan2_bit_exact_and_error_bound(s):
     a = LIB.dq_asin_ba(s)
     assert a == fx.asin_ba(s)
     sc = max(-1.0, min(1.0, s / 2 ** 30))
-    bound = 5e-5 if abs(s) > 2 ** 30 - 2 ** 12 else 3e-6
-    assert abs(_ba_to_rad(a) - math.asin(sc)) < bound
+    assert abs(_ba_to_rad(a) - math.asin(sc)) < ASIN_FAST_BOUND      # 16-bit root (engineer G)
 
 
 # ---------------------------------------------------------------- quaternion helpers (float)
@@ -167,15 +167,17 @@ def test_tilt_small_bit_exact_and_error_bound(ux, uy, qv):
     out = FFI.new("int32_t[4]")
     th = FFI.new("int16_t[3]")
     fast = LIB.measure_tilt(q, [ux, uy, uz], out, th)
-    assert list(out) == fx.measure_tilt_small(q, [ux, uy, uz])
+    small = fx.measure_tilt_small(q, [ux, uy, uz])
     t = fx.tilt_th16([ux, uy, uz])
-    assert fast == (t is not None)
+    assert fast == (t is not None) == (small is not None)
     if fast:
         assert list(th) == t
-    assert _qdist(list(out), _exact_tilt(q, [ux, uy, uz])) < TILT16_BOUND
+        assert list(out) == small
+    assert _qdist(list(out), _exact_tilt(q, [ux, uy, uz])) < (TILT16_BOUND if fast else 1e-8)
 
 
 @pytest.mark.parametrize("ux,uy", [(2 ** 25 - 1, 0), (0, -(2 ** 25) + 1), (2 ** 25 - 1, 2 ** 25 - 1),
+                                   (2 ** 25 - 2 ** 14, 2 ** 25 - 2 ** 14), (2 ** 25 - 2 ** 13, 0),
                                    (2 ** 25, 0), (0, 2 ** 25 + 7), (3 * 2 ** 26, -(2 ** 27))])
 def test_tilt_small_and_exact_paths_agree_at_the_bound(ux, uy):
     # just inside (small-angle series) and just outside (exact normalisation) the bound
@@ -185,10 +187,10 @@ def test_tilt_small_and_exact_paths_agree_at_the_bound(ux, uy):
     th = FFI.new("int16_t[3]")
     fast = LIB.measure_tilt(q, [ux, uy, uz], out, th)
     small = fx.measure_tilt_small(q, [ux, uy, uz])
-    if abs(ux) < 2 ** 25 and abs(uy) < 2 ** 25:
+    assert fast == (small is not None)
+    if fast:
+        assert abs(ux) < 2 ** 25 and abs(uy) < 2 ** 25
         assert list(out) == small
-    else:
-        assert small is None and not fast
     assert _qdist(list(out), _exact_tilt(q, [ux, uy, uz])) < (TILT16_BOUND if fast else 1e-8)
 
 
@@ -249,62 +251,6 @@ def test_quat_normalize_newton_step_for_power_of_four_scales(qv, dn, k):
     assert _qdist(list(out), [v / math.sqrt(sum(float(x) ** 2 for x in qs)) for v in qs]) < 2e-8
 
 
-# ------------------------------------------- 16-bit small-tilt field rotation (engineer G)
-def _exact_T(up):
-    u = [v / 2 ** 30 for v in up]
-    n = math.sqrt(sum(v * v for v in u))
-    u = [v / n for v in u]
-    t = [1 + u[2], u[1], -u[0], 0.0]
-    tn = math.sqrt(sum(v * v for v in t))
-    return [v / tn for v in t]
-
-
-def _rot(q, v):
-    w, x, y, z = q
-    r = [[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-         [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-         [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]]
-    return [sum(r[i][j] * v[j] for j in range(3)) for i in range(3)]
-
-
-VEC = st.integers(-(2 ** 29) + 1, 2 ** 29 - 1)
-
-
-@given(SMALLU, SMALLU, VEC, VEC, VEC)
-def test_tilt_rotate16_bit_exact_and_error_bound(ux, uy, v0, v1, v2):
-    uz = int(round(math.sqrt(2 ** 60 - ux * ux - uy * uy)))
-    up = [ux, uy, uz]
-    t = fx.tilt_small_T(up)
-    th = fx.tilt_th16(up)
-    if th is None:
-        return
-    v = [v0, v1, v2]
-    out = FFI.new("int32_t[3]")
-    LIB.measure_tilt_rotate(th, v, out)
-    assert list(out) == fx.tilt_rotate16(th, v)
-    want = _rot(_exact_T(up), v)
-    n = math.sqrt(sum(a * a for a in v))
-    assert max(abs(a - b) for a, b in zip(out, want)) <= 2e-6 * n + 3
-
-
-E16 = 2 ** 25 - 2 ** 14     # about the largest |u_x| = |u_y| with |t_i| < 2^24 − 256
-
-
-@pytest.mark.parametrize("ux,uy", [(E16, E16), (-E16, E16), (-E16, -E16), (2 ** 25 - 2 ** 13, 0), (0, 0), (1, -1)])
-def test_tilt_rotate16_extremes(ux, uy):
-    # about the largest tilts of the 16-bit path and vectors of the calibrated limit (±VEC_LIMIT)
-    uz = int(round(math.sqrt(2 ** 60 - ux * ux - uy * uy)))
-    th = fx.tilt_th16([ux, uy, uz])
-    assert th is not None and all(-32768 <= h < 32768 for h in th)
-    out = FFI.new("int32_t[3]")
-    lim = 2 ** 29 - 1
-    for v in ([lim, lim, lim], [-lim, lim, -lim], [lim, -lim, lim], [0, 0, lim], [-lim, 0, 0]):
-        LIB.measure_tilt_rotate(th, v, out)
-        assert list(out) == fx.tilt_rotate16(th, v)
-        want = _rot(_exact_T([ux, uy, uz]), v)
-        assert max(abs(a - b) for a, b in zip(out, want)) <= 2e-6 * math.sqrt(3) * lim + 3
-
-
 # ------------------------------------------------------ direction-only unit vector (engineer G)
 DIR_LEN_BOUND = 2e-4
 
@@ -345,15 +291,14 @@ def test_vec3_dir_length_over_the_two_scalings(a, b):
 
 
 # ------------------------------------------------------- asin with a 16-bit root (engineer G)
-ASIN_FAST_BOUND = 8e-5      # rad, documented in qmath.h
 
 
 @given(st.one_of(st.integers(-(2 ** 30) - 5, 2 ** 30 + 5),
                  st.sampled_from([0, 2 ** 30, -(2 ** 30), 1, -1, 2 ** 30 - 1, -(2 ** 30) + 1, 2 ** 31 - 1,
                                   -(2 ** 31), 759250125, -966367642])))
 def test_asin_fast_bit_exact_and_error_bound(s):
-    a = LIB.dq_asin_fast_ba(s)
-    assert a == fx.asin_fast_ba(s)
+    a = LIB.dq_asin_ba(s)
+    assert a == fx.asin_ba(s)
     sc = max(-1.0, min(1.0, s / 2 ** 30))
     assert abs(_ba_to_rad(a) - math.asin(sc)) < ASIN_FAST_BOUND, s
 
@@ -362,6 +307,6 @@ def test_asin_fast_monotone_over_dips():
     # the dip's range: non-decreasing in s on a grid (the detection compares it with a reference)
     prev = -(2 ** 31)
     for s in range(-(2 ** 30), 2 ** 30 + 1, 2 ** 30 // 4099):
-        a = LIB.dq_asin_fast_ba(s)
+        a = LIB.dq_asin_ba(s)
         assert a >= prev - 1
         prev = a

@@ -173,11 +173,10 @@ def test_atan2_bit_exact_and_error_bound(y, x):
 def test_asin_bit_exact_and_error_bound(s):
     a = LIB.dq_asin_ba(s)
     assert a == fx.asin_ba(s)
-    # 3e-6 (was 1e-7): dq_asin_ba's last step is the fast atan2 (engineer C, 2e-6 rad), the
-    # one the runtime dip uses, so calibration dip_ref and runtime dip share its error
-    # (cancelling in dip_dev); 3e-6 rad = 2e-4° against the 2° dip noise floor
-    assert abs(a * math.pi / 2 ** 31 - math.asin(s / 2 ** 30)) < 5e-5 if abs(s) > 2 ** 30 - 2 ** 12 \
-        else abs(a * math.pi / 2 ** 31 - math.asin(s / 2 ** 30)) < 3e-6
+    # 8e-5 (was 3e-6, 1e-7): dq_asin_ba's root is 16-bit (engineer G) and its last step the fast
+    # atan2 (engineer C); calibration dip_ref and runtime dip share it (cancelling in dip_dev);
+    # 8e-5 rad = 0.005° against the 2° dip noise floor
+    assert abs(a * math.pi / 2 ** 31 - math.asin(s / 2 ** 30)) < 8e-5
 
 
 @given(I32)

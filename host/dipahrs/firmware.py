@@ -109,14 +109,12 @@ int32_t dq_invsqrt_q30(int32_t x);
 uint16_t dq_invsqrt_u16(uint16_t m);
 int32_t dq_vec3_unit(const int32_t v[3], int32_t u[3]);
 int dq_vec3_dir(const int32_t v[3], int32_t u[3]);     /* engineer G */
-int32_t dq_asin_fast_ba(int32_t s);                    /* engineer G */
 void dq_quat_normalize(const int32_t in[4], int32_t out[4]);
 void dq_quat_mul(const int32_t a[4], const int32_t b[4], int32_t out[4]);
 int32_t dq_atan2_ba(int32_t y, int32_t x);
 int32_t dq_asin_ba(int32_t s);
 int32_t dq_atan2_fast_ba(int32_t y, int32_t x);   /* measurement (engineer C) */
 bool measure_tilt(const int32_t q_prior[4], const int32_t up_e[3], int32_t q_tilt[4], int16_t th[3]);
-void measure_tilt_rotate(const int16_t th[3], const int32_t v[3], int32_t out[3]);
 void quat_rot_z_mul(int32_t angle_ba, const int32_t q[4], int32_t out[4]);
 void dq_sincos_ba(int32_t a, int32_t *c, int32_t *s);
 uint32_t dq_xorshift32(uint32_t x);

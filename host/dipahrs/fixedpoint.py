@@ -301,18 +301,9 @@ def atan2_ba(y: int, x: int) -> int:
 
 
 def asin_ba(s: int) -> int:
-    s = max(-(1 << 30), min(1 << 30, s))
-    t = (1 << 30) - mul_q(s, s, 30)
-    if t <= 0:
-        c = 0
-    else:
-        sh = 0
-        while t < (1 << 28):
-            t *= 4
-            sh += 1
-        z = invsqrt_q30(t)
-        c = shift(mul_q(t, z, 29), -sh)
-    return atan2_fast_ba(s, c)
+    """dq_asin_ba: atan2_fast_ba(s, c), c = floor(m16·invsqrt_u16(m16) / 2^h) (engineer G; the
+    model is asin_fast_ba at the end)."""
+    return asin_fast_ba(s)
 
 
 def sincos_ba(a: int):
@@ -444,13 +435,10 @@ def tilt_small_T(up):
 
 
 def measure_tilt_small(q_prior, up):
-    """measure_tilt on its small-tilt path: T ⊗ q⁻ (None outside the bound); the 16-bit
-    product (engineer G, tilt_mul16) when tilt_th16 gives T, else quat_mul."""
-    t = tilt_small_T(up)
-    if t is None:
-        return None
+    """measure_tilt on its small-tilt path: the 16-bit T ⊗ q⁻ (engineer G: tilt_th16 +
+    tilt_mul16), None where measure_tilt takes the exact normalisation."""
     th = tilt_th16(up)
-    return quat_mul(t, q_prior) if th is None else tilt_mul16(th, q_prior)
+    return None if th is None else tilt_mul16(th, q_prior)
 
 
 # ------------------------------------------------------------ rotations (engineer B), bit-exact
@@ -485,46 +473,27 @@ def tilt_th16(up):
     if max(abs(h1), abs(h2)) > 32767:
         return None
     xh = (h1 * h1 + h2 * h2) >> 15
-    if xh >= 65535:
-        return None
     d = ((xh + 1) >> 1) + ((xh * xh + (1 << 29)) >> 30)
-    return None if d > 32767 else [h1, h2, d]
+    return [h1, h2, min(d, 32767)]
 
 
 def tilt_mul16(th, q):
-    """tilt_mul16 (measure.c): q̂ = Q15 of q (rounded, saturated); q − round(q̂_i·d_16 / 2^12)
-    + round(Σ ±q̂_k·h_j / 2^6)."""
+    """tilt_mul16 (measure.c): q̂ = Q15 of q (rounded, saturated); q + round((Σ ±q̂_k·h_j
+    − round(q̂_i·d_16 / 2^6)) / 2^6)."""
     h1, h2, d = th
     c = [max(-32768, min(32767, rshr(v, 15))) for v in q]
     s = [-c[1] * h1 - c[2] * h2, c[0] * h1 + c[3] * h2, c[0] * h2 - c[3] * h1, c[2] * h1 - c[1] * h2]
-    return [q[i] - rshr(c[i] * d, 12) + rshr(s[i], 6) for i in range(4)]
-
-
-def _mulw(e, v):
-    return e * (v >> 16) + ((e * (v & 0xFFFF)) >> 16)
-
-
-def tilt_rotate16(th, v):
-    """measure_tilt_rotate (measure.c): R(T)·v = v + E·v with E's 16-bit entries, the products
-    from v's 16-bit words (mulw)."""
-    h1, h2, d = th
-    a = h2 - rshr(d * h2, 27)
-    b = h1 - rshr(d * h1, 27)
-    p11, p22, p12 = rshr(h1 * h1, 15), rshr(h2 * h2, 15), rshr(h1 * h2, 15)
-    m = _mulw
-    s0 = m(a, v[2]) + rshr(m(p12, v[1]) - m(p22, v[0]), 6)
-    s1 = rshr(m(p12, v[0]) - m(p11, v[1]), 6) - m(b, v[2])
-    s2 = m(b, v[1]) - m(a, v[0]) - rshr(m(p11, v[2]) + m(p22, v[2]), 6)
-    return [v[0] + rshr(s0, 4), v[1] + rshr(s1, 4), v[2] + rshr(s2, 4)]
+    return [q[i] + rshr(s[i] - rshr(c[i] * d, 6), 6) for i in range(4)]
 
 
 def vec3_dir(v):
-    """dq_vec3_dir (qmath.c): (u, nonzero) — one 16-bit inverse norm for all components."""
+    """dq_vec3_dir (qmath.c): (u, nonzero) — unit_n's block normalisation, one 16-bit inverse
+    norm for all components."""
     m = max(abs(x) for x in v)
     if m == 0:
         return [0, 0, 0], 0
-    k = m.bit_length()
-    w = [x << (30 - k) if k <= 30 else x >> (k - 30) for x in v]
+    s = 29 - m.bit_length()
+    w = [2 * shift(x, s) for x in v]
     n2 = sum((x >> 15) ** 2 for x in w)
     e = 1 if n2 < (1 << 30) else 0
     z = invsqrt_u16((n2 << (2 * e)) >> 16)
@@ -532,7 +501,7 @@ def vec3_dir(v):
 
 
 def asin_fast_ba(s: int) -> int:
-    """dq_asin_fast_ba (qmath.c): atan2_fast_ba(s, c) with c = floor(m16·invsqrt_u16(m16) / 2^h)."""
+    """dq_asin_ba (qmath.c, engineer G): atan2_fast_ba(s, c) with c = floor(m16·invsqrt_u16(m16) / 2^h)."""
     s = max(-(1 << 30), min(1 << 30, s))
     t = (1 << 30) - mul_q(s, s, 30)
     c = 0

@@ -25,7 +25,7 @@ detect_result_t detect_distortion(dipahrs_state_t *st, const int32_t m_w[3], uin
     r.norm_dev_q16 = n - st->norm_ref_q16;
     r.dip_dev_ba = INT32_MIN;
     if (n > 0) {
-        r.dip_dev_ba = dq_asin_fast_ba(-u[2]) - st->dip_ref_ba;   /* |u_z| <= 2^30: no overflow; 16-bit root (8e-5 rad) */
+        r.dip_dev_ba = dq_asin_ba(-u[2]) - st->dip_ref_ba;   /* |u_z| <= 2^30: no overflow; 16-bit root (8e-5 rad) */
         adip = dq_abs32(r.dip_dev_ba);
     }
     if (!st->settings.detection) return r;

@@ -322,18 +322,11 @@ static void update_one(dipahrs_state_t *st, const dipahrs_raw_t *raw, uint32_t d
     for (i = 0; i < 3u; i++) up_s[i] = r[6u + i];      /* R(q⁻)ᵀ·e_z for the particle filter */
 
     {
-        /* field, tilt-corrected earth frame: R(T)·(R(q⁻)·m) on the 16-bit small-tilt path
-         * (r is still R(q⁻)), else R(q_tilt)·m */
-        int16_t th[3];
-        if (measure_tilt(q_prior, up_e, q_tilt, th)) {
-            int32_t v[3];
-            dq_rotate(r, mag, v);
-            measure_tilt_rotate(th, v, m_w);
-        } else {
-            dq_rotmat(q_tilt, r);
-            dq_rotate(r, mag, m_w);
-        }
+        int16_t th[3];                                  /* the 16-bit T (unused here) */
+        (void)measure_tilt(q_prior, up_e, q_tilt, th);
     }
+    dq_rotmat(q_tilt, r);
+    dq_rotate(r, mag, m_w);                             /* field, tilt-corrected earth frame */
     dpsi_inst = measure_heading_ba(m_w);
     st->dpsi_lp_ba = dq_u2s32((uint32_t)st->dpsi_lp_ba
                               + (uint32_t)dq_mul_s32_s32_q30(dq_u2s32((uint32_t)dpsi_inst - (uint32_t)st->dpsi_lp_ba),

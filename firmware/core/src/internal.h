@@ -63,10 +63,9 @@ detect_result_t detect_distortion(dipahrs_state_t *st, const int32_t m_w[3], uin
 int32_t distortion_weight_q30(uint8_t fired, uint32_t ratio_n);
 
 /* measure.c */
-/* q_tilt = T ⊗ q⁻; true on the 16-bit small-tilt path, th = {h_1, h_2, d_16} of T for
- * measure_tilt_rotate (the field is then R(T)·(R(q⁻)·m)); false: th unset, use R(q_tilt) */
+/* q_tilt = T ⊗ q⁻; true on the 16-bit small-tilt path (th = {h_1, h_2, d_16} of T), false:
+ * th unset */
 bool measure_tilt(const int32_t q_prior[4], const int32_t up_e[3], int32_t q_tilt[4], int16_t th[3]);
-void measure_tilt_rotate(const int16_t th[3], const int32_t v[3], int32_t out[3]);
 int32_t measure_heading_ba(const int32_t m_e[3]);
 void measure_quat(const dipahrs_state_t *st, const int32_t q_prior[4], const int32_t q_tilt[4],
                   int32_t dpsi_ba, int32_t k_q30, int32_t q_meas[4]);

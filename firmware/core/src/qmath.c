@@ -103,8 +103,11 @@ int32_t dq_invsqrt_q30(int32_t x)
     return z;
 }
 
-/* Unit vector of an n-component vector (n = 2, 3, 4); see dq_vec3_unit. Returns |v|. */
-static int32_t unit_n(const int32_t *v, int32_t *u, unsigned n)
+static int32_t vec_dir16(const int32_t w[3], int32_t u[3]);
+
+/* Unit vector of an n-component vector (n = 2, 3, 4); see dq_vec3_unit. Returns |v|; with dir
+ * (n = 3) the direction-only tail instead (vec_dir16, engineer G), returning 1. */
+static int32_t unit_n(const int32_t *v, int32_t *u, unsigned n, bool dir)
 {
     uint32_t m = 0;
     int32_t w[4], z, norm;
@@ -124,8 +127,9 @@ static int32_t unit_n(const int32_t *v, int32_t *u, unsigned n)
     for (i = 0; i < n; i++) {
         /* s >= 0 cannot saturate (|v_i|·2^s <= 2^29): a plain left shift, as dq_shift32 gives */
         w[i] = (s >= 0) ? dq_u2s32((uint32_t)v[i] << (unsigned)s) : dq_shift32(v[i], s);
-        n2s += dq_mul_s32_s32_s64(w[i], w[i]);              /* exact, in [2^56, 2^60] */
+        if (!dir) n2s += dq_mul_s32_s32_s64(w[i], w[i]);    /* exact, in [2^56, 2^60] */
     }
+    if (dir) return vec_dir16(w, u);
     /* n2x = n2s / 2^30 (k = 29) or n2s / 2^28 (k = 28), rounded, in [2^28, 2^30] */
     /* (n2s + 2^(k-1)) / 2^k' >= 0 and < 2^31: dq_u64_shr_to_u32 is the floor shift */
     if (n2s >= ((int64_t)1 << 58)) { n2x = (int32_t)dq_u64_shr_to_u32((uint64_t)(n2s + ((int64_t)1 << 29)), 30u); k = 29u; }
@@ -147,14 +151,14 @@ static int32_t unit_n(const int32_t *v, int32_t *u, unsigned n)
     return dq_shift32(norm, -s);
 }
 
-int32_t dq_vec3_unit(const int32_t v[3], int32_t u[3]) { return unit_n(v, u, 3u); }
+int32_t dq_vec3_unit(const int32_t v[3], int32_t u[3]) { return unit_n(v, u, 3u, false); }
 
 int32_t dq_vec2_unit(int32_t x, int32_t y, int32_t *ux, int32_t *uy)
 {
     int32_t v[2], u[2], r;
     v[0] = x;
     v[1] = y;
-    r = unit_n(v, u, 2u);
+    r = unit_n(v, u, 2u, false);
     *ux = u[0];
     *uy = u[1];
     return r;
@@ -176,7 +180,7 @@ void dq_quat_normalize(const int32_t in[4], int32_t out[4])
         for (i = 0; i < 4u; i++) out[i] = dq_mul_s32_s32_q30(dq_u2s32((uint32_t)in[i] << k), z);   /* in == out is fine */
         return;
     }
-    if (unit_n(in, out, 4u) == 0 && out[0] == 0 && out[1] == 0 && out[2] == 0 && out[3] == 0) {
+    if (unit_n(in, out, 4u, false) == 0 && out[0] == 0 && out[1] == 0 && out[2] == 0 && out[3] == 0) {
         out[0] = DQ_ONE_Q30;
     }
 }
@@ -303,24 +307,6 @@ int32_t dq_atan2_ba(int32_t y, int32_t x)
     th = base + dq_mul_s32_s32_q31(asin_small_q30(t), DQ_TWO_OVER_PI_Q31);
     if (swap) th = ((int32_t)1 << 30) - th;
     return dq_u2s32(off + (neg ? (0u - (uint32_t)th) : (uint32_t)th));
-}
-
-int32_t dq_asin_ba(int32_t s)
-{
-    int32_t t, c, z;
-    unsigned sh = 0;
-    if (s > DQ_ONE_Q30) s = DQ_ONE_Q30;
-    if (s < -DQ_ONE_Q30) s = -DQ_ONE_Q30;
-    t = DQ_ONE_Q30 - dq_mul_s32_s32_q30(s, s);
-    if (t <= 0) {
-        c = 0;
-    } else {
-        while (t < ((int32_t)1 << 28)) { t *= 4; sh++; }      /* t·4^sh in [2^28, 2^30] */
-        z = dq_invsqrt_q30(t);
-        c = dq_mul_s32_s32_shr(t, z, 29);                    /* √t (Q30) */
-        c = dq_shift32(c, -(int)sh);
-    }
-    return dq_atan2_fast_ba(s, c);      /* the runtime dip's atan2 (detect.c): same errors */
 }
 
 void dq_sincos_ba(int32_t a, int32_t *c_q30, int32_t *s_q30)
@@ -507,50 +493,23 @@ void dq_rotmat_near_identity(const int32_t c[4], int32_t r[9])
 
 /* ---- measurement, round 2 (engineer G) ---------------------------------------------------- */
 
-/* x·2^s for 0 <= s <= 31 by one-bit steps (the caller guarantees |x|·2^s < 2^31): on the MSP430
- * RLA/RLC per bit — a few cycles a bit where clang 14's variable shift is a helper call. */
-static int32_t shl_steps(int32_t x, unsigned s)
-{
-#if defined(__MSP430__)
-    uint16_t lo = (uint16_t)(uint32_t)x, hi = (uint16_t)((uint32_t)x >> 16);
-    for (; s != 0u; s--) __asm__("rla %0\n\trlc %1" : "+r"(lo), "+r"(hi));
-    return dq_u2s32(((uint32_t)hi << 16) | lo);
-#else
-    return dq_u2s32((uint32_t)x << s);
-#endif
-}
-
-/* Direction-only unit vector (engineer G). m = max|v_i|, k = bitlen(m), v'_i = v_i·2^(30−k)
- * (exact; floor(v_i / 2^(k−30)) for k > 30), so max|v'_i| in [2^29, 2^30); w_i = floor(v'_i / 2^15)
- * (int16, max |w_i| in [2^14, 2^15)); n² = Σ w_i² (exact, [2^28, 3·2^30)), times 4 when below
- * 2^30 (e = 1, else e = 0); z = dq_invsqrt_u16(floor(n²·4^e / 2^16)) (Q15);
- * u_i = 2^e·round(v'_i·z / 2^15) from v'_i's words: 2·(v_h·z) + floor((v_l·z + 2^14) / 2^15).
+/* Direction-only tail of unit_n (engineer G): w = v block-normalised by unit_n (max|w_i| in
+ * [2^28, 2^29]); w'_i = 2·w_i; n² = Σ floor(w'_i / 2^15)² (exact, [2^28, 3·2^30]), times 4 when
+ * below 2^30 (e = 1, else e = 0); z = dq_invsqrt_u16(floor(n²·4^e / 2^16)) (Q15);
+ * u_i = 2^e·round(w'_i·z / 2^15) from w'_i's words: 2·(w'_h·z) + floor((w'_l·z + 2^14) / 2^15).
  * All components share one z: the direction is v's to the rounding of u (~2 LSB Q30 plus v's
- * own bits for small v), the length is 1 within 2e-4 (the 16-bit n² and z; tested). Zero
- * vector: u = 0, returns 0; else returns 1. No norm (dq_vec3_unit when |v| is needed). The
- * 4^e and 2^e as masked additions: clang 14 otherwise folds the two cases into helper-call
+ * own bits for small v), the length is 1 within 2e-4 (the 16-bit n² and z; tested). The 4^e
+ * and 2^e as masked additions: clang 14 otherwise folds the two cases into helper-call
  * variable shifts. */
-int dq_vec3_dir(const int32_t v[3], int32_t u[3])
+static int32_t vec_dir16(const int32_t w[3], int32_t u[3])
 {
-    uint32_t m = 0, n2 = 0, e;
-    int32_t w[3];
+    uint32_t n2 = 0, e;
     uint16_t z;
-    unsigned i, k;
+    unsigned i;
     for (i = 0; i < 3u; i++) {
-        uint32_t a = dq_abs32(v[i]);
-        if (a > m) m = a;
-    }
-    if (m == 0u) {
-        for (i = 0; i < 3u; i++) u[i] = 0;
-        return 0;
-    }
-    k = dq_bitlen32(m);
-    for (i = 0; i < 3u; i++) {
-        int16_t wi;
-        uint16_t hw;
-        w[i] = (k <= 30u) ? shl_steps(v[i], 30u - k) : dq_asr32(v[i], k - 30u);
-        hw = (uint16_t)(((uint32_t)w[i] << 1) >> 16);                /* floor(v' / 2^15) */
-        wi = (hw < 0x8000u) ? (int16_t)hw : (int16_t)((int32_t)hw - 65536);
+        /* floor(w'/2^15) = floor(w/2^14); w = 2^29 reads as −2^15: the same square */
+        uint16_t hw = (uint16_t)(((uint32_t)w[i] << 2) >> 16);
+        int16_t wi = (hw < 0x8000u) ? (int16_t)hw : (int16_t)((int32_t)hw - 65536);
         n2 += (uint32_t)dq_mul_s16(wi, wi);
     }
     e = (n2 < ((uint32_t)1 << 30)) ? 0xFFFFFFFFu : 0u;              /* mask */
@@ -558,7 +517,8 @@ int dq_vec3_dir(const int32_t v[3], int32_t u[3])
     n2 += n2 & e;                                                     /* [2^30, 2^32) */
     z = dq_invsqrt_u16((uint16_t)(n2 >> 16));
     for (i = 0; i < 3u; i++) {
-        uint16_t hu = (uint16_t)((uint32_t)w[i] >> 16), lo = (uint16_t)(uint32_t)w[i];
+        uint32_t w2 = (uint32_t)w[i] << 1;                            /* |w'| <= 2^30 */
+        uint16_t hu = (uint16_t)(w2 >> 16), lo = (uint16_t)w2;
         int16_t vh = (hu < 0x8000u) ? (int16_t)hu : (int16_t)((int32_t)hu - 65536);
         uint32_t lp = dq_mul_u16(lo, z) + 16384u;                     /* < 2^31 */
         uint32_t x;
@@ -570,13 +530,18 @@ int dq_vec3_dir(const int32_t v[3], int32_t u[3])
     return 1;
 }
 
-/* asin(s) as a binary angle, s in Q30 clamped to [−1, 1], with a 16-bit √(1 − s²) (engineer G,
- * the runtime dip of detect.c; calibration keeps dq_asin_ba). t = 2^30 − round(s²/2^30) (Q30);
+/* Direction-only unit vector (engineer G): unit_n's block normalisation, then vec_dir16. Zero
+ * vector: u = 0, returns 0; else returns 1. No norm (dq_vec3_unit when |v| is needed). */
+int dq_vec3_dir(const int32_t v[3], int32_t u[3]) { return (int)unit_n(v, u, 3u, true); }
+
+/* dq_asin_ba: asin(s) as a binary angle, s in Q30 clamped to [−1, 1], with a 16-bit √(1 − s²)
+ * (engineer G; the runtime dip of detect.c and the calibration's dip reference share it, so
+ * their errors cancel in dip_dev; was dq_invsqrt_q30's root, 3e-6 rad). t = 2^30 − round(s²/2^30) (Q30);
  * t = 0 → c = 0; else t·4^h in [2^28, 2^30) (h doublings), m16 = floor(t·4^h / 2^14) (in
  * [2^14, 2^16); 2^16 − 1 for t = 2^30), c = floor(m16·dq_invsqrt_u16(m16) / 2^h) (√t in Q30 to 1.5e-4 relative: the
  * 16-bit inverse root and m16's truncation), then dq_atan2_fast_ba(s, c) (ratio only). The
  * relative error ε of c moves the angle by ε·|s|·c ≤ ε/2: max error 8e-5 rad (tested). */
-int32_t dq_asin_fast_ba(int32_t s)
+int32_t dq_asin_ba(int32_t s)
 {
     int32_t t;
     uint32_t c = 0;

@@ -293,7 +293,8 @@ void dq_rotate_t(const int32_t r[9], const int32_t v[3], int32_t out[3]);
  * Normalise (x, y), fold into [0, π/4], rotate by π/16 or 3π/16, asin series to s^9.
  * Max error 3e-8 rad (tested). */
 int32_t dq_atan2_ba(int32_t y, int32_t x);
-/* asin(s) for s in Q30 (clamped to [−1, 1]) as a binary angle: atan2(s, √(1 − s²)). */
+/* asin(s) for s in Q30 (clamped to [−1, 1]) as a binary angle: atan2(s, √(1 − s²)) by the fast
+ * atan2 with a 16-bit root (engineer G, qmath.c's end block): max error 8e-5 rad (tested). */
 int32_t dq_asin_ba(int32_t s_q30);
 /* cos and sin of a binary angle, Q30. a = n·π/8 + r, |r| <= π/16: Taylor of r to r^8/r^7,
  * then a table rotation by n·π/8. Max error 4e-9 (tested). */
@@ -333,9 +334,5 @@ void dq_rotmat_near_identity(const int32_t c[4], int32_t r[9]);
  * tilt's 'up' (measure_tilt's small-tilt series takes u_x, u_y to first order: the length
  * error moves the tilt by < 2e-4 of itself). dq_vec3_unit where the norm is needed. */
 int dq_vec3_dir(const int32_t v[3], int32_t u[3]);
-
-/* asin(s) (Q30, clamped to [−1, 1]) as a binary angle with a 16-bit √(1 − s²): atan2(s, c),
- * c to 1.5e-4 relative; max error 8e-5 rad (tested). The runtime dip (detect.c). */
-int32_t dq_asin_fast_ba(int32_t s_q30);
 
 #endif /* DIPAHRS_QMATH_H */
