@@ -96,6 +96,14 @@ HISTORY = [
     ("wip/pf2: pf.c G entries as one MPYS/MACS pair (SLAU049 77,489)", 81920),
     ("wip/pf2: pf.c no clamp of L's exponent (bounded by construction; SLAU049 77,470)", 81901),
     ("wip/pf2: pf.c L's exponent parity/halving as RRC/RRA (SLAU049 77,165)", 81578),
+    # ---- wip/meas2 (engineer G, round 2; base: main 83,073) -------------------------------
+    ("wip/meas2: 16-bit small-tilt product T x q- (tilt_mul16) instead of dq_quat_mul", 81547),
+    ("wip/meas2: direction-only unit vector for the tilt's 'up' (dq_vec3_dir, 16-bit inverse norm)", 80176),
+    ("wip/meas2: dip asin with a 16-bit root (dq_asin_ba, shared with the calibration)", 79247),
+    ("wip/meas2: fast atan2's Q30 x Q17 Horner products inline on the MPY (same values)", 78539),
+    ("wip/meas2: the 16-bit T straight from 'up' (tilt_th16, six 16x16 products)", 77351),
+    ("wip/meas2: flash fit (R(q_tilt) kept for the field, dq_vec3_dir inside unit_n)", 77643),
+    ("merged: round 2 (wip/asm + wip/pf2 + wip/meas2; rows above measured on their own branches from 83,073)", 0),
 ]
 
 

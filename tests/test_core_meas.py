@@ -15,6 +15,7 @@ FFI, LIB = fw.load()
 I32 = st.integers(-(2 ** 31), 2 ** 31 - 1)
 SMALL = st.integers(-2000, 2000)
 ATAN2_BOUND = 2e-6          # rad, documented in qmath.h and docs/FIXED_POINT.md
+ASIN_FAST_BOUND = 8e-5      # rad, dq_asin_ba with the 16-bit root (engineer G), qmath.h
 
 
 def _ba_to_rad(a):
@@ -93,8 +94,7 @@ def test_asin_on_fast_atan2_bit_exact_and_error_bound(s):
     a = LIB.dq_asin_ba(s)
     assert a == fx.asin_ba(s)
     sc = max(-1.0, min(1.0, s / 2 ** 30))
-    bound = 5e-5 if abs(s) > 2 ** 30 - 2 ** 12 else 3e-6
-    assert abs(_ba_to_rad(a) - math.asin(sc)) < bound
+    assert abs(_ba_to_rad(a) - math.asin(sc)) < ASIN_FAST_BOUND      # 16-bit root (engineer G)
 
 
 # ---------------------------------------------------------------- quaternion helpers (float)
@@ -157,6 +157,7 @@ def _exact_tilt(q, up):
 
 
 SMALLU = st.integers(-(2 ** 25) + 1, 2 ** 25 - 1)
+TILT16_BOUND = 2e-6         # the 16-bit T ⊗ q (engineer G): h_i = round(t_i / 2^9), measure.c
 
 
 @given(SMALLU, SMALLU, QUAT)
@@ -164,34 +165,43 @@ def test_tilt_small_bit_exact_and_error_bound(ux, uy, qv):
     uz = int(round(math.sqrt(2 ** 60 - ux * ux - uy * uy)))      # unit 'up' near e_z
     q = _unit_q(qv)
     out = FFI.new("int32_t[4]")
-    LIB.measure_tilt(q, [ux, uy, uz], out)
-    assert list(out) == fx.measure_tilt_small(q, [ux, uy, uz])
-    assert _qdist(list(out), _exact_tilt(q, [ux, uy, uz])) < 1e-8
+    th = FFI.new("int16_t[3]")
+    fast = LIB.measure_tilt(q, [ux, uy, uz], out, th)
+    small = fx.measure_tilt_small(q, [ux, uy, uz])
+    t = fx.tilt_th16([ux, uy, uz])
+    assert fast == (t is not None) == (small is not None)
+    if fast:
+        assert list(th) == t
+        assert list(out) == small
+    assert _qdist(list(out), _exact_tilt(q, [ux, uy, uz])) < (TILT16_BOUND if fast else 1e-8)
 
 
 @pytest.mark.parametrize("ux,uy", [(2 ** 25 - 1, 0), (0, -(2 ** 25) + 1), (2 ** 25 - 1, 2 ** 25 - 1),
+                                   (2 ** 25 - 2 ** 14, 2 ** 25 - 2 ** 14), (2 ** 25 - 2 ** 13, 0),
                                    (2 ** 25, 0), (0, 2 ** 25 + 7), (3 * 2 ** 26, -(2 ** 27))])
 def test_tilt_small_and_exact_paths_agree_at_the_bound(ux, uy):
     # just inside (small-angle series) and just outside (exact normalisation) the bound
     q = _unit_q([0.9, 0.1, -0.3, 0.2])
     uz = int(round(math.sqrt(2 ** 60 - ux * ux - uy * uy)))
     out = FFI.new("int32_t[4]")
-    LIB.measure_tilt(q, [ux, uy, uz], out)
+    th = FFI.new("int16_t[3]")
+    fast = LIB.measure_tilt(q, [ux, uy, uz], out, th)
     small = fx.measure_tilt_small(q, [ux, uy, uz])
-    if abs(ux) < 2 ** 25 and abs(uy) < 2 ** 25:
+    assert fast == (small is not None)
+    if fast:
+        assert abs(ux) < 2 ** 25 and abs(uy) < 2 ** 25
         assert list(out) == small
-    else:
-        assert small is None
-    assert _qdist(list(out), _exact_tilt(q, [ux, uy, uz])) < 1e-8
+    assert _qdist(list(out), _exact_tilt(q, [ux, uy, uz])) < (TILT16_BOUND if fast else 1e-8)
 
 
 def test_tilt_upside_down_and_horizontal_take_the_exact_path():
     q = _unit_q([1.0, 0.0, 0.0, 0.0])
     out = FFI.new("int32_t[4]")
-    LIB.measure_tilt(q, [0, 0, -(2 ** 30)], out)               # u_z <= 0: exact (upside down)
+    th = FFI.new("int16_t[3]")
+    assert not LIB.measure_tilt(q, [0, 0, -(2 ** 30)], out, th)   # u_z <= 0: exact (upside down)
     assert fx.measure_tilt_small(q, [0, 0, -(2 ** 30)]) is None
     assert [abs(v) for v in out] == [0, 2 ** 30, 0, 0]
-    LIB.measure_tilt(q, [0, 2 ** 30, 0], out)                   # horizontal unit up: 90° tilt
+    assert not LIB.measure_tilt(q, [0, 2 ** 30, 0], out, th)    # horizontal unit up: 90° tilt
     assert _qdist(list(out), _exact_tilt(q, [0, 2 ** 30, 0])) < 1e-8
 
 
@@ -239,3 +249,64 @@ def test_quat_normalize_newton_step_for_power_of_four_scales(qv, dn, k):
     assert list(out) == fx.quat_normalize(qs)
     assert abs(math.sqrt(sum(float(v) ** 2 for v in out)) / 2 ** 30 - 1) < 1e-8
     assert _qdist(list(out), [v / math.sqrt(sum(float(x) ** 2 for x in qs)) for v in qs]) < 2e-8
+
+
+# ------------------------------------------------------ direction-only unit vector (engineer G)
+DIR_LEN_BOUND = 2e-4
+
+
+def _check_dir(v):
+    u = FFI.new("int32_t[3]")
+    r = LIB.dq_vec3_dir(v, u)
+    want, nz = fx.vec3_dir(v)
+    assert (list(u), r) == (want, nz), v
+    if not any(v):
+        assert r == 0 and list(u) == [0, 0, 0]
+        return
+    n = math.sqrt(sum(float(x) * x for x in v))
+    ln = math.sqrt(sum(float(x) * x for x in u)) / 2 ** 30
+    assert abs(ln - 1) < DIR_LEN_BOUND, (v, ln)
+    # direction: u / |u| against v / |v| (v's own resolution bounds it for tiny v)
+    err = max(abs(a / (ln * 2 ** 30) - b / n) for a, b in zip(u, v))
+    assert err < 4e-9 + 2.0 / n, (v, err)
+
+
+@given(st.tuples(st.one_of(I32, SMALL), st.one_of(I32, SMALL), st.one_of(I32, SMALL)))
+def test_vec3_dir_bit_exact_length_and_direction(v):
+    _check_dir(list(v))
+
+
+@pytest.mark.parametrize("v", [[0, 0, 0], [1, 0, 0], [0, -1, 0], [0, 0, 2 ** 31 - 1], [-(2 ** 31), 0, 0],
+                               [-(2 ** 31), -(2 ** 31), -(2 ** 31)], [2 ** 31 - 1] * 3, [3, -4, 12],
+                               [2 ** 29, 2 ** 29, 2 ** 29], [2 ** 30, -(2 ** 30), 1], [642000, -1200, 31000],
+                               [2 ** 14, 2 ** 14, 2 ** 14], [46341, 46341, 0]])
+def test_vec3_dir_edges(v):
+    _check_dir(v)
+
+
+@given(st.integers(0, 2 ** 16 - 1), st.integers(0, 2 ** 16 - 1))
+def test_vec3_dir_length_over_the_two_scalings(a, b):
+    # n² on either side of 2^30 (e = 14 / e = 16): 'up'-like vectors near g in Q16
+    _check_dir([a * 9, -b * 7, 642000 + a])
+
+
+# ------------------------------------------------------- asin with a 16-bit root (engineer G)
+
+
+@given(st.one_of(st.integers(-(2 ** 30) - 5, 2 ** 30 + 5),
+                 st.sampled_from([0, 2 ** 30, -(2 ** 30), 1, -1, 2 ** 30 - 1, -(2 ** 30) + 1, 2 ** 31 - 1,
+                                  -(2 ** 31), 759250125, -966367642])))
+def test_asin_fast_bit_exact_and_error_bound(s):
+    a = LIB.dq_asin_ba(s)
+    assert a == fx.asin_ba(s)
+    sc = max(-1.0, min(1.0, s / 2 ** 30))
+    assert abs(_ba_to_rad(a) - math.asin(sc)) < ASIN_FAST_BOUND, s
+
+
+def test_asin_fast_monotone_over_dips():
+    # the dip's range: non-decreasing in s on a grid (the detection compares it with a reference)
+    prev = -(2 ** 31)
+    for s in range(-(2 ** 30), 2 ** 30 + 1, 2 ** 30 // 4099):
+        a = LIB.dq_asin_ba(s)
+        assert a >= prev - 1
+        prev = a

@@ -301,18 +301,9 @@ def atan2_ba(y: int, x: int) -> int:
 
 
 def asin_ba(s: int) -> int:
-    s = max(-(1 << 30), min(1 << 30, s))
-    t = (1 << 30) - mul_q(s, s, 30)
-    if t <= 0:
-        c = 0
-    else:
-        sh = 0
-        while t < (1 << 28):
-            t *= 4
-            sh += 1
-        z = invsqrt_q30(t)
-        c = shift(mul_q(t, z, 29), -sh)
-    return atan2_fast_ba(s, c)
+    """dq_asin_ba: atan2_fast_ba(s, c), c = floor(m16·invsqrt_u16(m16) / 2^h) (engineer G; the
+    model is asin_fast_ba at the end)."""
+    return asin_fast_ba(s)
 
 
 def sincos_ba(a: int):
@@ -444,9 +435,10 @@ def tilt_small_T(up):
 
 
 def measure_tilt_small(q_prior, up):
-    """measure_tilt on its small-tilt path: T ⊗ q⁻ (None outside the bound)."""
-    t = tilt_small_T(up)
-    return None if t is None else quat_mul(t, q_prior)
+    """measure_tilt on its small-tilt path: the 16-bit T ⊗ q⁻ (engineer G: tilt_th16 +
+    tilt_mul16), None where measure_tilt takes the exact normalisation."""
+    th = tilt_th16(up)
+    return None if th is None else tilt_mul16(th, q_prior)
 
 
 # ------------------------------------------------------------ rotations (engineer B), bit-exact
@@ -484,3 +476,61 @@ def pf_macs_sum(g, l):
     """pf.c pf_macs_sum(g + k, l, n): Σ_j g[3j + k]·l_j, exact, for k = 0, 1, 2."""
     n = len(l)
     return [sum(g[3 * j + k] * l[j] for j in range(n)) for k in range(3)]
+
+
+# ------------------------------------------------ measurement, round 2 (engineer G), bit-exact
+def tilt_th16(up):
+    """measure_tilt's 16-bit T (tilt_th16, measure.c) from u: [h_1, h_2, d_16], or None (the
+    Q30 series then, or outside the small-tilt bound)."""
+    ux, uy, uz = up
+    if not (uz > 0 and abs(ux) < TILT_SMALL and abs(uy) < TILT_SMALL):
+        return None
+    x16, y16 = rshr(ux, 10), rshr(uy, 10)
+    if max(abs(x16), abs(y16)) > 32767:
+        return None
+    c = (x16 * x16 + y16 * y16) >> 16
+    h1 = y16 + rshr(y16 * c, 27)
+    h2 = -(x16 + rshr(x16 * c, 27))
+    if max(abs(h1), abs(h2)) > 32767:
+        return None
+    xh = (h1 * h1 + h2 * h2) >> 15
+    d = ((xh + 1) >> 1) + ((xh * xh + (1 << 29)) >> 30)
+    return [h1, h2, min(d, 32767)]
+
+
+def tilt_mul16(th, q):
+    """tilt_mul16 (measure.c): q̂ = Q15 of q (rounded, saturated); q + round((Σ ±q̂_k·h_j
+    − round(q̂_i·d_16 / 2^6)) / 2^6)."""
+    h1, h2, d = th
+    c = [max(-32768, min(32767, rshr(v, 15))) for v in q]
+    s = [-c[1] * h1 - c[2] * h2, c[0] * h1 + c[3] * h2, c[0] * h2 - c[3] * h1, c[2] * h1 - c[1] * h2]
+    return [q[i] + rshr(s[i] - rshr(c[i] * d, 6), 6) for i in range(4)]
+
+
+def vec3_dir(v):
+    """dq_vec3_dir (qmath.c): (u, nonzero) — unit_n's block normalisation, one 16-bit inverse
+    norm for all components."""
+    m = max(abs(x) for x in v)
+    if m == 0:
+        return [0, 0, 0], 0
+    s = 29 - m.bit_length()
+    w = [2 * shift(x, s) for x in v]
+    n2 = sum((x >> 15) ** 2 for x in w)
+    e = 1 if n2 < (1 << 30) else 0
+    z = invsqrt_u16((n2 << (2 * e)) >> 16)
+    return [(2 * (x >> 16) * z + (((x & 0xFFFF) * z + 16384) >> 15)) << e for x in w], 1
+
+
+def asin_fast_ba(s: int) -> int:
+    """dq_asin_ba (qmath.c, engineer G): atan2_fast_ba(s, c) with c = floor(m16·invsqrt_u16(m16) / 2^h)."""
+    s = max(-(1 << 30), min(1 << 30, s))
+    t = (1 << 30) - mul_q(s, s, 30)
+    c = 0
+    if t > 0:
+        h = 0
+        while t < (1 << 28):
+            t *= 4
+            h += 1
+        m16 = min(65535, t >> 14)
+        c = (m16 * invsqrt_u16(m16)) >> h
+    return atan2_fast_ba(s, c)

@@ -103,8 +103,11 @@ int32_t dq_invsqrt_q30(int32_t x)
     return z;
 }
 
-/* Unit vector of an n-component vector (n = 2, 3, 4); see dq_vec3_unit. Returns |v|. */
-static int32_t unit_n(const int32_t *v, int32_t *u, unsigned n)
+static int32_t vec_dir16(const int32_t w[3], int32_t u[3]);
+
+/* Unit vector of an n-component vector (n = 2, 3, 4); see dq_vec3_unit. Returns |v|; with dir
+ * (n = 3) the direction-only tail instead (vec_dir16, engineer G), returning 1. */
+static int32_t unit_n(const int32_t *v, int32_t *u, unsigned n, bool dir)
 {
     uint32_t m = 0;
     int32_t w[4], z, norm;
@@ -124,8 +127,9 @@ static int32_t unit_n(const int32_t *v, int32_t *u, unsigned n)
     for (i = 0; i < n; i++) {
         /* s >= 0 cannot saturate (|v_i|·2^s <= 2^29): a plain left shift, as dq_shift32 gives */
         w[i] = (s >= 0) ? dq_u2s32((uint32_t)v[i] << (unsigned)s) : dq_shift32(v[i], s);
-        n2s += dq_mul_s32_s32_s64(w[i], w[i]);              /* exact, in [2^56, 2^60] */
+        if (!dir) n2s += dq_mul_s32_s32_s64(w[i], w[i]);    /* exact, in [2^56, 2^60] */
     }
+    if (dir) return vec_dir16(w, u);
     /* n2x = n2s / 2^30 (k = 29) or n2s / 2^28 (k = 28), rounded, in [2^28, 2^30] */
     /* (n2s + 2^(k-1)) / 2^k' >= 0 and < 2^31: dq_u64_shr_to_u32 is the floor shift */
     if (n2s >= ((int64_t)1 << 58)) { n2x = (int32_t)dq_u64_shr_to_u32((uint64_t)(n2s + ((int64_t)1 << 29)), 30u); k = 29u; }
@@ -147,14 +151,14 @@ static int32_t unit_n(const int32_t *v, int32_t *u, unsigned n)
     return dq_shift32(norm, -s);
 }
 
-int32_t dq_vec3_unit(const int32_t v[3], int32_t u[3]) { return unit_n(v, u, 3u); }
+int32_t dq_vec3_unit(const int32_t v[3], int32_t u[3]) { return unit_n(v, u, 3u, false); }
 
 int32_t dq_vec2_unit(int32_t x, int32_t y, int32_t *ux, int32_t *uy)
 {
     int32_t v[2], u[2], r;
     v[0] = x;
     v[1] = y;
-    r = unit_n(v, u, 2u);
+    r = unit_n(v, u, 2u, false);
     *ux = u[0];
     *uy = u[1];
     return r;
@@ -176,7 +180,7 @@ void dq_quat_normalize(const int32_t in[4], int32_t out[4])
         for (i = 0; i < 4u; i++) out[i] = dq_mul_s32_s32_q30(dq_u2s32((uint32_t)in[i] << k), z);   /* in == out is fine */
         return;
     }
-    if (unit_n(in, out, 4u) == 0 && out[0] == 0 && out[1] == 0 && out[2] == 0 && out[3] == 0) {
+    if (unit_n(in, out, 4u, false) == 0 && out[0] == 0 && out[1] == 0 && out[2] == 0 && out[3] == 0) {
         out[0] = DQ_ONE_Q30;
     }
 }
@@ -311,24 +315,6 @@ int32_t dq_atan2_ba(int32_t y, int32_t x)
     return dq_u2s32(off + (neg ? (0u - (uint32_t)th) : (uint32_t)th));
 }
 
-int32_t dq_asin_ba(int32_t s)
-{
-    int32_t t, c, z;
-    unsigned sh = 0;
-    if (s > DQ_ONE_Q30) s = DQ_ONE_Q30;
-    if (s < -DQ_ONE_Q30) s = -DQ_ONE_Q30;
-    t = DQ_ONE_Q30 - dq_mul_s32_s32_q30(s, s);
-    if (t <= 0) {
-        c = 0;
-    } else {
-        while (t < ((int32_t)1 << 28)) { t *= 4; sh++; }      /* t·4^sh in [2^28, 2^30] */
-        z = dq_invsqrt_q30(t);
-        c = dq_mul_s32_s32_shr(t, z, 29);                    /* √t (Q30) */
-        c = dq_shift32(c, -(int)sh);
-    }
-    return dq_atan2_fast_ba(s, c);      /* the runtime dip's atan2 (detect.c): same errors */
-}
-
 void dq_sincos_ba(int32_t a, int32_t *c_q30, int32_t *s_q30)
 {
     uint32_t ua = (uint32_t)a;
@@ -387,8 +373,44 @@ static uint32_t frac24(uint32_t n, uint32_t d)
 #define ATF_A2 (-147829618L)
 #define ATF_A3 82962426L
 
-/* Q30 × Q17 (int16) → Q30: mul_s32_s16_q15 gives Q32, rounded again by 4 */
-static int32_t mul_u17(int32_t p, int16_t u) { return dq_asr32(dq_mul_s32_s16_q15(p, u) + 2, 2u); }   /* = rshr by 2: |·| < 2^29 */
+/* Q30 × Q17 (int16) → Q30: mul_s32_s16_q15 gives Q32, rounded again by 4 (= rshr by 2: |·| < 2^29).
+ * On the MSP430 (engineer G) the same value inline on the MPY for 0 <= u < 2^15, |p| < 2^29 (the
+ * Horner values here: no saturation, no sign correction for u): one MPY, one MACS, a carry chain. */
+#if DIPAHRS_MUL_IMPL != DIPAHRS_MUL_PORTABLE
+#if DIPAHRS_MUL_IRQ_SAFE                       /* as mul.h's (undefined at its end) */
+#define G__IRQ_SAVE() dq__irqstate_t g__sr = dq__irq_save()
+#define G__IRQ_RESTORE() dq__irq_restore(g__sr)
+#else
+#define G__IRQ_SAVE() ((void)0)
+#define G__IRQ_RESTORE() ((void)0)
+#endif
+#endif
+
+static int32_t mul_u17(int32_t p, int16_t u)
+{
+#if DIPAHRS_MUL_IMPL != DIPAHRS_MUL_PORTABLE
+    /* MPY p_l·u, then RES ← high word, MACS p_h·u: H = high(p_l·u) + p_h·u (u >= 0: no sign
+     * correction); Y = H·2^16 + low + 2^14, bits 15..46 of Y, + 2, two arithmetic right shifts */
+    uint16_t l, hlo, hhi;
+    G__IRQ_SAVE();
+    DQ__MPY = (uint16_t)(uint32_t)p;
+    DQ__OP2 = (uint16_t)u;
+    l = DQ__RESLO;
+    DQ__RESLO = DQ__RESHI;
+    DQ__RESHI = 0;
+    DQ__MACS = (uint16_t)((uint32_t)p >> 16);
+    DQ__OP2 = (uint16_t)u;
+    hlo = DQ__RESLO;
+    hhi = DQ__RESHI;
+    G__IRQ_RESTORE();
+    __asm__("add #0x4000, %0\n\tadc %1\n\tadc %2\n\trla %0\n\trlc %1\n\trlc %2\n\t"
+            "add #2, %1\n\tadc %2\n\trra %2\n\trrc %1\n\trra %2\n\trrc %1"
+            : "+r"(l), "+r"(hlo), "+r"(hhi));
+    return dq__join(hhi, hlo);
+#else
+    return dq_asr32(dq_mul_s32_s16_q15(p, u) + 2, 2u);
+#endif
+}
 
 static const int32_t atf_a[3] = {ATF_A2, ATF_A1, ATF_A0};
 
@@ -473,4 +495,82 @@ void dq_rotmat_near_identity(const int32_t c[4], int32_t r[9])
     r[6] = 2 * (xz - wc[1]);
     r[7] = 2 * (yz + wc[0]);
     r[8] = one - 2 * (xx + yy);
+}
+
+/* ---- measurement, round 2 (engineer G) ---------------------------------------------------- */
+
+/* Direction-only tail of unit_n (engineer G): w = v block-normalised by unit_n (max|w_i| in
+ * [2^28, 2^29]); w'_i = 2·w_i; n² = Σ floor(w'_i / 2^15)² (exact, [2^28, 3·2^30]), times 4 when
+ * below 2^30 (e = 1, else e = 0); z = dq_invsqrt_u16(floor(n²·4^e / 2^16)) (Q15);
+ * u_i = 2^e·round(w'_i·z / 2^15) from w'_i's words: 2·(w'_h·z) + floor((w'_l·z + 2^14) / 2^15).
+ * All components share one z: the direction is v's to the rounding of u (~2 LSB Q30 plus v's
+ * own bits for small v), the length is 1 within 2e-4 (the 16-bit n² and z; tested). The 4^e
+ * and 2^e as masked additions: clang 14 otherwise folds the two cases into helper-call
+ * variable shifts. */
+static int32_t vec_dir16(const int32_t w[3], int32_t u[3])
+{
+    uint32_t n2 = 0, e;
+    uint16_t z;
+    unsigned i;
+    for (i = 0; i < 3u; i++) {
+        /* floor(w'/2^15) = floor(w/2^14); w = 2^29 reads as −2^15: the same square */
+        uint16_t hw = (uint16_t)(((uint32_t)w[i] << 2) >> 16);
+        int16_t wi = (hw < 0x8000u) ? (int16_t)hw : (int16_t)((int32_t)hw - 65536);
+        n2 += (uint32_t)dq_mul_s16(wi, wi);
+    }
+    e = (n2 < ((uint32_t)1 << 30)) ? 0xFFFFFFFFu : 0u;              /* mask */
+    n2 += n2 & e;
+    n2 += n2 & e;                                                     /* [2^30, 2^32) */
+    z = dq_invsqrt_u16((uint16_t)(n2 >> 16));
+    for (i = 0; i < 3u; i++) {
+        uint32_t w2 = (uint32_t)w[i] << 1;                            /* |w'| <= 2^30 */
+        uint16_t hu = (uint16_t)(w2 >> 16), lo = (uint16_t)w2;
+        int16_t vh = (hu < 0x8000u) ? (int16_t)hu : (int16_t)((int32_t)hu - 65536);
+        uint32_t lp = dq_mul_u16(lo, z) + 16384u;                     /* < 2^31 */
+        uint32_t x;
+        lp += lp;                                                     /* floor(·/2^15) = high word */
+        x = 2u * (uint32_t)dq_mul_s16_u16(vh, z) + (lp >> 16);       /* |·| < 2^30 */
+        x += x & e;
+        u[i] = dq_u2s32(x);
+    }
+    return 1;
+}
+
+/* Direction-only unit vector (engineer G): unit_n's block normalisation, then vec_dir16. Zero
+ * vector: u = 0, returns 0; else returns 1. No norm (dq_vec3_unit when |v| is needed). */
+int dq_vec3_dir(const int32_t v[3], int32_t u[3]) { return (int)unit_n(v, u, 3u, true); }
+
+/* dq_asin_ba: asin(s) as a binary angle, s in Q30 clamped to [−1, 1], with a 16-bit √(1 − s²)
+ * (engineer G; the runtime dip of detect.c and the calibration's dip reference share it, so
+ * their errors cancel in dip_dev; was dq_invsqrt_q30's root, 3e-6 rad). t = 2^30 − round(s²/2^30) (Q30);
+ * t = 0 → c = 0; else t·4^h in [2^28, 2^30) (h doublings), m16 = floor(t·4^h / 2^14) (in
+ * [2^14, 2^16); 2^16 − 1 for t = 2^30), c = floor(m16·dq_invsqrt_u16(m16) / 2^h) (√t in Q30 to 1.5e-4 relative: the
+ * 16-bit inverse root and m16's truncation), then dq_atan2_fast_ba(s, c) (ratio only). The
+ * relative error ε of c moves the angle by ε·|s|·c ≤ ε/2: max error 8e-5 rad (tested). */
+int32_t dq_asin_ba(int32_t s)
+{
+    int32_t t;
+    uint32_t c = 0;
+    unsigned h = 0;
+    if (s > DQ_ONE_Q30) s = DQ_ONE_Q30;
+    if (s < -DQ_ONE_Q30) s = -DQ_ONE_Q30;
+    t = DQ_ONE_Q30 - dq_mul_s32_s32_q30(s, s);
+    if (t > 0) {
+        uint16_t m16;
+        uint32_t tu = (uint32_t)t;
+        while (tu < ((uint32_t)1 << 28)) { tu += tu; tu += tu; h++; }
+        /* floor(t / 2^14), 2^16 − 1 for t = 2^30 (s = 0) */
+        m16 = (tu >= ((uint32_t)1 << 30)) ? 65535u : (uint16_t)((tu << 2) >> 16);
+        c = dq_mul_u16(m16, dq_invsqrt_u16(m16));                  /* <= 2^30 */
+#if defined(__MSP430__)
+        {
+            uint16_t lo = (uint16_t)c, hi = (uint16_t)(c >> 16);
+            for (; h != 0u; h--) __asm__("clrc\n\trrc %1\n\trrc %0" : "+r"(lo), "+r"(hi));
+            c = ((uint32_t)hi << 16) | lo;
+        }
+#else
+        c >>= h;
+#endif
+    }
+    return dq_atan2_fast_ba(s, (int32_t)c);
 }
