@@ -103,7 +103,7 @@ HISTORY = [
     ("wip/meas2: fast atan2's Q30 x Q17 Horner products inline on the MPY (same values)", 78539),
     ("wip/meas2: the 16-bit T straight from 'up' (tilt_th16, six 16x16 products)", 77351),
     ("wip/meas2: flash fit (R(q_tilt) kept for the field, dq_vec3_dir inside unit_n)", 77643),
-    ("merged: round 2 (wip/asm + wip/pf2 + wip/meas2; rows above measured on their own branches from 83,073)", 0),
+    ("merged: round 2 (wip/asm + wip/pf2 + wip/meas2; rows above measured on their own branches from 83,073)", 70385),
 ]
 
 
