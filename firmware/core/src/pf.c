@@ -253,13 +253,7 @@ DQ_FORCE_INLINE void pf_gauss3(uint32_t *lane, int16_t *g)
  * On the MSP430 multiplier one MPYS/MACS chain accumulating in RESHI:RESLO (c preloaded),
  * the 32-bit sum never leaves the peripheral; portable C elsewhere. */
 #if defined(__MSP430__) && DIPAHRS_MUL_IMPL != DIPAHRS_MUL_PORTABLE
-#if DIPAHRS_MUL_IRQ_SAFE      /* mul.h's interrupt-safe bracket (its macros are local to it) */
-#define DQ__IRQ_SAVE() dq__irqstate_t dq__sr = dq__irq_save()
-#define DQ__IRQ_RESTORE() dq__irq_restore(dq__sr)
-#else
-#define DQ__IRQ_SAVE() ((void)0)
-#define DQ__IRQ_RESTORE() ((void)0)
-#endif
+/* DQ__IRQ_SAVE / DQ__IRQ_RESTORE: mul.h's interrupt bracket (DIPAHRS_MUL_IRQ_SAFE) */
 DQ_FORCE_INLINE int32_t dot2_s16(int16_t a0, int16_t b0, int16_t a1, int16_t b1)
 {
     uint16_t lo, hi;

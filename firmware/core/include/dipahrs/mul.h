@@ -547,8 +547,8 @@ DQ_FORCE_INLINE int32_t dq_sum_q30(const int32_t *a, const int32_t *b, unsigned 
 #undef DQ__MUL_S32_S32_TOP48
 #undef DQ__MUL_S32_S32_ALL64
 #undef DQ__MUL_S32_S32_COLS
-#undef DQ__IRQ_SAVE
-#undef DQ__IRQ_RESTORE
+/* DQ__IRQ_SAVE / DQ__IRQ_RESTORE stay defined: pf.c's multiplier-register sums use the same
+ * interrupt bracket (DIPAHRS_MUL_IRQ_SAFE). */
 
 #endif /* implementation */
 
