@@ -51,9 +51,6 @@ DQ_COLD static void derive(dipahrs_config_t *c, const dipahrs_settings_t *s)
     c->gate_unit_ba = dq_sat32(dq_sdiv64_32_round((int64_t)c->gate_ba * 16777216,
                                                        (uint32_t)s->n_sigma_q24));
     c->max_reject_us = s->max_reject_ms * 1000u;
-    /* from the used particle count, not the capacity: any build gives the same bits */
-    c->acc_shift = 1u;
-    while (((unsigned)1u << c->acc_shift) < (unsigned)s->particles) c->acc_shift++;
     /* acc_order = 2: two stages of acc_tau/2 (µs: exact, acc_tau_ms·1000 is even) */
     recip_tau(s->acc_tau_ms * 1000u / (s->acc_order == 2u ? 2u : 1u), &c->inv_tau_acc, &c->sh_tau_acc);
     recip_tau(s->heading_tau_ms * 1000u, &c->inv_tau_psi, &c->sh_tau_psi);

@@ -222,14 +222,6 @@ void dq_quat_mul(const int32_t a[4], const int32_t b[4], int32_t out[4])
     quat_sums(a, b, neg, out);
 }
 
-void dq_quat_conj_mul(const int32_t a[4], const int32_t b[4], int32_t out[4])
-{
-    /* w: a0b0 + a1b1 + a2b2 + a3b3, x: a0b1 − a1b0 − a2b3 + a3b2,
-     * y: a0b2 + a1b3 − a2b0 − a3b1, z: a0b3 − a1b2 + a2b1 − a3b0 */
-    static const uint8_t neg[4] = {0x00u, 0x06u, 0x0Cu, 0x0Au};
-    quat_sums(a, b, neg, out);
-}
-
 void dq_quat_mul_conj(const int32_t a[4], const int32_t b[4], int32_t out[4])
 {
     int32_t bc[4];

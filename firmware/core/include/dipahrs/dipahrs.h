@@ -101,7 +101,6 @@ typedef struct {
     /* reciprocal time constants: alpha = min(1, dt_us · inv) with inv = 2^(30+sh) / tau_us */
     uint32_t inv_tau_acc, inv_tau_psi, inv_tau_mag, inv_tau_bias;
     uint8_t sh_tau_acc, sh_tau_psi, sh_tau_mag, sh_tau_bias;
-    uint8_t acc_shift;                  /* ceil(log2(particles)), >= 1: head-room of ΣL·d */
 } dipahrs_config_t;
 
 /* Combined per-sensor calibration: out = shift(Σ_j q15(m_ij, c_j) − b_i). Private. */

@@ -272,8 +272,6 @@ int32_t dq_dot3_mixed(const int32_t a_q30[3], const int32_t v[3]);
 
 /* out = a ⊗ b; inputs of norm <= ~1.9 (e.g. unit Q30); 16 Q30 products, 4-term sums. */
 void dq_quat_mul(const int32_t a[4], const int32_t b[4], int32_t out[4]);
-/* out = a* ⊗ b. */
-void dq_quat_conj_mul(const int32_t a[4], const int32_t b[4], int32_t out[4]);
 /* out = a ⊗ b*. */
 void dq_quat_mul_conj(const int32_t a[4], const int32_t b[4], int32_t out[4]);
 /* Normalise any-scale quaternion to unit Q30 (all zero → identity). Same method as
