@@ -104,6 +104,8 @@ HISTORY = [
     ("wip/meas2: the 16-bit T straight from 'up' (tilt_th16, six 16x16 products)", 77351),
     ("wip/meas2: flash fit (R(q_tilt) kept for the field, dq_vec3_dir inside unit_n)", 77643),
     ("merged: round 2 (wip/asm + wip/pf2 + wip/meas2; rows above measured on their own branches from 83,073)", 70385),
+    # engineer D (round 3, wip/in3): the input side
+    ("wip/in3: calib_apply as two 16x16 MACS sums (one rounding) and the low-pass, both in MSP430 assembly", 65157),
 ]
 
 

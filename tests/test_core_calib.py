@@ -243,3 +243,102 @@ def test_isqrt64_at_perfect_squares_and_neighbours(r):
         if 0 <= x < 2 ** 64:
             assert LIB.dq_isqrt64(x) == math.isqrt(x), x
     assert LIB.dq_isqrt64(2 ** 64 - 1) == 2 ** 32 - 1
+
+
+# ---------------------------------------------------------------- engineer D, round 3
+# calib_apply's 16-bit-half matrix (m = mh·2^14 + ml) and the low-pass kernel in MSP430
+# assembly (firmware/core/src/msp430/in_msp430.S), called directly in the simulated F1611,
+# against dipahrs.fixedpoint's models; the whole-filter MSP430 tests check them in use.
+from msp430_support import image, mcu_build  # noqa: E402,F401  (the session MSP430 build)
+
+_IN_WORDS = 48
+_E32 = [0, 1, -1, 2, (1 << 29) - 1, 1 << 29, -(1 << 29), (1 << 30), -(1 << 30), (1 << 31) - 1,
+        -(1 << 31), -(1 << 31) + 1, 0x3FFFFFFF, 0x40000000, 0xFFFF, 0x10000, -0x10000]
+
+
+def _w32(v):
+    return [v & 0xFFFF, (v >> 16) & 0xFFFF]
+
+
+def _in_cases():
+    import random
+    rng = random.Random(20261217)
+    out = []
+    for k in range(700):
+        big = k % 3 == 0
+        mh = [rng.choice([-(1 << 14), (1 << 14) - 1, 0, -1]) if big else rng.randrange(-(1 << 14), 1 << 14)
+              for _ in range(9)]
+        ml = [rng.choice([0, (1 << 14) - 1]) if big else rng.randrange(0, 1 << 14) for _ in range(9)]
+        b = [rng.randrange(-3 << 28, 3 << 28) for _ in range(3)]
+        sh = rng.choice([0, 1, -1, 2, -2, 3, -3, 4, -4, 11, -11, 20, -20, 31, -31, rng.randint(-31, 31)])
+        counts = [rng.choice([-32768, 32767, 0, -1]) if big else rng.randrange(-32768, 32768) for _ in range(3)]
+        if k % 5 == 0:
+            hi = [rng.choice(_E32) for _ in range(3)]
+            x = [rng.choice(_E32) for _ in range(3)]
+            lo = [rng.choice(_E32) for _ in range(3)]
+            alpha = rng.choice(_E32)
+        else:
+            hi = [rng.randrange(-(1 << 31), 1 << 31) for _ in range(3)]
+            x = [h + rng.randrange(-(1 << 20), 1 << 20) if k % 2 else rng.randrange(-(1 << 31), 1 << 31)
+                 for h in hi]
+            x = [max(-(1 << 31), min((1 << 31) - 1, v)) for v in x]
+            lo = [rng.randrange(0, 1 << 30) for _ in range(3)]
+            alpha = rng.choice([rng.randrange(0, (1 << 30) + 1), rng.randrange(-(1 << 31), 1 << 31)])
+        out.append((mh, ml, b, sh, counts, hi, lo, x, alpha))
+    return out
+
+
+def _in_record(mh, ml, b, sh, counts, hi, lo, x, alpha):
+    w = [v & 0xFFFF for v in mh + ml]
+    for v in b:
+        w += _w32(v)
+    w += [sh & 0xFF] + [c & 0xFFFF for c in counts]
+    for v in hi + lo + x + [alpha]:
+        w += _w32(v)
+    assert len(w) == _IN_WORDS
+    return w
+
+
+def _in_expected(mh, ml, b, sh, counts, hi, lo, x, alpha):
+    nh, nl = fx.lowpass3(hi, lo, x, alpha)
+    return tuple(fx.calib_apply_model(mh, ml, b, sh, counts)) + tuple(nh) + tuple(nl)
+
+
+def test_calib_split_and_model_are_the_exact_sum_rounded_once():
+    """m = mh·2^14 + ml, and the model is round-half-up of Σ m·c / 2^15 before b and the shift."""
+    import random
+    rng = random.Random(7)
+    for _ in range(2000):
+        m = [rng.randrange(-(1 << 28) + 1, 1 << 28) for _ in range(9)]
+        sp = [fx.calib_split(v) for v in m]
+        assert all(h * (1 << 14) + l == v and 0 <= l < (1 << 14) and -(1 << 14) <= h < (1 << 14)
+                   for (h, l), v in zip(sp, m))
+        c = [rng.randrange(-32768, 32768) for _ in range(3)]
+        got = fx.calib_apply_model([h for h, _ in sp], [l for _, l in sp], [0, 0, 0], 0, c)
+        want = [max(-fx.VEC_LIMIT, min(fx.VEC_LIMIT, (sum(m[3 * i + j] * c[j] for j in range(3)) + (1 << 14)) >> 15))
+                for i in range(3)]
+        assert got == want
+
+
+@pytest.mark.usefixtures("mcu_build")
+def test_input_asm_kernels_bit_exact_on_the_msp430():
+    from dipahrs import msp430iss, mspsim
+    cases = _in_cases()
+    elf = image("in")
+    per = (mspsim.bench_slot_bytes(elf) - 8) // (2 * _IN_WORDS)
+    recs = [_in_record(*c) for c in cases]
+    blocks = [mspsim.bench_block(recs[i:i + per], _IN_WORDS) for i in range(0, len(recs), per)]
+    want = [_in_expected(*c) for c in cases]
+
+    def dec(r):
+        return tuple(int.from_bytes(r[i:i + 4], "little", signed=True) for i in range(0, 36, 4))
+    for run in (mspsim.run_bench_blocks, msp430iss.run_bench_blocks):
+        res = run(elf, blocks)
+        got = [dec(r) for r in res.records]
+        assert len(got) == len(cases)
+        bad = [(c, g, w) for c, g, w in zip(cases, got, want) if g != w]
+        assert bad == [], bad[:3]
+    # the cases reach the clamps, both shift directions and the low-pass saturation
+    outs = [w[:3] for w in want]
+    assert any(fx.VEC_LIMIT in o for o in outs) and any(-fx.VEC_LIMIT in o for o in outs)
+    assert any((1 << 31) - 1 in w[3:6] for w in want) and any(-(1 << 31) in w[3:6] for w in want)

@@ -534,3 +534,39 @@ def asin_fast_ba(s: int) -> int:
         m16 = min(65535, t >> 14)
         c = (m16 * invsqrt_u16(m16)) >> h
     return atan2_fast_ba(s, c)
+
+
+# --------------------------------------- input side, round 3 (engineer D, wip/in3), bit-exact
+VEC_LIMIT = (1 << 29) - 1
+
+
+def calib_split(m: int):
+    """calib_set_sensor's storage of a matrix entry (|m| < 2^28): m = mh·2^14 + ml, ml in [0, 2^14)."""
+    return m >> 14, m & 0x3FFF
+
+
+def calib_apply_model(mh, ml, b, sh: int, counts):
+    """calib_apply (calib.c / dq__msp430_calib3): per row, A = Σ mh·c, B = Σ ml·c (int32),
+    R = floor((A + floor((B + 2^14) / 2^14)) / 2) = round half up of Σ m·c / 2^15, then
+    clamp(dq_shift32(R − b_i, shift), ±VEC_LIMIT)."""
+    out = []
+    for i in range(3):
+        a = sum(mh[3 * i + j] * counts[j] for j in range(3))
+        bb = sum(ml[3 * i + j] * counts[j] for j in range(3))
+        acc = ((a + ((bb + (1 << 14)) >> 14)) >> 1) - b[i]
+        if sh != 0:
+            acc = shift(acc, sh)
+        out.append(max(-VEC_LIMIT, min(VEC_LIMIT, acc)))
+    return out
+
+
+def lowpass3(hi, lo, x, alpha):
+    """filter.c's lowpass (dq__msp430_lowpass3): state hi + lo/2^30, lo in [0, 2^30):
+    t = lo + sat32(x − hi)·alpha (exact), hi ← sat32(hi + floor(t / 2^30)), lo ← t mod 2^30
+    (the C's 32-bit halves give these values: lo + d·alpha's low word carries into the high)."""
+    nh, nl = [], []
+    for h, l, v in zip(hi, lo, x):
+        t = (l & 0xFFFFFFFF) + sat32(v - h) * alpha
+        nh.append(sat32(h + (t >> 30)))
+        nl.append(t & 0x3FFFFFFF)
+    return nh, nl

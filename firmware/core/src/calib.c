@@ -1,9 +1,12 @@
 /* calib.c — sensor calibration (counts → units) and the rest calibration (ALGORITHM.md §1).
  *
  * Sensor calibration, Shimmer's model: value = A · diag(1/k) · (counts − offset). Combined at
- * set-up into one int32 matrix m (max |m_ij| in [2^27, 2^28)) and an offset term b, so a
- * sample costs nine 32×16 products: out_i = shift(Σ_j q15(m_ij, c_j) − b_i), saturated to
- * ±(2^29 − 1) in the output format (gyro rad/s Q23, acc m/s² Q16, mag unit Q16).
+ * set-up into one matrix m (max |m_ij| in [2^27, 2^28)) and an offset term b, so a sample
+ * costs out_i = shift(round(Σ_j m_ij·c_j / 2^15) − b_i), saturated to ±(2^29 − 1) in the
+ * output format (gyro rad/s Q23, acc m/s² Q16, mag unit Q16). m is stored as 16-bit halves
+ * m = mh·2^14 + ml (ml in [0, 2^14)), so the sum is 2^14·A + B with A = Σ mh·c, B = Σ ml·c,
+ * two 16×16 sums that fit int32 (|A|, |B| < 3·2^29; MACS on the MSP430): one rounding of the
+ * exact sum (engineer D, round 3; before: nine separately rounded 32×16 products).
  *
  * Rest calibration: sums over the first calib_ms of samples; field norm and dip are summed as
  * deviations from the first sample (shifted data: no cancellation in the variance).
@@ -69,7 +72,8 @@ DQ_COLD dipahrs_result_t calib_set_sensor(dipahrs_sensor_cal_t *out, const dipah
             int64_t m;
             mag = dq_udiv64_32(((uint64_t)dq_abs32(a) << (unsigned)e) + (k >> 1), k);
             m = (a < 0) ? -(int64_t)mag : (int64_t)mag;
-            c.m[3u * i + j] = (int32_t)m;
+            c.mh[3u * i + j] = (int16_t)dq_asr32((int32_t)m, 14u);      /* |m| < 2^28 */
+            c.ml[3u * i + j] = (int16_t)((uint32_t)(int32_t)m & 0x3FFFu);
             bsum += m * cal->offset_counts[j];
         }
         c.b[i] = (int32_t)dq_floor_shr64(bsum + 16384, 15);
@@ -79,18 +83,36 @@ DQ_COLD dipahrs_result_t calib_set_sensor(dipahrs_sensor_cal_t *out, const dipah
     return DIPAHRS_OK;
 }
 
+/* The layout in_msp430.S reads (mh at 0, ml at 18, b at 36, shift at 48). */
+typedef char calib_layout_check[(offsetof(dipahrs_sensor_cal_t, ml) == 18u
+                                 && offsetof(dipahrs_sensor_cal_t, b) == 36u
+                                 && offsetof(dipahrs_sensor_cal_t, shift) == 48u) ? 1 : -1];
+
+#if DIPAHRS_MUL_ASM
+/* firmware/core/src/msp430/in_msp430.S: the same values as the C below */
+void dq__msp430_calib3(const dipahrs_sensor_cal_t *c, const int16_t counts[3], int32_t out[3]);
+
+void calib_apply(const dipahrs_sensor_cal_t *c, const int16_t counts[3], int32_t out[3])
+{
+    dq__msp430_calib3(c, counts, out);
+}
+#else
+/* out_i = clamp(dq_shift32(R_i − b_i, shift), ±VEC_LIMIT), R_i = floor((Σ m_ij·c_j + 2^14) / 2^15)
+ * (Q15 product sum rounded half up, once) = floor((A + floor((B + 2^14) / 2^14)) / 2) with
+ * A = Σ mh·c, B = Σ ml·c (both |·| < 3·2^29, the sums fit int32); |R − b| <= 6·2^28 < 2^31. */
 void calib_apply(const dipahrs_sensor_cal_t *c, const int16_t counts[3], int32_t out[3])
 {
     unsigned i;
     for (i = 0; i < 3u; i++) {
-        int32_t acc = dq_mul_s32_s16_q15(c->m[3u * i], counts[0])
-                    + dq_mul_s32_s16_q15(c->m[3u * i + 1u], counts[1])
-                    + dq_mul_s32_s16_q15(c->m[3u * i + 2u], counts[2])
-                    - c->b[i];                       /* |·| <= 6·2^28 < 2^31 */
+        const int16_t *mh = c->mh + 3u * i, *ml = c->ml + 3u * i;
+        int32_t a = dq_mul_s16(mh[0], counts[0]) + dq_mul_s16(mh[1], counts[1]) + dq_mul_s16(mh[2], counts[2]);
+        int32_t b = dq_mul_s16(ml[0], counts[0]) + dq_mul_s16(ml[1], counts[1]) + dq_mul_s16(ml[2], counts[2]);
+        int32_t acc = dq_asr32(a + dq_asr32(b + 16384, 14u), 1u) - c->b[i];
         if (c->shift != 0) acc = dq_shift32(acc, c->shift);      /* shift 0: the same value */
         out[i] = (acc > VEC_LIMIT) ? VEC_LIMIT : ((acc < -VEC_LIMIT) ? -VEC_LIMIT : acc);
     }
 }
+#endif
 
 DQ_COLD void calib_reset(dipahrs_state_t *st)
 {

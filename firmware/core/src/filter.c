@@ -190,6 +190,7 @@ static void compensate_mag_lag(int32_t mag[3], const int32_t gyr_q23[3], int32_t
     }
 }
 
+#if !DIPAHRS_MUL_ASM
 /* a − b saturated to int32 (the value of dq_sat32((int64_t)a − b)): the difference modulo 2^32
  * overflowed iff a and b differ in sign and the result's sign is not a's (sign tests only). */
 DQ_FORCE_INLINE int32_t sub_sat(int32_t a, int32_t b)
@@ -205,6 +206,18 @@ DQ_FORCE_INLINE int32_t sub_sat(int32_t a, int32_t b)
  * t = lo + d·alpha in 32-bit halves: d·alpha = P_h·2^32 + P_l (|d·alpha| <= 2^61, so
  * |P_h| < 2^29), L = P_l + lo with its carry into H = P_h + carry; floor(t / 2^30) =
  * 4H + (L >> 30) and t mod 2^30 = L mod 2^30: the values of the int64 form. */
+#endif
+
+#if DIPAHRS_MUL_ASM
+/* firmware/core/src/msp430/in_msp430.S (engineer D, round 3): the same values as the C below,
+ * the three elements in one call (~1,050 → ~330 cycles per vector) */
+void dq__msp430_lowpass3(int32_t hi[3], int32_t lo[3], const int32_t x[3], const int32_t *alpha);
+
+static void lowpass(int32_t hi[3], int32_t lo[3], const int32_t x[3], int32_t alpha)
+{
+    dq__msp430_lowpass3(hi, lo, x, &alpha);
+}
+#else
 static void lowpass(int32_t hi[3], int32_t lo[3], const int32_t x[3], int32_t alpha)
 {
     unsigned i;
@@ -216,6 +229,7 @@ static void lowpass(int32_t hi[3], int32_t lo[3], const int32_t x[3], int32_t al
         lo[i] = (int32_t)(l & 0x3FFFFFFFu);
     }
 }
+#endif
 
 static void track_bias(dipahrs_state_t *st, const int32_t gyr_q23[3], int32_t acc_norm_q16, uint32_t dt_us)
 {

@@ -303,3 +303,19 @@ $(MCU_T)/pf_kernel.o: $(MCU_TSRC)/pf_kernel.c firmware/core/src/pf.c $(CORE_HDRS
 	$(call mcu_cc,$(MCU_F1),-pedantic $(MCU_CORE_OPT_msp430f1611))
 $(eval $(call mcu_test_image,pf_helpers,$(MCU_T)/pf_kernel.o $(filter-out %/core/pf.o,$(patsubst firmware/core/src/%.c,$(MCU_OUT)/$(MCU_F1)/core/%.o,$(CORE_SRCS))),mul))
 mcu-test-images: $(MCU_T)/pf_helpers.elf
+
+# engineer D (round 3, wip/in3): the input-side kernels (calib_apply, the low-pass) of
+# firmware/core/src/msp430/in_msp430.S in libdqrt.a, and their direct test image
+define mcu_in_rules
+$(MCU_OUT)/$(1)/rt/in_msp430.o: firmware/core/src/msp430/in_msp430.S
+	$$(call mcu_cc,$(1),-DDQ_ASM_MPY_BASE=$(MCU_MPY_BASE_$(1)))
+$(MCU_OUT)/$(1)/libdqrt.a: $(MCU_OUT)/$(1)/rt/in_msp430.o
+endef
+$(foreach m,$(MCUS),$(eval $(call mcu_in_rules,$(m))))
+$(MCU_T)/libdqrt_test.a: $(MCU_F1OUT)/rt/in_msp430.o
+$(MCU_T)/in_kernel.o: $(MCU_TSRC)/in_kernel.c $(CORE_HDRS) $(MCU_BENCH)/bench.h
+	$(call mcu_cc,$(MCU_F1),)
+$(MCU_T)/in.elf: $(MCU_TBENCH) $(MCU_T)/in_kernel.o $(MCU_T)/asm_block.o $(MCU_T)/libdqrt_test.a \
+                 $(MCU_LDDIR)/$(MCU_F1).ld $(MCU_LDDIR)/dipahrs_sections.ld
+	$(call mcu_link,$(MCU_F1),$@,$(filter %.o %.a,$^))
+mcu-test-images: $(MCU_T)/in.elf

@@ -103,9 +103,11 @@ typedef struct {
     uint8_t sh_tau_acc, sh_tau_psi, sh_tau_mag, sh_tau_bias;
 } dipahrs_config_t;
 
-/* Combined per-sensor calibration: out = shift(Σ_j q15(m_ij, c_j) − b_i). Private. */
+/* Combined per-sensor calibration: out = shift(round(Σ_j m_ij·c_j / 2^15) − b_i) with
+ * m_ij = mh_ij·2^14 + ml_ij (ml in [0, 2^14), |m| < 2^28: 16-bit products). Private. */
 typedef struct {
-    int32_t m[9];
+    int16_t mh[9];
+    int16_t ml[9];
     int32_t b[3];
     int8_t shift;
 } dipahrs_sensor_cal_t;

@@ -1,0 +1,288 @@
+/*
+ * in_msp430.S -- the input side of the update (engineer D, round 3) in MSP430 assembly on the
+ * 16x16 hardware multiplier (MPY16 register file): the sensor calibration of calib.c and the
+ * exact-state low-pass of filter.c. The same exact integer results as the portable C beside
+ * them (calib_apply, lowpass), checked against the Python models of dipahrs.fixedpoint
+ * (calib_apply_model, lowpass3) in an MSP430 test image (tests/test_core_calib.py) and by the
+ * whole-filter MSP430-vs-host bit-exact tests.
+ *
+ * Selected like qmath_msp430.S (mul.h's DIPAHRS_MUL_ASM: F1611, MPY16 at 0x0130, clang,
+ * DIPAHRS_MUL_IRQ_SAFE == 0: no interrupt bracket, ISRs must not multiply). Linked through
+ * libdqrt.a (firmware/ports/msp430/msp430.mk). Calling convention (clang 14): arguments
+ * R12..R15, R11..R15 caller-saved, R4..R10 callee-saved (pushed/popped here).
+ */
+
+#ifndef DQ_ASM_MPY_BASE
+#define DQ_ASM_MPY_BASE 0x0130
+#endif
+#define MPY    (DQ_ASM_MPY_BASE + 0x0)
+#define MPYS   (DQ_ASM_MPY_BASE + 0x2)
+#define MAC    (DQ_ASM_MPY_BASE + 0x4)
+#define MACS   (DQ_ASM_MPY_BASE + 0x6)
+#define OP2    (DQ_ASM_MPY_BASE + 0x8)
+#define RESLO  (DQ_ASM_MPY_BASE + 0xA)
+#define RESHI  (DQ_ASM_MPY_BASE + 0xC)
+#define SUMEXT (DQ_ASM_MPY_BASE + 0xE)
+
+/*
+ * void dq__msp430_calib3(const dipahrs_sensor_cal_t *c, const int16_t counts[3], int32_t out[3])
+ *   c: int16 mh[9] at 0, int16 ml[9] at 18, int32 b[3] at 36, int8 shift at 48 (calib.c
+ *   checks the offsets at compile time); m_ij = mh_ij * 2^14 + ml_ij, ml in [0, 2^14),
+ *   |mh| <= 2^14 (calib_set_sensor: |m| < 2^28). Per row i:
+ *     A = sum_j mh_ij c_j, B = sum_j ml_ij c_j        (MPYS + 2 MACS each; |A|, |B| < 3*2^29)
+ *     R = floor((A + floor((B + 2^14) / 2^14)) / 2)   (= round half up of sum m c / 2^15)
+ *     out_i = clamp(dq_shift32(R - b_i, shift), +-(2^29 - 1))
+ *   Left shift (shift > 0): one bit at a time, saturating as soon as |v| >= 2^29 (then
+ *   |v * 2^s| >= 2^30: dq_asl32_sat's value and the clamp agree); right shift n = -shift:
+ *   y = floor(v / 2^(n-1)), out = floor(y / 2) + (y & 1) (dq_rshr32).
+ *   Registers: R4..R6 = c_0..c_2, R7 = shift, R9:R8 = A / the value, R11:R10 = B, R12 -> mh
+ *   of the row, R15 -> b_i, R14 -> out_i, R13 temporary; the end of b on the stack.
+ */
+    .section .text.dq__msp430_calib3, "ax", @progbits
+    .global dq__msp430_calib3
+    .type dq__msp430_calib3, @function
+dq__msp430_calib3:
+    push    r10
+    push    r9
+    push    r8
+    push    r7
+    push    r6
+    push    r5
+    push    r4
+    mov     @r13+, r4
+    mov     @r13+, r5
+    mov     @r13, r6
+    mov.b   48(r12), r7
+    sxt     r7
+    mov     r12, r15
+    add     #36, r15                /* -> b[0] */
+    mov     r12, r13
+    add     #48, r13
+    push    r13                     /* end of b */
+.Lcal_row:
+    mov     0(r12), &MPYS           /* A = sum mh c */
+    mov     r4, &OP2
+    mov     2(r12), &MACS
+    mov     r5, &OP2
+    mov     4(r12), &MACS
+    mov     r6, &OP2
+    mov     &RESLO, r8
+    mov     &RESHI, r9
+    mov     18(r12), &MPYS          /* B = sum ml c */
+    mov     r4, &OP2
+    mov     20(r12), &MACS
+    mov     r5, &OP2
+    mov     22(r12), &MACS
+    mov     r6, &OP2
+    mov     &RESLO, r10
+    mov     &RESHI, r11
+    add     #6, r12
+    add     #0x4000, r10            /* B + 2^14 (fits: |B| < 3*2^29) */
+    adc     r11
+    clr     r13                     /* r13:r11 = floor((B + 2^14) / 2^14): the 48-bit */
+    tst     r11                     /* sign-extended value shifted left by 2, top words */
+    jge     1f
+    mov     #-1, r13
+1:  rla     r10
+    rlc     r11
+    rlc     r13
+    rla     r10
+    rlc     r11
+    rlc     r13
+    add     r11, r8                 /* A + ... */
+    addc    r13, r9
+    rra     r9                      /* floor(/ 2) */
+    rrc     r8
+    sub     @r15+, r8               /* - b_i */
+    subc    @r15+, r9
+    tst     r7
+    jz      .Lcal_clamp
+    jl      .Lcal_right
+    mov     r7, r13                 /* left shift by r13 >= 1, saturating */
+.Lcal_left:
+    cmp     #0x2000, r9             /* v >= 2^29: +VEC_LIMIT */
+    jge     .Lcal_pos
+    cmp     #0xE000, r9             /* v < -2^29: -VEC_LIMIT */
+    jl      .Lcal_neg
+    rla     r8
+    rlc     r9
+    dec     r13
+    jnz     .Lcal_left
+    jmp     .Lcal_clamp
+.Lcal_right:
+    mov     r7, r13
+    inv     r13                     /* -shift - 1 = n - 1 >= 0 */
+    jz      2f
+3:  rra     r9                      /* y = floor(v / 2^(n-1)) */
+    rrc     r8
+    dec     r13
+    jnz     3b
+2:  rra     r9                      /* floor(y / 2) + (y & 1) */
+    rrc     r8
+    adc     r8
+    adc     r9
+.Lcal_clamp:                        /* clamp to [-(2^29 - 1), 2^29 - 1] */
+    cmp     #0x2000, r9
+    jge     .Lcal_pos
+    cmp     #0xE000, r9
+    jl      .Lcal_neg
+    jne     .Lcal_store
+    tst     r8
+    jnz     .Lcal_store
+.Lcal_neg:
+    mov     #1, r8                  /* -(2^29 - 1) = 0xE0000001 */
+    mov     #0xE000, r9
+    jmp     .Lcal_store
+.Lcal_pos:
+    mov     #-1, r8                 /* 2^29 - 1 = 0x1FFFFFFF */
+    mov     #0x1FFF, r9
+.Lcal_store:
+    mov     r8, 0(r14)
+    mov     r9, 2(r14)
+    add     #4, r14
+    cmp     @r1, r15
+    jne     .Lcal_row
+    add     #2, r1
+    pop     r4
+    pop     r5
+    pop     r6
+    pop     r7
+    pop     r8
+    pop     r9
+    pop     r10
+    ret
+    .size dq__msp430_calib3, . - dq__msp430_calib3
+
+/*
+ * void dq__msp430_lowpass3(int32_t hi[3], int32_t lo[3], const int32_t x[3], const int32_t *alpha)
+ *   filter.c's lowpass, per i = 0..2 (x may not alias hi/lo at another index; element i of x
+ *   is read before hi[i] is written):
+ *     d = x_i - hi_i saturated to int32 (SUBC's V flag: the signed overflow; then the sum's
+ *         sign is the opposite of x_i's, INT32_MAX if the wrapped result is negative)
+ *     P = d * alpha exactly (64 bits, w3:w2:w1:w0: the unsigned 16x16 products, then
+ *         - (dh < 0 ? alpha : 0) * 2^32 - (alpha_h < 0 ? d : 0) * 2^32 modulo 2^64)
+ *     L = w1:w0 + lo_i (carry c), H = w3:w2 + c
+ *     hi_i = sat32(hi_i + 4 H + (L >> 30))   (48-bit sum: 4H and hi_i sign-extended)
+ *     lo_i = L & (2^30 - 1)
+ *   Registers: R10:R9 = alpha, R8:R7 = d, R11 = w0, R6 = w1, R5 = w2, R4 = w3; the end
+ *   of hi on the stack.
+ */
+    .section .text.dq__msp430_lowpass3, "ax", @progbits
+    .global dq__msp430_lowpass3
+    .type dq__msp430_lowpass3, @function
+dq__msp430_lowpass3:
+    push    r10
+    push    r9
+    push    r8
+    push    r7
+    push    r6
+    push    r5
+    push    r4
+    mov     @r15+, r9               /* alpha */
+    mov     @r15, r10
+    mov     r12, r15
+    add     #12, r15
+    push    r15                     /* end of hi */
+.Llp_next:
+    mov     @r14+, r7               /* d = x - hi, saturated */
+    mov     @r14+, r8
+    sub     0(r12), r7
+    subc    2(r12), r8
+    bit     #0x100, r2              /* V: signed overflow */
+    jz      .Llp_dok
+    tst     r8
+    jn      1f
+    clr     r7                      /* x < 0, wrapped to >= 0: INT32_MIN */
+    mov     #0x8000, r8
+    jmp     .Llp_dok
+1:  mov     #-1, r7                 /* x >= 0, wrapped to < 0: INT32_MAX */
+    mov     #0x7FFF, r8
+.Llp_dok:
+    mov     r7, &MPY                /* dl * al */
+    mov     r9, &OP2
+    mov     &RESLO, r11             /* w0 */
+    mov     &RESHI, &RESLO
+    mov     #0, &RESHI
+    mov     r7, &MAC                /* + dl * ah */
+    mov     r10, &OP2
+    mov     r8, &MAC                /* + dh * al (SUMEXT = carry) */
+    mov     r9, &OP2
+    mov     &RESLO, r6              /* w1 */
+    mov     &RESHI, &RESLO
+    mov     &SUMEXT, &RESHI
+    tst     r8                      /* dh < 0: - alpha at w2 */
+    jge     3f
+    sub     r9, &RESLO
+    subc    r10, &RESHI
+3:  tst     r10                     /* alpha_h < 0: - d at w2 */
+    jge     4f
+    sub     r7, &RESLO
+    subc    r8, &RESHI
+4:  mov     r8, &MAC                /* + dh * ah */
+    mov     r10, &OP2
+    mov     &RESLO, r5              /* w2 */
+    mov     &RESHI, r4              /* w3 */
+    add     @r13, r11               /* L = w1:w0 + lo */
+    addc    2(r13), r6
+    adc     r5                      /* H = w3:w2 + carry */
+    adc     r4
+    mov     r11, 0(r13)             /* lo = L & (2^30 - 1) */
+    mov     r6, r11
+    and     #0x3FFF, r11
+    mov     r11, 2(r13)
+    add     #4, r13
+    clr     r7                      /* r7 = L >> 30 */
+    rla     r6
+    rlc     r7
+    rla     r6
+    rlc     r7
+    clr     r8                      /* r8:r4:r5 = 4 H (48-bit, sign-extended) */
+    tst     r4
+    jge     5f
+    mov     #-1, r8
+5:  rla     r5
+    rlc     r4
+    rlc     r8
+    rla     r5
+    rlc     r4
+    rlc     r8
+    add     r7, r5                  /* + (L >> 30) */
+    adc     r4
+    adc     r8
+    mov     2(r12), r7              /* + hi (sign-extended into r11) */
+    clr     r11
+    tst     r7
+    jge     6f
+    mov     #-1, r11
+6:  add     0(r12), r5
+    addc    r7, r4
+    addc    r11, r8
+    clr     r7                      /* saturate: fits iff r8 = the sign word of r4 */
+    tst     r4
+    jge     7f
+    mov     #-1, r7
+7:  cmp     r7, r8
+    jeq     .Llp_store
+    tst     r8
+    jn      8f
+    mov     #-1, r5
+    mov     #0x7FFF, r4
+    jmp     .Llp_store
+8:  clr     r5
+    mov     #0x8000, r4
+.Llp_store:
+    mov     r5, 0(r12)
+    mov     r4, 2(r12)
+    add     #4, r12
+    cmp     @r1, r12
+    jne     .Llp_next
+    add     #2, r1
+    pop     r4
+    pop     r5
+    pop     r6
+    pop     r7
+    pop     r8
+    pop     r9
+    pop     r10
+    ret
+    .size dq__msp430_lowpass3, . - dq__msp430_lowpass3

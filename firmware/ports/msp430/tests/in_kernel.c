@@ -1,0 +1,65 @@
+/*
+ * in_kernel.c -- bench kernel for the input-side assembly kernels of
+ * firmware/core/src/msp430/in_msp430.S (engineer D, round 3), called directly, for
+ * tests/test_core_calib.py (the expected values come from dipahrs.fixedpoint's models).
+ *
+ * Record (48 words):
+ *   words  0..8   mh[9] (int16)         words 9..17  ml[9] (int16, [0, 2^14))
+ *   words 18..23  b[3] (int32, low word first)       word 24  shift (int8 in the low byte)
+ *   words 25..27  counts[3] (int16)
+ *   words 28..33  hi[3], 34..39 lo[3], 40..45 x[3] (int32), 46..47 alpha (int32)
+ * Emits out[3] of dq__msp430_calib3, then hi[3], lo[3] after dq__msp430_lowpass3 (s32 each).
+ */
+#include <stddef.h>
+#include <stdint.h>
+
+#include <dipahrs/dipahrs.h>
+
+#include "bench.h"
+
+void dq__msp430_calib3(const dipahrs_sensor_cal_t *c, const int16_t counts[3], int32_t out[3]);
+void dq__msp430_lowpass3(int32_t hi[3], int32_t lo[3], const int32_t x[3], const int32_t *alpha);
+
+const uint16_t bench_kernel_record_words = 48;
+
+static dipahrs_sensor_cal_t cal;
+static int32_t r_out[3], r_hi[3], r_lo[3];
+
+void bench_kernel_init(void)
+{
+}
+
+static int32_t s32_of(const int16_t *w)
+{
+    return (int32_t)(((uint32_t)(uint16_t)w[1] << 16) | (uint16_t)w[0]);   /* MSP430: two's complement */
+}
+
+void bench_kernel_step(const int16_t *rec)
+{
+    int16_t counts[3];
+    int32_t x[3], alpha;
+    unsigned i;
+    for (i = 0; i < 9u; i++) {
+        cal.mh[i] = rec[i];
+        cal.ml[i] = rec[9u + i];
+    }
+    for (i = 0; i < 3u; i++) {
+        cal.b[i] = s32_of(rec + 18u + 2u * i);
+        counts[i] = rec[25u + i];
+        r_hi[i] = s32_of(rec + 28u + 2u * i);
+        r_lo[i] = s32_of(rec + 34u + 2u * i);
+        x[i] = s32_of(rec + 40u + 2u * i);
+    }
+    cal.shift = (int8_t)(rec[24] & 0xFF);
+    alpha = s32_of(rec + 46u);
+    dq__msp430_calib3(&cal, counts, r_out);
+    dq__msp430_lowpass3(r_hi, r_lo, x, &alpha);
+}
+
+void bench_kernel_emit(void)
+{
+    unsigned i;
+    for (i = 0; i < 3u; i++) bench_out_s32(r_out[i]);
+    for (i = 0; i < 3u; i++) bench_out_s32(r_hi[i]);
+    for (i = 0; i < 3u; i++) bench_out_s32(r_lo[i]);
+}
