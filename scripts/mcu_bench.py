@@ -106,6 +106,7 @@ HISTORY = [
     ("merged: round 2 (wip/asm + wip/pf2 + wip/meas2; rows above measured on their own branches from 83,073)", 70385),
     # engineer D (round 3, wip/in3): the input side
     ("wip/in3: calib_apply as two 16x16 MACS sums (one rounding) and the low-pass, both in MSP430 assembly", 65157),
+    ("wip/in3: small-angle propagation q + q (x) (p - 1) from 16x16 MACS (Q14 q + its low word, asm), 16-bit |h|^2 terms", 63765),
 ]
 
 

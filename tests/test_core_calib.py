@@ -251,7 +251,7 @@ def test_isqrt64_at_perfect_squares_and_neighbours(r):
 # against dipahrs.fixedpoint's models; the whole-filter MSP430 tests check them in use.
 from msp430_support import image, mcu_build  # noqa: E402,F401  (the session MSP430 build)
 
-_IN_WORDS = 48
+_IN_WORDS = 64
 _E32 = [0, 1, -1, 2, (1 << 29) - 1, 1 << 29, -(1 << 29), (1 << 30), -(1 << 30), (1 << 31) - 1,
         -(1 << 31), -(1 << 31) + 1, 0x3FFFFFFF, 0x40000000, 0xFFFF, 0x10000, -0x10000]
 
@@ -284,24 +284,34 @@ def _in_cases():
             x = [max(-(1 << 31), min((1 << 31) - 1, v)) for v in x]
             lo = [rng.randrange(0, 1 << 30) for _ in range(3)]
             alpha = rng.choice([rng.randrange(0, (1 << 30) + 1), rng.randrange(-(1 << 31), 1 << 31)])
-        out.append((mh, ml, b, sh, counts, hi, lo, x, alpha))
+        if k % 4 == 0:
+            q = [rng.choice([1 << 30, -(1 << 30), 0, (1 << 30) - 1, 1 << 29, -(1 << 29)]) for _ in range(4)]
+            r = [rng.choice([0, 1, -1, (1 << 24) - 1, -(1 << 24) + 1, 0x3FFF, -0x4000, 0x4000]) for _ in range(4)]
+        else:
+            u = [rng.gauss(0, 1) for _ in range(4)]
+            nu = math.sqrt(sum(x * x for x in u))
+            q = [int(round(x / nu * (1 << 30))) for x in u]
+            lim = rng.choice([1 << 24, 1 << 16, 1 << 8])
+            r = [rng.randrange(-lim + 1, lim) for _ in range(4)]
+        out.append((mh, ml, b, sh, counts, hi, lo, x, alpha, q, r))
     return out
 
 
-def _in_record(mh, ml, b, sh, counts, hi, lo, x, alpha):
+def _in_record(mh, ml, b, sh, counts, hi, lo, x, alpha, q, r):
     w = [v & 0xFFFF for v in mh + ml]
     for v in b:
         w += _w32(v)
     w += [sh & 0xFF] + [c & 0xFFFF for c in counts]
-    for v in hi + lo + x + [alpha]:
+    for v in hi + lo + x + [alpha] + q + r:
         w += _w32(v)
     assert len(w) == _IN_WORDS
     return w
 
 
-def _in_expected(mh, ml, b, sh, counts, hi, lo, x, alpha):
+def _in_expected(mh, ml, b, sh, counts, hi, lo, x, alpha, q, r):
     nh, nl = fx.lowpass3(hi, lo, x, alpha)
-    return tuple(fx.calib_apply_model(mh, ml, b, sh, counts)) + tuple(nh) + tuple(nl)
+    return (tuple(fx.calib_apply_model(mh, ml, b, sh, counts)) + tuple(nh) + tuple(nl)
+            + tuple(fx.quat_add_mul14(q, r)))
 
 
 def test_calib_split_and_model_are_the_exact_sum_rounded_once():
@@ -331,7 +341,7 @@ def test_input_asm_kernels_bit_exact_on_the_msp430():
     want = [_in_expected(*c) for c in cases]
 
     def dec(r):
-        return tuple(int.from_bytes(r[i:i + 4], "little", signed=True) for i in range(0, 36, 4))
+        return tuple(int.from_bytes(r[i:i + 4], "little", signed=True) for i in range(0, 52, 4))
     for run in (mspsim.run_bench_blocks, msp430iss.run_bench_blocks):
         res = run(elf, blocks)
         got = [dec(r) for r in res.records]
@@ -342,3 +352,27 @@ def test_input_asm_kernels_bit_exact_on_the_msp430():
     outs = [w[:3] for w in want]
     assert any(fx.VEC_LIMIT in o for o in outs) and any(-fx.VEC_LIMIT in o for o in outs)
     assert any((1 << 31) - 1 in w[3:6] for w in want) and any(-(1 << 31) in w[3:6] for w in want)
+
+
+def test_quat_add_mul14_model_is_q_plus_the_product_within_3_lsb():
+    """propagate's small-angle product: qq − q against the exact q ⊗ r / 2^30 within 3 LSB
+    (three roundings and the dropped e ⊗ rl term), with errors of both signs (no bias)."""
+    import random
+    rng = random.Random(11)
+    errs = []
+    for _ in range(3000):
+        u = [rng.gauss(0, 1) for _ in range(4)]
+        nu = math.sqrt(sum(x * x for x in u))
+        q = [int(round(x / nu * (1 << 30))) for x in u]
+        r = [rng.randrange(-(1 << 24) + 1, 1 << 24) for _ in range(4)]
+        got = fx.quat_add_mul14(q, r)
+        w = [q[0] * r[0] - q[1] * r[1] - q[2] * r[2] - q[3] * r[3],
+             q[0] * r[1] + q[1] * r[0] + q[2] * r[3] - q[3] * r[2],
+             q[0] * r[2] - q[1] * r[3] + q[2] * r[0] + q[3] * r[1],
+             q[0] * r[3] + q[1] * r[2] - q[2] * r[1] + q[3] * r[0]]
+        bound = 3
+        for k in range(4):
+            e = got[k] - q[k] - w[k] / (1 << 30)
+            assert abs(e) <= bound
+            errs.append(e / bound)
+    assert abs(sum(errs) / len(errs)) < 0.01 and min(errs) < -0.2 and max(errs) > 0.2

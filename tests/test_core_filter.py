@@ -342,3 +342,49 @@ def test_particle_step_alone_matches_reference(err, aniso, shrink, seed):
                          np.array(qmi) / 2 ** 30, 3500e-6, shrink)
     spread = s.sigma_heading_rad_s * 3500e-6
     assert math.radians(angle_deg(qc[None], qf[None])[0]) < 3e-4 * spread + 3e-5 * err + 1e-8
+
+
+# ---------------------------------------------------------------- engineer D, round 3
+def _qmul(a, b):
+    return np.array([a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3],
+                     a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2],
+                     a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1],
+                     a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0]])
+
+
+def test_small_angle_propagation_drifts_no_more_than_the_q30_path():
+    """Gyro-only dead reckoning over 5 min of rotation about a wandering axis (0.3–3.6 rad/s,
+    200 Hz: the 16-bit small-angle path of propagate every step): the C core's quaternions are
+    the bit-exact model's (fixedpoint.propagate_model), and their angle from the float
+    integration of the same rates stays within that of the Q30 path (the model of the code
+    before round 3, from the same start) plus 2e-6 rad, and below 1e-4 rad (measured: 4.65e-5
+    against the Q30 path's 4.86e-5 — both the Q28 rounding of h, the systematic part)."""
+    n1, n2, dt = 200, 60_000, 0.005
+    t = np.arange(n2) * dt
+    w = np.stack([2.0 * np.sin(0.31 * t + 0.3), 1.5 * np.cos(0.17 * t), 1.0 + np.sin(0.05 * t)], axis=1)
+    g = np.concatenate([np.zeros((n1, 3)), np.rint(w * 1024)]).astype(np.int16)
+    a = np.tile(np.array([0, 0, 10], np.int16), (n1 + n2, 1))
+    m = np.tile(np.array([0, 20, -40], np.int16), (n1 + n2, 1))
+    core = fw.Core(Settings(calib_s=1.0), "gyro", calibration={"gyr": _cal(1024), "acc": _cal(1000),
+                                                                "mag": _cal(500)})
+    raw = core.run_counts_raw(g, a, m, np.full(n1 + n2, 5000, np.uint32))
+    qc = raw["q"].astype(np.int64)
+    assert not (raw["flags"][n1] & 4)                          # calibration over
+    half = (5000 * fx.C["DQ_US_TO_Q30_Q20"] + (1 << 20)) >> 21
+    qn = qo = [int(v) for v in qc[n1 - 1]]
+    qt = np.array(qn, float) / 2 ** 30
+    err_new, err_old = [], []
+    for i in range(n1, n1 + n2):
+        gq = [int(v) * 8192 for v in g[i]]                    # counts/1024 rad/s in Q23, exact
+        qn = fx.propagate_model(qn, gq, half)
+        qo = fx.propagate_model(qo, gq, half, q30_path=True)
+        assert qn == [int(v) for v in qc[i]], i
+        wv = g[i] / 1024.0
+        th = np.linalg.norm(wv) * dt
+        qt = _qmul(qt, np.concatenate([[math.cos(th / 2)], math.sin(th / 2) * wv / max(np.linalg.norm(wv), 1e-300)]))
+        if i % 500 == 0 or i == n1 + n2 - 1:
+            for q, e in ((qn, err_new), (qo, err_old)):
+                qv = np.array(q, float) / 2 ** 30
+                e.append(2 * math.acos(min(1.0, abs(float(np.dot(qv / np.linalg.norm(qv), qt))))))
+    assert max(err_new) <= max(err_old) + 2e-6 and err_new[-1] <= err_old[-1] + 2e-6, (max(err_new), max(err_old))
+    assert max(err_new) < 1e-4, (max(err_new), max(err_old))

@@ -570,3 +570,61 @@ def lowpass3(hi, lo, x, alpha):
         nh.append(sat32(h + (t >> 30)))
         nl.append(t & 0x3FFFFFFF)
     return nh, nl
+
+
+def _s16(x: int) -> int:
+    x &= 0xFFFF
+    return x - 0x10000 if x & 0x8000 else x
+
+
+def quat_add_mul14(q, r):
+    """filter.c's quat_add_mul14 (dq__msp430_quat_add_mul14): qq = q + q ⊗ r / 2^30 with
+    q_i = 2^16·a_i + e_i (a_i = round(q_i / 2^16)), r_j = rh_j·2^14 + rl_j; per output
+    A = Σ ±a·rh, B = Σ ±a·rl, C = Σ ±e·rh and qq_k = q_k + A_k + round(C_k / 2^16) +
+    floor((B_k + 2^13) / 2^14) (the domain: |r_j| < 2^24, near-unit q)."""
+    a = [_s16(rshr(x, 16)) for x in q]
+    e = [_s16(x) for x in q]                 # q − 2^16·a: the low word, signed
+    rh = [_s16(x >> 14) for x in r]
+    rl = [x & 0x3FFF for x in r]
+    sg = [(1, -1, -1, -1), (1, 1, 1, -1), (1, -1, 1, 1), (1, 1, -1, 1)]
+    out = []
+    for k in range(4):
+        idx = [i ^ k for i in range(4)]      # the quaternion product's r_{i xor k}
+        A = sum(sg[k][i] * a[i] * rh[idx[i]] for i in range(4))
+        B = sum(sg[k][i] * a[i] * rl[idx[i]] for i in range(4))
+        C = sum(sg[k][i] * e[i] * rh[idx[i]] for i in range(4))
+        out.append(u2s((q[k] + A + rshr(C, 16) + ((B + 8192) >> 14)) & 0xFFFFFFFF))
+    return out
+
+
+def propagate_model(q, gyr_q23, half_dt_q30: int, q30_path: bool = False):
+    """filter.c's propagate (bit-exact): h = ½ω·dt in Q28; all |h_i| < 2^22: the small-angle
+    path (16-bit δ and c, quat_add_mul14), else (or q30_path=True: the model of the Q30 path
+    the small angles took before round 3) p from Q30 products and quat_mul; then the near-unit
+    normalisation (none for |g| <= 16, a Newton step for |g| < 2^14) or quat_normalize."""
+    hmax = 429496730
+    small, h = True, []
+    for x in gyr_q23:
+        v = mul_q(x, half_dt_q30 * 32, 30) if half_dt_q30 < (1 << 26) else mul_q(x, half_dt_q30, 25)
+        if abs(v) >= (1 << 22):
+            small = False
+            v = max(-hmax, min(hmax, v))
+        h.append(v)
+    if small and not q30_path:
+        a = [_s16(rshr(x, 8)) for x in h]
+        h40 = sum(x * x for x in a)
+        k = mul_q15_16(_s16(rshr(h40, 16)), 21845)
+        qq = quat_add_mul14(q, [-rshr(h40, 11)] + [x * 4 - rshr(ai * k, 16) for x, ai in zip(h, a)])
+    else:
+        hh = sum(mul_q(2 * x, 2 * x, 30) for x in h)
+        s = (1 << 28) - mul_q(hh, 178956971, 30)
+        p = [(1 << 28) - (hh >> 1) - (hh & 1)] + [mul_q(4 * x, s, 30) for x in h]
+        if hh >= (1 << 24):
+            return quat_normalize(quat_mul(q, p))
+        qq = quat_mul(q, [4 * x for x in p])
+    g = sum_q30(qq[1:], qq[1:]) + mul_q(qq[0], qq[0], 30) - (1 << 30)
+    if -16 <= g <= 16:
+        return qq
+    if -16384 < g < 16384:
+        return [x - mul_q(x, g, 31) for x in qq]
+    return quat_normalize(qq)

@@ -53,9 +53,8 @@ DQ_COLD dipahrs_result_t calib_set_sensor(dipahrs_sensor_cal_t *out, const dipah
     }
     /* choose sh so that max |m| = mx · 2^sh lies in [2^27, 2^28) */
     {
-        unsigned nb = 0;
-        uint64_t t = mx;
-        while (t != 0u) { t >>= 1; nb++; }
+        uint32_t mh = (uint32_t)(mx >> 32);
+        unsigned nb = (mh != 0u) ? 32u + dq_bitlen32(mh) : dq_bitlen32((uint32_t)mx);   /* bit length */
         sh = 28 - (int)nb;
     }
     e = 17 + (int)q_out + sh;                 /* m_ij = A_ij · 2^e / k_j */
@@ -88,7 +87,7 @@ typedef char calib_layout_check[(offsetof(dipahrs_sensor_cal_t, ml) == 18u
                                  && offsetof(dipahrs_sensor_cal_t, b) == 36u
                                  && offsetof(dipahrs_sensor_cal_t, shift) == 48u) ? 1 : -1];
 
-#if DIPAHRS_MUL_ASM
+#if DQ_IN_ASM
 /* firmware/core/src/msp430/in_msp430.S: the same values as the C below */
 void dq__msp430_calib3(const dipahrs_sensor_cal_t *c, const int16_t counts[3], int32_t out[3]);
 

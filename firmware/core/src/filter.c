@@ -80,11 +80,9 @@ static void set_dt(dipahrs_state_t *st, uint32_t dt_us)
         st->eps_m = 0u;
         st->eps_x = 0;
     } else {
-        unsigned nb = 0;
-        uint64_t t = p;
-        uint32_t m, m2;
+        uint32_t ph = (uint32_t)(p >> 32), m, m2;
+        unsigned nb = (ph != 0u) ? 32u + dq_bitlen32(ph) : dq_bitlen32((uint32_t)p);   /* bit length */
         int x, x2;
-        while (t != 0u) { t >>= 1; nb++; }
         m = (uint32_t)((nb >= 16u) ? (p >> (nb - 16u)) : (p << (16u - nb)));
         x = (int)nb - 16 - 55;
         m2 = dq_mul_u16((uint16_t)m, (uint16_t)m);
@@ -97,12 +95,61 @@ static void set_dt(dipahrs_state_t *st, uint32_t dt_us)
 
 /* ------------------------------------------------------------------ the steps */
 
-/* q⁻ = normalise(q ⊗ p), p = (1 − |h|²/2, h·(1 − |h|²/6)), h = ½ω·dt (Eq. 13–14); p in Q28,
+/* qq = q + q ⊗ r / 2^30 (Q30; engineer D, round 3) from 16×16 products: q_i = 2^16·a_i + e_i
+ * with a_i = round(q_i / 2^16) (Q14, |a| <= 2^14 + 1 for |q_i| <= 2^30 + 2^15) and e_i in
+ * [−2^15, 2^15) (q's low word, signed), r_j = rh_j·2^14 + rl_j (rh = floor(r / 2^14), rl in
+ * [0, 2^14)): an exact split of both. q ⊗ r / 2^30 = a ⊗ rh + a ⊗ rl / 2^14 + e ⊗ rh / 2^16
+ * + e ⊗ rl / 2^30; per output k the three 16×16 sums A_k = Σ ±a·rh, B_k = Σ ±a·rl,
+ * C_k = Σ ±e·rh (the quaternion product's signs) and qq_k = q_k + A_k + floor((C_k + 2^15) /
+ * 2^16) + floor((B_k + 2^13) / 2^14): each rounded to nearest; the dropped e ⊗ rl / 2^30 is
+ * below 2^-1 LSB per term (|e·rl| < 2^29), of e's sign. Error <= 3 LSB (Q30) per component,
+ * no bias. For |r_j| < 2^24 and Σ|a_i| <= 2^15 (a near-unit q): |A|, |C| < 2^27, |B| < 2^29.
+ * (16-bit q alone, without C, errs by (e ⊗ r) / 2^30, up to 2^-15·|r|, correlated from step
+ * to step while q turns slowly: a rate-scale error of ~1e-5, measured; dropped.) */
+#if DQ_IN_ASM
+/* firmware/core/src/msp430/in_msp430.S: the same values as the C below */
+void dq__msp430_quat_add_mul14(const int32_t q[4], const int32_t r[4], int32_t qq[4]);
+#define quat_add_mul14 dq__msp430_quat_add_mul14
+#else
+static void quat_add_mul14(const int32_t q[4], const int32_t r[4], int32_t qq[4])
+{
+    /* the quaternion product's signs (dq_quat_mul's: bit i set: term i, q_i·r_(i^k), subtracted) */
+    static const uint8_t neg[4] = {0x0Eu, 0x08u, 0x02u, 0x04u};
+    int16_t a[4], e[4], rh[4], rl[4];
+    unsigned i, k;
+    for (i = 0; i < 4u; i++) {
+        a[i] = (int16_t)dq_rshr32(q[i], 16u);
+        e[i] = (int16_t)((int32_t)(((uint32_t)q[i] & 0xFFFFu) ^ 0x8000u) - 32768);   /* q − 2^16·a */
+        rh[i] = (int16_t)dq_asr32(r[i], 14u);
+        rl[i] = (int16_t)((uint16_t)r[i] & 0x3FFFu);
+    }
+    for (k = 0; k < 4u; k++) {
+        int32_t A = 0, B = 0, C = 0;
+        for (i = 0; i < 4u; i++) {
+            int32_t pa = dq_mul_s16(a[i], rh[i ^ k]), pb = dq_mul_s16(a[i], rl[i ^ k]);
+            int32_t pc = dq_mul_s16(e[i], rh[i ^ k]);
+            if (((neg[k] >> i) & 1u) != 0u) { A -= pa; B -= pb; C -= pc; } else { A += pa; B += pb; C += pc; }
+        }
+        qq[k] = q[k] + A + dq_rshr32(C, 16u) + dq_asr32(B + 8192, 14u);
+    }
+}
+#endif
+
+/* q⁻ = normalise(q ⊗ p), p = (1 − |h|²/2, h·(1 − |h|²/6)), h = ½ω·dt (Eq. 13–14), h in Q28,
  * |h_i| saturated at 1.6 rad.
+ * Small angles (all |h_i| < 2^22, 1/64 rad; engineer D, round 3): q ⊗ p = q + q ⊗ (p − 1) with
+ * p − 1 = (−δ, v), δ = |h|²/2 and v = 4h − c (Q30) from the 16-bit a_i = round(h_i / 2^8) (Q20):
+ * hh = Σ a_i² (Q40, < 3·2^28), δ = round(hh / 2^11), c_i = round(a_i·k / 2^16) with
+ * k = round(round(hh / 2^16)·21845 / 2^15) (≈ (2/3)·hh / 2^16, so c = 4h·|h|²/6 in Q30); then
+ * quat_add_mul14 (16×16 products against Q14 q, rounded to nearest). h itself, the rotation
+ * increment, stays the exact Q28 product (its rounding is the systematic part of the error):
+ * only second- and third-order terms (δ to ~2^-13 of itself, c) and q's factor in the product
+ * are 16-bit. Larger angles: p in Q28 from Q30 products and the quaternion product of Q30
+ * values (dq_quat_mul), as before.
  * The shifted products are Q30 products of pre-scaled operands where these fit (the same
  * values: floor((a·2^j·b + 2^29) / 2^30) = floor((a·b + 2^(29−j)) / 2^(30−j))): the MSP430's
  * general-shift product costs variable-shift helper calls, the Q30 one constant shifts.
- * Normalisation, for |h| < 1/4 (p scaled to Q30, so q ⊗ p is near unit): one Newton step of
+ * Normalisation of the near-unit results: one Newton step of
  * 1/|q|, q ← q − q·g/2 (dq_mul_s32_s32_q31) with g = |q|² − 1 (Q30, dq_dot3_q30 + one product),
  * when |g| < 2^-16 (always, for a unit q and |p| = 1 − O(h⁴)): the step's relative error is
  * <= 3g²/8 < 2^-33, below the Q30 LSB; none when |g| <= 16 LSB; otherwise the full
@@ -110,39 +157,59 @@ static void set_dt(dipahrs_state_t *st, uint32_t dt_us)
 static void propagate(const int32_t q[4], const int32_t gyr_q23[3], int32_t half_dt_q30, int32_t out[4])
 {
     const int32_t hmax = 429496730;       /* 1.6 rad in Q28 */
+    const int32_t hsmall = (int32_t)1 << 22;
     int32_t h[3], p[4], qq[4], hh, s, g;
     unsigned i;
     bool small_dt = half_dt_q30 < ((int32_t)1 << 26);     /* half_dt·2^5 fits */
+    bool small = true;
     for (i = 0; i < 3u; i++) {
         int32_t v = small_dt ? dq_mul_s32_s32_q30(gyr_q23[i], half_dt_q30 * 32)
                              : dq_mul_s32_s32_shr(gyr_q23[i], half_dt_q30, 25u);   /* Q28 rad */
-        h[i] = (v > hmax) ? hmax : ((v < -hmax) ? -hmax : v);
+        uint32_t m = dq_abs32(v);
+        if (m >= (uint32_t)hsmall) {
+            small = false;
+            if (m > (uint32_t)hmax) v = (v < 0) ? -hmax : hmax;
+        }
+        h[i] = v;
     }
-    /* |2h_i| <= 2^29.7 and |4h_i| <= 2^30.7 fit int32: h²/2^28 = (2h)²/2^30, h·s/2^28 = (4h)·s/2^30 */
-    hh = dq_mul_s32_s32_q30(h[0] * 2, h[0] * 2) + dq_mul_s32_s32_q30(h[1] * 2, h[1] * 2)
-       + dq_mul_s32_s32_q30(h[2] * 2, h[2] * 2);                        /* Q28, <= 7.68 */
-    p[0] = ((int32_t)1 << 28) - dq_asr32(hh, 1u) - (int32_t)((uint32_t)hh & 1u);
-    s = ((int32_t)1 << 28) - dq_mul_s32_s32_q30(hh, 178956971);         /* 1 − hh/6 */
-    for (i = 0; i < 3u; i++) p[i + 1u] = dq_mul_s32_s32_q30(h[i] * 4, s);
-    if (hh < ((int32_t)1 << 24)) {
-        /* |h| < 1/4: p·4 (Q30) fits, and q ⊗ p is a near-unit Q30 quaternion */
-        for (i = 0; i < 4u; i++) p[i] *= 4;
-        dq_quat_mul(q, p, qq);
-        g = dq_dot3_q30(qq + 1, qq + 1) + dq_mul_s32_s32_q30(qq[0], qq[0]) - DQ_ONE_Q30;
-        if (g >= -16 && g <= 16) {
-            /* |q|² within 16 LSB (1.5e-8) of 1: already unit at Q30 resolution; the drift this
-             * leaves is bounded (larger g is corrected) and the particle filter normalises q⁺ */
-            for (i = 0; i < 4u; i++) out[i] = qq[i];
-            return;
+    if (small) {
+        int16_t a[3], k;
+        int32_t h40 = 0;
+        for (i = 0; i < 3u; i++) {
+            a[i] = (int16_t)dq_rshr32(h[i], 8u);                /* |a| <= 2^14 */
+            h40 += dq_mul_s16(a[i], a[i]);
         }
-        if (g > -16384 && g < 16384) {
-            for (i = 0; i < 4u; i++) out[i] = qq[i] - dq_mul_s32_s32_q31(qq[i], g);
-            return;
-        }
+        k = dq_mul_s16_q15((int16_t)dq_rshr32(h40, 16u), 21845);
+        p[0] = -dq_rshr32(h40, 11u);
+        for (i = 0; i < 3u; i++) p[i + 1u] = h[i] * 4 - dq_rshr32(dq_mul_s16(a[i], k), 16u);
+        quat_add_mul14(q, p, qq);
     } else {
-        dq_quat_mul(q, p, qq);                          /* Q28 · Q30 → |qq| ≈ 1/4 */
+        /* |2h_i| <= 2^29.7 and |4h_i| <= 2^30.7 fit int32: h²/2^28 = (2h)²/2^30, h·s/2^28 = (4h)·s/2^30 */
+        hh = dq_mul_s32_s32_q30(h[0] * 2, h[0] * 2) + dq_mul_s32_s32_q30(h[1] * 2, h[1] * 2)
+           + dq_mul_s32_s32_q30(h[2] * 2, h[2] * 2);                        /* Q28, <= 7.68 */
+        p[0] = ((int32_t)1 << 28) - dq_asr32(hh, 1u) - (int32_t)((uint32_t)hh & 1u);
+        s = ((int32_t)1 << 28) - dq_mul_s32_s32_q30(hh, 178956971);         /* 1 − hh/6 */
+        for (i = 0; i < 3u; i++) p[i + 1u] = dq_mul_s32_s32_q30(h[i] * 4, s);
+        if (hh < ((int32_t)1 << 24)) {
+            /* |h| < 1/4: p·4 (Q30) fits, and q ⊗ p is a near-unit Q30 quaternion */
+            for (i = 0; i < 4u; i++) p[i] *= 4;
+        }
+        dq_quat_mul(q, p, qq);                          /* hh >= 2^24: Q28 · Q30 → |qq| ≈ 1/4 */
+        if (hh >= ((int32_t)1 << 24)) {
+            dq_quat_normalize(qq, out);
+            return;
+        }
     }
-    dq_quat_normalize(qq, out);
+    g = dq_dot3_q30(qq + 1, qq + 1) + dq_mul_s32_s32_q30(qq[0], qq[0]) - DQ_ONE_Q30;
+    if (g >= -16 && g <= 16) {
+        /* |q|² within 16 LSB (1.5e-8) of 1: already unit at Q30 resolution; the drift this
+         * leaves is bounded (larger g is corrected) and the particle filter normalises q⁺ */
+        for (i = 0; i < 4u; i++) out[i] = qq[i];
+    } else if (g > -16384 && g < 16384) {
+        for (i = 0; i < 4u; i++) out[i] = qq[i] - dq_mul_s32_s32_q31(qq[i], g);
+    } else {
+        dq_quat_normalize(qq, out);
+    }
 }
 
 /* out = a × b by Q30 products (a Q30, b any Q): wide = false, the differences in int32 (the
@@ -190,7 +257,7 @@ static void compensate_mag_lag(int32_t mag[3], const int32_t gyr_q23[3], int32_t
     }
 }
 
-#if !DIPAHRS_MUL_ASM
+#if !DQ_IN_ASM
 /* a − b saturated to int32 (the value of dq_sat32((int64_t)a − b)): the difference modulo 2^32
  * overflowed iff a and b differ in sign and the result's sign is not a's (sign tests only). */
 DQ_FORCE_INLINE int32_t sub_sat(int32_t a, int32_t b)
@@ -208,15 +275,13 @@ DQ_FORCE_INLINE int32_t sub_sat(int32_t a, int32_t b)
  * 4H + (L >> 30) and t mod 2^30 = L mod 2^30: the values of the int64 form. */
 #endif
 
-#if DIPAHRS_MUL_ASM
+#if DQ_IN_ASM
 /* firmware/core/src/msp430/in_msp430.S (engineer D, round 3): the same values as the C below,
  * the three elements in one call (~1,050 → ~330 cycles per vector) */
 void dq__msp430_lowpass3(int32_t hi[3], int32_t lo[3], const int32_t x[3], const int32_t *alpha);
 
-static void lowpass(int32_t hi[3], int32_t lo[3], const int32_t x[3], int32_t alpha)
-{
-    dq__msp430_lowpass3(hi, lo, x, &alpha);
-}
+/* (a macro: alpha is always a state member, passed by address without a wrapper) */
+#define lowpass(hi, lo, x, alpha) dq__msp430_lowpass3((hi), (lo), (x), &(alpha))
 #else
 static void lowpass(int32_t hi[3], int32_t lo[3], const int32_t x[3], int32_t alpha)
 {
@@ -234,7 +299,7 @@ static void lowpass(int32_t hi[3], int32_t lo[3], const int32_t x[3], int32_t al
 static void track_bias(dipahrs_state_t *st, const int32_t gyr_q23[3], int32_t acc_norm_q16, uint32_t dt_us)
 {
     const dipahrs_config_t *c = &st->cfg;
-    int32_t d[3], gyr[3];
+    int32_t d[3];
     bool still = true;
     unsigned i;
     uint32_t d2 = 0;
@@ -253,8 +318,7 @@ static void track_bias(dipahrs_state_t *st, const int32_t gyr_q23[3], int32_t ac
     }
     st->rest_us = (st->rest_us > UINT32_MAX - dt_us) ? UINT32_MAX : st->rest_us + dt_us;
     if (st->rest_us >= c->rest_min_us) {
-        for (i = 0; i < 3u; i++) gyr[i] = gyr_q23[i];
-        lowpass(st->bias_q23, st->bias_lo, gyr, st->a_bias);      /* b ← b + (ω − b)·dt/τ */
+        lowpass(st->bias_q23, st->bias_lo, gyr_q23, st->a_bias);  /* b ← b + (ω − b)·dt/τ */
     }
 }
 

@@ -333,4 +333,20 @@ void dq_rotmat_near_identity(const int32_t c[4], int32_t r[9]);
  * error moves the tilt by < 2e-4 of itself). dq_vec3_unit where the norm is needed. */
 int dq_vec3_dir(const int32_t v[3], int32_t u[3]);
 
+/* ---- input side, round 3 (engineer D) ------------------------------------------------------- */
+
+/* DQ_IN_ASM (0/1): calib.c's calib_apply, filter.c's low-pass and small-angle product in MSP430
+ * assembly (firmware/core/src/msp430/in_msp430.S, the same values as their portable C) on the
+ * 16x16 multiplier registers: the F1611's MPY16 at 0x0130 or the F5437A's MPY32, whose
+ * 16-bit-compatible registers sit at the same offsets from 0x04C0 (msp430.mk assembles the file
+ * for each base). clang only, DIPAHRS_MUL_IRQ_SAFE == 0 (no interrupt bracket: ISRs must not
+ * multiply, mul.h's rule), not with -DDIPAHRS_MUL_NO_ASM. */
+#if defined(__MSP430__) && defined(__clang__) && !defined(DIPAHRS_MUL_NO_ASM) && DIPAHRS_MUL_IRQ_SAFE == 0 && \
+    ((DIPAHRS_MUL_IMPL == DIPAHRS_MUL_MSP430_MPY16 && DIPAHRS_MUL_MPY_BASE == 0x0130u) || \
+     (DIPAHRS_MUL_IMPL == DIPAHRS_MUL_MSP430_MPY32 && DIPAHRS_MUL_MPY_BASE == 0x04C0u))
+#define DQ_IN_ASM 1
+#else
+#define DQ_IN_ASM 0
+#endif
+
 #endif /* DIPAHRS_QMATH_H */

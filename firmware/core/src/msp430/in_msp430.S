@@ -286,3 +286,156 @@ dq__msp430_lowpass3:
     pop     r10
     ret
     .size dq__msp430_lowpass3, . - dq__msp430_lowpass3
+
+/*
+ * void dq__msp430_quat_add_mul14(const int32_t q[4], const int32_t r[4], int32_t qq[4])
+ *   filter.c's quat_add_mul14: qq = q + q14 (x) r with q14_i = floor((q_i + 2^15) / 2^16)
+ *   (the high word plus the carry of lo + 0x8000) and e_i = q_i - 2^16 q14_i (the low word,
+ *   signed), r_j = rh_j * 2^14 + rl_j (rh = bits 14..29 of r_j, rl = its low 14 bits); per
+ *   output k: A_k = sum +-q14_i rh_j, B_k = the same with rl, C_k = the same as A with e_i
+ *   (MPYS/MACS chains, the subtracted terms against -rh / -rl), qq_k = q_k + A_k +
+ *   floor((C_k + 2^15) / 2^16) + floor((B_k + 2^13) / 2^14); the C chain's rounded value is
+ *   loaded back into RES and the A chain accumulates onto it. qq may alias q (q_k is read
+ *   before qq_k is written).
+ *   Registers: R4..R7 = q14_0..3, R12 -> q, R14 -> qq, R15 -> .Lq14_tab; the stack frame holds
+ *   rh_0..3 (0..6), rl_0..3 (8..14), -rh_1..3 (16..20), -rl_1..3 (22..26), e_0..3 (28..34).
+ */
+
+    .macro CTERM off, op
+    mov     @r13+, r10
+    add     r1, r10
+    mov     \off(r1), &\op
+    mov     @r10, &OP2
+    .endm
+
+    .macro QTERM reg, op
+    mov     @r15+, r10              /* the operand's frame offset */
+    add     r1, r10
+    mov     \reg, &\op
+    mov     @r10, &OP2
+    .endm
+
+
+    .section .rodata.dq__msp430_quat_add_mul14, "a", @progbits
+    .p2align 1
+.Lq14_tab:                          /* per output: the 4 rh operands, then the 4 rl ones */
+    .word   0, 16, 18, 20, 8, 22, 24, 26    /* w: a0 r0 - a1 r1 - a2 r2 - a3 r3 */
+    .word   2, 0, 6, 18, 10, 8, 14, 24      /* x: a0 r1 + a1 r0 + a2 r3 - a3 r2 */
+    .word   4, 20, 0, 2, 12, 26, 8, 10      /* y: a0 r2 - a1 r3 + a2 r0 + a3 r1 */
+    .word   6, 4, 16, 0, 14, 12, 22, 8      /* z: a0 r3 + a1 r2 - a2 r1 + a3 r0 */
+.Lq14_tab_end:
+
+    .section .text.dq__msp430_quat_add_mul14, "ax", @progbits
+    .global dq__msp430_quat_add_mul14
+    .type dq__msp430_quat_add_mul14, @function
+dq__msp430_quat_add_mul14:
+    push    r10
+    push    r9
+    push    r8
+    push    r7
+    push    r6
+    push    r5
+    push    r4
+    sub     #36, r1
+    mov     @r12+, r8               /* e_i = lo (signed), q14_i = hi + carry(lo + 0x8000) */
+    mov     r8, 28(r1)
+    add     #0x8000, r8
+    mov     @r12+, r4
+    adc     r4
+    mov     @r12+, r8
+    mov     r8, 30(r1)
+    add     #0x8000, r8
+    mov     @r12+, r5
+    adc     r5
+    mov     @r12+, r8
+    mov     r8, 32(r1)
+    add     #0x8000, r8
+    mov     @r12+, r6
+    adc     r6
+    mov     @r12+, r8
+    mov     r8, 34(r1)
+    add     #0x8000, r8
+    mov     @r12+, r7
+    adc     r7
+    sub     #16, r12
+    mov     r1, r11                 /* rh_j at 2j, rl_j at 8 + 2j, -rh_j at 14 + 2j, -rl_j */
+    mov     #4, r15                 /* at 20 + 2j (j = 0's negatives land on rl_3 and -rh_3, */
+.Lq14_prep:                         /* stored later) */
+    mov     @r13+, r8               /* r_j */
+    mov     @r13+, r9
+    mov     r8, r10
+    and     #0x3FFF, r10            /* rl */
+    rla     r8
+    rlc     r9
+    rla     r8
+    rlc     r9                      /* rh = bits 14..29 */
+    mov     r9, 0(r11)
+    mov     r10, 8(r11)
+    inv     r9
+    inc     r9
+    mov     r9, 14(r11)
+    inv     r10
+    inc     r10
+    mov     r10, 20(r11)
+    incd    r11
+    dec     r15
+    jnz     .Lq14_prep
+    mov     #.Lq14_tab, r15
+.Lq14_row:
+    mov     r15, r13                /* C = sum +-e_i rh_j (the A operands) */
+    CTERM   28, MPYS
+    CTERM   30, MACS
+    CTERM   32, MACS
+    CTERM   34, MACS
+    add     #0x8000, &RESLO         /* RES = floor((C + 2^15) / 2^16), sign-extended */
+    adc     &RESHI
+    mov     &RESHI, r8
+    mov     r8, &RESLO
+    clr     r9
+    tst     r8
+    jge     2f
+    mov     #-1, r9
+2:  mov     r9, &RESHI
+    QTERM   r4, MACS                /* + A = sum +-q14_i rh_j */
+    QTERM   r5, MACS
+    QTERM   r6, MACS
+    QTERM   r7, MACS
+    mov     &RESLO, r8
+    mov     &RESHI, r9
+    QTERM   r4, MPYS                /* B = sum +-q14_i rl_j */
+    QTERM   r5, MACS
+    QTERM   r6, MACS
+    QTERM   r7, MACS
+    mov     &RESLO, r10
+    mov     &RESHI, r11
+    add     #0x2000, r10            /* floor((B + 2^13) / 2^14) into r13:r11 */
+    adc     r11
+    clr     r13
+    tst     r11
+    jge     1f
+    mov     #-1, r13
+1:  rla     r10
+    rlc     r11
+    rlc     r13
+    rla     r10
+    rlc     r11
+    rlc     r13
+    add     r11, r8
+    addc    r13, r9
+    add     @r12+, r8               /* + q_k */
+    addc    @r12+, r9
+    mov     r8, 0(r14)
+    mov     r9, 2(r14)
+    add     #4, r14
+    cmp     #.Lq14_tab_end, r15
+    jne     .Lq14_row
+    add     #36, r1
+    pop     r4
+    pop     r5
+    pop     r6
+    pop     r7
+    pop     r8
+    pop     r9
+    pop     r10
+    ret
+    .size dq__msp430_quat_add_mul14, . - dq__msp430_quat_add_mul14

@@ -8,7 +8,9 @@
  *   words 18..23  b[3] (int32, low word first)       word 24  shift (int8 in the low byte)
  *   words 25..27  counts[3] (int16)
  *   words 28..33  hi[3], 34..39 lo[3], 40..45 x[3] (int32), 46..47 alpha (int32)
- * Emits out[3] of dq__msp430_calib3, then hi[3], lo[3] after dq__msp430_lowpass3 (s32 each).
+ *   words 48..55  q[4], 56..63 r[4] (int32)
+ * Emits out[3] of dq__msp430_calib3, then hi[3], lo[3] after dq__msp430_lowpass3, then qq[4]
+ * of dq__msp430_quat_add_mul14(q, r, qq) (s32 each).
  */
 #include <stddef.h>
 #include <stdint.h>
@@ -19,11 +21,12 @@
 
 void dq__msp430_calib3(const dipahrs_sensor_cal_t *c, const int16_t counts[3], int32_t out[3]);
 void dq__msp430_lowpass3(int32_t hi[3], int32_t lo[3], const int32_t x[3], const int32_t *alpha);
+void dq__msp430_quat_add_mul14(const int32_t q[4], const int32_t r[4], int32_t qq[4]);
 
-const uint16_t bench_kernel_record_words = 48;
+const uint16_t bench_kernel_record_words = 64;
 
 static dipahrs_sensor_cal_t cal;
-static int32_t r_out[3], r_hi[3], r_lo[3];
+static int32_t r_out[3], r_hi[3], r_lo[3], r_qq[4];
 
 void bench_kernel_init(void)
 {
@@ -37,7 +40,7 @@ static int32_t s32_of(const int16_t *w)
 void bench_kernel_step(const int16_t *rec)
 {
     int16_t counts[3];
-    int32_t x[3], alpha;
+    int32_t x[3], alpha, q[4], r[4];
     unsigned i;
     for (i = 0; i < 9u; i++) {
         cal.mh[i] = rec[i];
@@ -54,6 +57,11 @@ void bench_kernel_step(const int16_t *rec)
     alpha = s32_of(rec + 46u);
     dq__msp430_calib3(&cal, counts, r_out);
     dq__msp430_lowpass3(r_hi, r_lo, x, &alpha);
+    for (i = 0; i < 4u; i++) {
+        q[i] = s32_of(rec + 48u + 2u * i);
+        r[i] = s32_of(rec + 56u + 2u * i);
+    }
+    dq__msp430_quat_add_mul14(q, r, r_qq);
 }
 
 void bench_kernel_emit(void)
@@ -62,4 +70,5 @@ void bench_kernel_emit(void)
     for (i = 0; i < 3u; i++) bench_out_s32(r_out[i]);
     for (i = 0; i < 3u; i++) bench_out_s32(r_hi[i]);
     for (i = 0; i < 3u; i++) bench_out_s32(r_lo[i]);
+    for (i = 0; i < 4u; i++) bench_out_s32(r_qq[i]);
 }
