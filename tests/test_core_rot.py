@@ -87,40 +87,6 @@ def test_rotate_and_rotate_t_bit_exact(q, v):
     assert list(out) == [fx.sum_q30([rr[i], rr[3 + i], rr[6 + i]], v) for i in range(3)]
 
 
-def _near_identity(vals):
-    axis, ang = vals
-    ax = np.array(axis, float)
-    if np.linalg.norm(ax) < 1e-3:
-        ax = np.array([0.0, 0.0, 1.0])
-    cv = ax / np.linalg.norm(ax) * ang
-    c = [int(round(x * 2 ** 30)) for x in [np.sqrt(1 - ang * ang)] + list(cv)]
-    return c
-
-
-NEAR = st.tuples(st.lists(st.floats(-1, 1), min_size=3, max_size=3),
-                 st.floats(0, 2 ** -8)).map(_near_identity)
-NEAR_EDGE = st.tuples(st.integers(2 ** 30 - 32767, 2 ** 30 + 32768),
-                      st.lists(st.integers(-(2 ** 22) + 1, 2 ** 22 - 1), min_size=3, max_size=3)).map(
-    lambda t: [t[0]] + t[1])
-
-
-@given(st.one_of(NEAR, NEAR_EDGE))
-def test_rotmat_near_identity_bit_exact(c):
-    r = FFI.new("int32_t[9]")
-    LIB.dq_rotmat_near_identity(_i32(c), r)
-    assert list(r) == fx.rotmat_near_identity(c)
-
-
-@given(NEAR)
-def test_rotmat_near_identity_within_8_lsb_of_rotmat(c):
-    """Unit c with |c_v| <= 2^-8 (the lp_follow threshold): within 8 LSB (Q30) of dq_rotmat."""
-    r = FFI.new("int32_t[9]")
-    r0 = FFI.new("int32_t[9]")
-    LIB.dq_rotmat_near_identity(_i32(c), r)
-    LIB.dq_rotmat(_i32(c), r0)
-    assert max(abs(a - b) for a, b in zip(r, r0)) <= 8
-
-
 def test_gyro_only_propagation_keeps_unit_norm():
     """Gyro-only dead reckoning feeds q⁻ back as the state, so the propagation's own
     normalisation (no step for | |q|² − 1 | <= 16 LSB, one Newton step above) is all that holds
@@ -143,3 +109,214 @@ def test_gyro_only_propagation_keeps_unit_norm():
     assert live.sum() >= n - 1100
     norm = np.linalg.norm(out.q[live], axis=1)
     assert np.abs(norm - 1).max() < 1e-8, np.abs(norm - 1).max()
+
+
+# ---- round 3 (wip/rot3): Q15 matrices and 16-bit rotations -------------------------------------
+import random  # noqa: E402
+
+from msp430_support import mcu_build  # noqa: E402,F401  (the session build of the MSP430 images)
+
+VEC = st.lists(st.integers(-(2 ** 29) + 1, 2 ** 29 - 1), min_size=3, max_size=3)   # ±VEC_LIMIT
+VEC_EDGE = st.lists(st.sampled_from([0, 1, -1, 2 ** 14, 2 ** 15 - 1, 2 ** 15, -(2 ** 15), -(2 ** 15) - 1,
+                                     2 ** 16 - 1, 2 ** 29 - 1, -(2 ** 29) + 1, 2 ** 30 - 1, -(2 ** 30) + 1,
+                                     2 ** 22 + 2 ** 7 - 1, -(2 ** 22) - 2 ** 7]),
+                    min_size=3, max_size=3)
+M16 = st.lists(st.integers(-32768, 32767), min_size=9, max_size=9)
+# unit quaternions whose Q15 rounding saturates (w = ±1 exactly, ±1 entries)
+Q_EDGE = st.sampled_from([[2 ** 30, 0, 0, 0], [-(2 ** 30), 0, 0, 0], [2 ** 30 - 2 ** 14, 0, 0, 0],
+                          [2 ** 30 - 2 ** 14 - 1, 0, 0, 0], [0, 0, 0, 2 ** 30], [0, 2 ** 30, 0, 0],
+                          [759250125, 0, 0, -759250125], [759250125, 0, 0, 759250125],
+                          [2 ** 29, 2 ** 29, 2 ** 29, 2 ** 29], [-(2 ** 29), 2 ** 29, -(2 ** 29), 2 ** 29]])
+
+
+def _i16(v):
+    return FFI.new("int16_t[]", list(v))
+
+
+@given(st.one_of(QUAT, AXES, Q_EDGE))
+def test_rotmat16_bit_exact_and_within_2e_13(q):
+    """dq_rotmat16 = the Python model; every entry within 2^-13 of the exact R(q) (2^-14 unless
+    a quaternion component saturates at 32767: then (1 − 2^-15)² makes 2^-13)."""
+    r = FFI.new("int16_t[9]")
+    LIB.dq_rotmat16(_i32(q), r)
+    assert list(r) == fx.rotmat16(q)
+    assert np.abs(np.array(list(r), float).reshape(3, 3) / 2 ** 15 - _rot_float(q)).max() <= 2 ** -13 + 2 ** -20
+
+
+@given(st.one_of(QUAT, AXES, Q_EDGE), st.one_of(VEC, VEC_EDGE))
+def test_rot16_bit_exact_and_close_to_exact_rotation(q, v):
+    """dq_rot16 with a dq_rotmat16 matrix: the model's values, within 2^-12 of max|v| of R(q)·v."""
+    r = FFI.new("int16_t[9]")
+    out = FFI.new("int32_t[3]")
+    LIB.dq_rotmat16(_i32(q), r)
+    LIB.dq_rot16(r, 15, _i32(v), out)
+    assert list(out) == fx.rot16(list(r), v)
+    exact = _rot_float(q) @ np.array(v, float)
+    assert np.abs(np.array(list(out), float) - exact).max() <= 2 ** -12 * max(abs(x) for x in v) + 1
+
+
+CTL = st.one_of(st.integers(15, 44), st.integers(15, 44).map(lambda q: q | 0x100))
+
+
+@given(M16, st.one_of(VEC, VEC_EDGE), CTL)
+def test_rot16_bit_exact_any_matrix(m, v, ctl):
+    """Any int16 matrix, any shift q in 15..44, with and without adding v (sums modulo 2^32 as
+    the MSP430's MACS): the model's values, and out may alias v."""
+    out = FFI.new("int32_t[3]")
+    LIB.dq_rot16(_i16(m), ctl, _i32(v), out)
+    assert list(out) == fx.rot16(m, v, ctl)
+    vv = _i32(v)
+    LIB.dq_rot16(_i16(m), ctl, vv, vv)
+    assert list(vv) == fx.rot16(m, v, ctl)
+
+
+def test_rot16_model_reaches_every_exponent_and_the_clamp():
+    """Powers of two up to 2^29 reach s = 0..15; 2^16 − 1 rounds to the mantissa 2^15 → 32767."""
+    ss = {max(0, (2 ** k).bit_length() - 15) for k in range(30)}
+    assert ss == set(range(16))
+    eye = [32767, 0, 0, 0, 32767, 0, 0, 0, 32767]
+    assert fx.rot16(eye, [2 ** 16 - 1, 0, 0])[0] == (32767 * 32767 * 2 + 2 ** 14) >> 15
+    out = FFI.new("int32_t[3]")
+    LIB.dq_rot16(_i16(eye), 15, _i32([2 ** 16 - 1, 0, 0]), out)
+    assert out[0] == (32767 * 32767 * 2 + 2 ** 14) >> 15
+
+
+def _step(qm, step, rng):
+    """q⁺ for q⁻: q⁻ plus a small posterior step of size ~step (Q30), renormalised or not."""
+    qp = [x + int(rng.gauss(0, step)) for x in qm]
+    if rng.random() < 0.5:
+        n = sum(float(x) ** 2 for x in qp) ** 0.5 / 2 ** 30
+        qp = [int(round(x / n)) for x in qp]
+    return qp
+
+
+def _rot_cases():
+    rng = random.Random(20261218)
+    out = []
+    edge_q = [[2 ** 30, 0, 0, 0], [-(2 ** 30), 0, 0, 0], [2 ** 30 - 2 ** 14, 0, 0, 0], [0, 0, 0, 2 ** 30],
+              [759250125, 0, 0, -759250125], [-(2 ** 29), 2 ** 29, -(2 ** 29), 2 ** 29]]
+    edge_v = [0, 1, -1, 2 ** 15 - 1, 2 ** 15, -(2 ** 15), -(2 ** 15) - 1, 2 ** 16 - 1, 2 ** 29 - 1,
+              -(2 ** 29) + 1, 2 ** 30 - 1, -(2 ** 30) + 1]
+    edge_m = [-32768, 32767, 0, 1, -1, 23170, -23170]
+    edge_d = [0, 1, -1, 2 ** 14 - 1, 2 ** 14, -(2 ** 14), 2 ** 22 - 1, -(2 ** 22) + 1, 2 ** 22, -(2 ** 22)]
+    for k in range(480):
+        if k < 80:
+            q = rng.choice(edge_q)
+        else:
+            x = [rng.gauss(0, 1) for _ in range(4)]
+            n = sum(t * t for t in x) ** 0.5
+            q = [int(round(t / n * 2 ** 30)) for t in x]
+        if k % 3 == 0:
+            v = [rng.choice(edge_v) for _ in range(3)]
+        else:
+            e = rng.randrange(0, 30)
+            v = [rng.randrange(-(2 ** e), 2 ** e + 1) for _ in range(3)]
+        if k % 2 == 0:
+            m = fx.rotmat16(q)
+        elif k % 4 == 1:
+            m = [rng.choice(edge_m) for _ in range(9)]
+        else:
+            m = [rng.randrange(-32768, 32768) for _ in range(9)]
+        ctl = 15 if k % 3 == 0 else rng.randrange(15, 45) | (0x100 if rng.random() < 0.5 else 0)
+        if k % 5 == 0:
+            p = [x + rng.choice(edge_d) for x in q]
+        else:
+            p = _step(q, 2.0 ** rng.randrange(0, 23), rng)
+        lc, le = fx.lpc16(p, q)
+        if le is not None and k % 2 == 1:
+            m, ctl = le, lc                 # the pair lp_follow uses
+        out.append((q, v, m, ctl, p))
+    return out
+
+
+ROT_CASES = _rot_cases()
+ROT_WORDS = 32
+
+
+def _rot_record(q, v, m, ctl, p):
+    words = []
+    for x in list(q) + list(v):
+        words += [x & 0xFFFF, (x >> 16) & 0xFFFF]
+    words += [x & 0xFFFF for x in m] + [ctl]
+    for x in p:
+        words += [x & 0xFFFF, (x >> 16) & 0xFFFF]
+    return words
+
+
+def _rot_decode(rec: bytes):
+    r16 = [int.from_bytes(rec[2 * i:2 * i + 2], "little", signed=True) for i in range(9)]
+    r32 = [int.from_bytes(rec[18 + 4 * i:22 + 4 * i], "little", signed=True) for i in range(6)]
+    lc = [int.from_bytes(rec[42:44], "little")]
+    e = [int.from_bytes(rec[44 + 2 * i:46 + 2 * i], "little", signed=True) for i in range(9)]
+    return r16 + r32 + lc + (e if lc[0] not in (0, 0xFFFF) else [None] * 9)   # e unspecified then
+
+
+def _rot_expected(q, v, m, ctl, p):
+    o = fx.rot16(m, v, ctl)
+    lc, le = fx.lpc16(p, q)
+    return fx.rotmat16(q) + o + o + [lc] + (le if le is not None else [None] * 9)
+
+
+def test_rot_cases_reach_every_lpc16_outcome():
+    outcomes = {fx.lpc16(p, q)[0] for q, _, _, _, p in ROT_CASES}
+    assert 0 in outcomes and 0xFFFF in outcomes
+    assert {c & 0xFF for c in outcomes if c not in (0, 0xFFFF)} == set(range(20, 29))
+
+
+def test_rot_asm_kernels_bit_exact_msp430(mcu_build):  # noqa: F811
+    """rot_msp430.S's dq__msp430_rotmat16 / rot16 / lpc16 called directly on the simulated F1611
+    (dipahrs.msp430iss) against the Python models (seeded cases: saturating quaternions, every
+    exponent, clamped mantissas, any int16 matrix and shift, aliased output, lp_follow pairs
+    with steps from 1 LSB to 2^22 and every dq_lpc16 outcome)."""
+    from dipahrs import msp430iss, mspsim
+    from msp430_support import image
+    elf = image("rot")
+    per = (mspsim.bench_slot_bytes(elf) - 8) // (2 * ROT_WORDS)
+    recs = [_rot_record(*c) for c in ROT_CASES]
+    blocks = [mspsim.bench_block(recs[i:i + per], ROT_WORDS) for i in range(0, len(recs), per)]
+    res = msp430iss.run_bench_blocks(elf, blocks)
+    assert len(res.records) == len(ROT_CASES)
+    bad = [(c, _rot_decode(r), _rot_expected(*c)) for c, r in zip(ROT_CASES, res.records)
+           if _rot_decode(r) != _rot_expected(*c)]
+    assert bad == []
+
+
+def _quat_float(q):
+    return np.array(q, float) / 2 ** 30
+
+
+def _qmul(a, b):
+    w1, x1, y1, z1 = a
+    w2, x2, y2, z2 = b
+    return np.array([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
+
+
+PAIR = st.tuples(QUAT, st.integers(0, 22), st.integers(0, 2 ** 32 - 1)).map(
+    lambda t: (_step(t[0], 2.0 ** t[1] / 3, random.Random(t[2])), t[0]))
+
+
+@given(PAIR, st.one_of(VEC, VEC_EDGE))
+def test_lpc16_bit_exact_and_close_to_the_exact_correction(pair, v):
+    """dq_lpc16 = the model; v + E·v (dq_rot16 with its control word) is within
+    (2^-13·max|d_i| / 2^30 + 2^-20)·max|v_i| + 2 of R(c)·v for the exact c = q⁺ ⊗ q⁻*
+    (normalised), and the fallback / identity codes come where they should."""
+    qp, qm = pair
+    e = FFI.new("int16_t[9]")
+    ctl = LIB.dq_lpc16(_i32(qp), _i32(qm), e)
+    want_ctl, want_e = fx.lpc16(qp, qm)
+    assert ctl == want_ctl
+    dmax = max(abs(a - b) for a, b in zip(qp, qm))
+    if dmax >= 2 ** 22:
+        assert ctl == 0xFFFF
+        return
+    if ctl == 0:
+        return
+    assert list(e) == want_e
+    out = FFI.new("int32_t[3]")
+    LIB.dq_rot16(e, ctl, _i32(v), out)
+    assert list(out) == fx.rot16(want_e, v, ctl)
+    c = _qmul(_quat_float(qp), _quat_float(qm) * np.array([1, -1, -1, -1]))
+    exact = _rot_float(list(c / np.linalg.norm(c) * 2 ** 30)) @ np.array(v, float)
+    vmax = max(abs(x) for x in v)
+    assert np.abs(np.array(list(out), float) - exact).max() <= (2 ** -13 * dmax / 2 ** 30 + 2 ** -20) * vmax + 2

@@ -122,10 +122,12 @@ int16_t dq_gauss(uint32_t *lane);
 void dq_seed_lanes(uint32_t *lanes, uint32_t seed, unsigned n);
 void t_pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], int32_t shrink, uint32_t dt_us, int32_t out[4]);
 /* rotations (engineer B) */
-void dq_rotmat_near_identity(const int32_t c[4], int32_t r[9]);
 void dq_rotmat(const int32_t q[4], int32_t r[9]);
 void dq_rotate(const int32_t r[9], const int32_t v[3], int32_t out[3]);
 void dq_rotate_t(const int32_t r[9], const int32_t v[3], int32_t out[3]);
+void dq_rotmat16(const int32_t q[4], int16_t r[9]);          /* round 3 */
+void dq_rot16(const int16_t m[9], unsigned ctl, const int32_t v[3], int32_t out[3]);
+unsigned dq_lpc16(const int32_t qp[4], const int32_t qm[4], int16_t e[9]);
 """
 
 WRAPPER = """

@@ -441,22 +441,6 @@ def measure_tilt_small(q_prior, up):
     return None if th is None else tilt_mul16(th, q_prior)
 
 
-# ------------------------------------------------------------ rotations (engineer B), bit-exact
-def rotmat_near_identity(c):
-    """dq_rotmat_near_identity: R(c) from h_i = floor(c_i / 2^7) and d = 2^30 − c_0 (16-bit)."""
-    d = (1 << 30) - c[0]
-    h = [v >> 7 for v in c[1:]]
-
-    def sq(a, b):
-        return (a * b + 32768) >> 16
-    xx, yy, zz, xy, xz, yz = sq(h[0], h[0]), sq(h[1], h[1]), sq(h[2], h[2]), sq(h[0], h[1]), sq(h[0], h[2]), sq(h[1], h[2])
-    wx, wy, wz = (c[i + 1] - ((h[i] * d + (1 << 22)) >> 23) for i in range(3))
-    one = 1 << 30
-    return [one - 2 * (yy + zz), 2 * (xy - wz), 2 * (xz + wy),
-            2 * (xy + wz), one - 2 * (xx + zz), 2 * (yz - wx),
-            2 * (xz - wy), 2 * (yz + wx), one - 2 * (xx + yy)]
-
-
 # ------------------------------------------------- particle loop helpers (engineer F, round 2)
 def pf_norm16(v):
     """pf.c norm16: v > 0 (uint32) → (m, x), m = the top 16 bits (truncating), v ≈ m·2^x."""
@@ -534,3 +518,66 @@ def asin_fast_ba(s: int) -> int:
         m16 = min(65535, t >> 14)
         c = (m16 * invsqrt_u16(m16)) >> h
     return atan2_fast_ba(s, c)
+
+
+# ------------------------------- rotations, round 3: Q15 matrices (engineer B, wip/rot3), bit-exact
+def _sat16(x: int) -> int:
+    return max(-32768, min(32767, x))
+
+
+def _wrap32(x: int) -> int:
+    return ((x + (1 << 31)) & 0xFFFFFFFF) - (1 << 31)
+
+
+def rotmat16(q):
+    """dq_rotmat16: R(q) as a Q15 int16 matrix from q's Q15 rounding (see qmath.h)."""
+    w, x, y, z = (_sat16((v + (1 << 14)) >> 15) for v in q)
+    half = 1 << 29
+    h = [half - y * y - z * z, x * y - w * z, x * z + w * y,
+         x * y + w * z, half - x * x - z * z, y * z - w * x,
+         x * z - w * y, y * z + w * x, half - x * x - y * y]
+    return [_sat16((_wrap32(v) + (1 << 13)) >> 14) for v in h]
+
+
+def rot16(m, v, ctl=15):
+    """dq_rot16: [v +] M·v·2^-q by 16-bit mantissas under a block exponent (see qmath.h)."""
+    mx = abs(v[0]) | abs(v[1]) | abs(v[2])
+    s = max(0, mx.bit_length() - 15)
+    w = [min(32767, (x + ((1 << s) >> 1)) >> s) for x in v]
+    n = (ctl & 0xFF) - s
+    out = []
+    for i in range(3):
+        a = _wrap32(sum(m[3 * i + j] * w[j] for j in range(3)))
+        d = a if n == 0 else (0 if n >= 32 else (a + (1 << (n - 1))) >> n)
+        out.append(_wrap32(v[i] + d) if ctl & 0x100 else d)
+    return out
+
+
+def lpc16(qp, qm):
+    """dq_lpc16: (ctl, E) — E = R(c) − I of c = q⁺ ⊗ q⁻* from 16-bit products (see qmath.h);
+    ctl 0xFFFF (|q⁺ − q⁻| too large, E None) or 0 (c = identity, E None)."""
+    d = [_wrap32(a - b) for a, b in zip(qp, qm)]
+    mx = 0
+    for x in d:
+        mx |= abs(x)
+    if mx >= 1 << 22:
+        return 0xFFFF, None
+    if mx == 0:
+        return 0, None
+    sd = max(0, mx.bit_length() - 14)
+    md = [(x + ((1 << sd) >> 1)) >> sd for x in d]
+    p = [_sat16((x + (1 << 14)) >> 15) for x in qm]
+    c = [p[0] * md[1] + p[2] * md[3] - md[0] * p[1] - md[2] * p[3],
+         p[0] * md[2] + p[3] * md[1] - md[0] * p[2] - md[3] * p[1],
+         p[0] * md[3] + p[1] * md[2] - md[0] * p[3] - md[1] * p[2]]
+    x, y, z = ((t + 32768) >> 16 for t in c)
+    if x == 0 and y == 0 and z == 0:
+        return 0, None
+    k = 29 - sd
+
+    def r(t):
+        return (t + (1 << (k - 1))) >> k
+    e = [-r(y * y + z * z), r(x * y) - z, r(x * z) + y,
+         r(x * y) + z, -r(x * x + z * z), r(y * z) - x,
+         r(x * z) - y, r(y * z) + x, -r(x * x + y * y)]
+    return (28 - sd) | 0x100, e

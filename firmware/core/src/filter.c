@@ -262,8 +262,9 @@ static void set_out(dipahrs_state_t *st, const int32_t q[4], bool distorted, uin
 static void update_one(dipahrs_state_t *st, const dipahrs_raw_t *raw, uint32_t dt_us)
 {
     const dipahrs_settings_t *s = &st->settings;
-    int32_t gyr_raw[3], acc[3], mag[3], gyr[3], unit[3], q_prior[4], r[9], a_w[3], up_e[3];
+    int32_t gyr_raw[3], acc[3], mag[3], gyr[3], unit[3], q_prior[4], a_w[3], up_e[3];
     int32_t q_tilt[4], m_w[3], q_meas[4], q_post[4], up_s[3], an, dpsi_inst, dpsi, k, shrink;
+    int16_t r16[9];
     detect_result_t det;
     bool quasi;
     unsigned i;
@@ -301,8 +302,9 @@ static void update_one(dipahrs_state_t *st, const dipahrs_raw_t *raw, uint32_t d
     }
 
     /* earth-frame low-pass of the specific force (§8 change 1) */
-    dq_rotmat(q_prior, r);
-    dq_rotate(r, acc, a_w);
+    /* R(q⁻) as a Q15 matrix, a_w = R·acc by 16-bit products (engineer B, round 3) */
+    dq_rotmat16(q_prior, r16);
+    dq_rot16(r16, 15u, acc, a_w);
     if (s->acc_order == 2u) {
         lowpass(st->acc_e1_q16, st->acc_e1_lo, a_w, st->alpha_acc);
         lowpass(st->acc_e_q16, st->acc_e_lo, st->acc_e1_q16, st->alpha_acc);
@@ -316,14 +318,15 @@ static void update_one(dipahrs_state_t *st, const dipahrs_raw_t *raw, uint32_t d
     if ((s->tilt_lowpass || quasi) && dq_vec3_dir(s->tilt_lowpass ? st->acc_e_q16 : a_w, up_e) == 0) {
         up_e[2] = DQ_ONE_Q30;                           /* zero vector (u = 0): keep e_z */
     }
-    for (i = 0; i < 3u; i++) up_s[i] = r[6u + i];      /* R(q⁻)ᵀ·e_z for the particle filter */
+    /* R(q⁻)ᵀ·e_z for the particle filter (Q30; pf_update's Q15 rounding gives r16 back) */
+    for (i = 0; i < 3u; i++) up_s[i] = (int32_t)r16[6u + i] * 32768;
 
     {
         int16_t th[3];                                  /* the 16-bit T (unused here) */
         (void)measure_tilt(q_prior, up_e, q_tilt, th);
     }
-    dq_rotmat(q_tilt, r);
-    dq_rotate(r, mag, m_w);                             /* field, tilt-corrected earth frame */
+    dq_rotmat16(q_tilt, r16);
+    dq_rot16(r16, 15u, mag, m_w);                           /* field, tilt-corrected earth frame */
     dpsi_inst = measure_heading_ba(m_w);
     st->dpsi_lp_ba = dq_u2s32((uint32_t)st->dpsi_lp_ba
                               + (uint32_t)dq_mul_s32_s32_q30(dq_u2s32((uint32_t)dpsi_inst - (uint32_t)st->dpsi_lp_ba),
@@ -354,24 +357,23 @@ static void update_one(dipahrs_state_t *st, const dipahrs_raw_t *raw, uint32_t d
     }
     pf_update(st, q_prior, q_meas, up_s, shrink, q_post);
     if (s->lp_follow) {
-        /* earth-frame correction c = q⁺ ⊗ q⁻*: rotate the low-pass states with it */
-        int32_t cq[4], v[3];
-        const int32_t lim = (int32_t)1 << 22;
-        dq_quat_mul_conj(q_post, q_prior, cq);
-        if (cq[1] > -lim && cq[1] < lim && cq[2] > -lim && cq[2] < lim && cq[3] > -lim && cq[3] < lim
-            && cq[0] > DQ_ONE_Q30 - 32768 && cq[0] < DQ_ONE_Q30 + 32767) {
-            dq_rotmat_near_identity(cq, r);             /* |c_v| < 2^-8: 16-bit products */
-        } else {
+        /* earth-frame correction c = q⁺ ⊗ q⁻*: rotate the low-pass states with it. |q⁺ − q⁻|
+         * < 2^-8 (every BROAD sample): E = R(c) − I from 16-bit products (dq_lpc16) and
+         * v ← v + E·v (dq_rot16); larger steps take the Q30 product and matrix. */
+        int16_t e[9];
+        unsigned ctl = dq_lpc16(q_post, q_prior, e);
+        if (ctl == 0xFFFFu) {
+            int32_t cq[4], r[9];
+            dq_quat_mul_conj(q_post, q_prior, cq);
             dq_rotmat(cq, r);
+            dq_rotate(r, st->acc_e_q16, st->acc_e_q16);
+            dq_rotate(r, st->acc_e1_q16, st->acc_e1_q16);   /* zero (and stays so) unless acc_order = 2 */
+            dq_rotate(r, st->mag_e_q16, st->mag_e_q16);
+        } else if (ctl != 0u) {
+            dq_rot16(e, ctl, st->acc_e_q16, st->acc_e_q16);
+            if (s->acc_order == 2u) dq_rot16(e, ctl, st->acc_e1_q16, st->acc_e1_q16);
+            dq_rot16(e, ctl, st->mag_e_q16, st->mag_e_q16);
         }
-        dq_rotate(r, st->acc_e_q16, v);
-        for (i = 0; i < 3u; i++) st->acc_e_q16[i] = v[i];
-        if (s->acc_order == 2u) {      /* the first stage is zero (and stays so) otherwise */
-            dq_rotate(r, st->acc_e1_q16, v);
-            for (i = 0; i < 3u; i++) st->acc_e1_q16[i] = v[i];
-        }
-        dq_rotate(r, st->mag_e_q16, v);
-        for (i = 0; i < 3u; i++) st->mag_e_q16[i] = v[i];
     }
     for (i = 0; i < 4u; i++) st->q[i] = q_post[i];
     set_out(st, q_post, det.fired != DIPAHRS_FIRED_NONE, det.fired, quasi, false, k,

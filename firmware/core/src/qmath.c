@@ -445,50 +445,6 @@ int32_t dq_atan2_fast_ba(int32_t y, int32_t x)
     return dq_u2s32(th);
 }
 
-/* ---- rotations (engineer B) -------------------------------------------------------------- */
-
-/* floor((p + 2^15) / 2^16) and floor((p + 2^22) / 2^23) of the 16×16 products here
- * (|p| <= 2^30 + 2^23): the high word of p + 2^15 (resp. p + 2^22), the latter shifted 7 more
- * as a 16-bit word (unsigned shift of the sign-folded value: floor for negatives too). */
-DQ_FORCE_INLINE int16_t hw16_of(uint32_t y)
-{
-    uint16_t hu = (uint16_t)(y >> 16);
-    return (hu < 0x8000u) ? (int16_t)hu : (int16_t)((int32_t)hu - 65536);
-}
-
-DQ_FORCE_INLINE int32_t round16(int32_t p) { return hw16_of((uint32_t)p + 0x8000u); }
-
-DQ_FORCE_INLINE int32_t round23(int32_t p)
-{
-    int16_t h = hw16_of((uint32_t)p + 0x400000u);
-    uint16_t m = (h < 0) ? 0xFFFFu : 0u;
-    uint16_t u = (uint16_t)(((uint16_t)((uint16_t)h ^ m) >> 7) ^ m);
-    return (u < 0x8000u) ? (int32_t)u : (int32_t)u - 65536;
-}
-
-void dq_rotmat_near_identity(const int32_t c[4], int32_t r[9])
-{
-    int16_t h[3], d = (int16_t)(DQ_ONE_Q30 - c[0]);
-    int32_t wc[3], xx, yy, zz, xy, xz, yz;
-    const int32_t one = DQ_ONE_Q30;
-    unsigned i;
-    for (i = 0; i < 3u; i++) {
-        h[i] = (int16_t)dq_asr32(c[i + 1u], 7u);
-        wc[i] = c[i + 1u] - round23(dq_mul_s16(h[i], d));
-    }
-    xx = round16(dq_mul_s16(h[0], h[0])); yy = round16(dq_mul_s16(h[1], h[1])); zz = round16(dq_mul_s16(h[2], h[2]));
-    xy = round16(dq_mul_s16(h[0], h[1])); xz = round16(dq_mul_s16(h[0], h[2])); yz = round16(dq_mul_s16(h[1], h[2]));
-    r[0] = one - 2 * (yy + zz);
-    r[1] = 2 * (xy - wc[2]);
-    r[2] = 2 * (xz + wc[1]);
-    r[3] = 2 * (xy + wc[2]);
-    r[4] = one - 2 * (xx + zz);
-    r[5] = 2 * (yz - wc[0]);
-    r[6] = 2 * (xz - wc[1]);
-    r[7] = 2 * (yz + wc[0]);
-    r[8] = one - 2 * (xx + yy);
-}
-
 /* ---- measurement, round 2 (engineer G) ---------------------------------------------------- */
 
 /* Direction-only tail of unit_n (engineer G): w = v block-normalised by unit_n (max|w_i| in
@@ -565,4 +521,104 @@ int32_t dq_asin_ba(int32_t s)
 #endif
     }
     return dq_atan2_fast_ba(s, (int32_t)c);
+}
+
+/* ---- rotations, round 3: Q15 matrices and 16-bit rotations (engineer B, wip/rot3) --------- */
+
+#if !DQ_ROT_ASM
+/* sat16(floor((x + 2^(n−1)) / 2^n)) */
+static int16_t rnd_sat16(int32_t x, unsigned n)
+{
+    int32_t r = dq_rshr32(x, n);
+    return (int16_t)((r > INT16_MAX) ? INT16_MAX : ((r < INT16_MIN) ? INT16_MIN : r));
+}
+#endif
+
+void dq_rotmat16(const int32_t q[4], int16_t r[9])
+{
+#if DQ_ROT_ASM
+    dq__msp430_rotmat16(q, r);
+#else
+    int16_t w = rnd_sat16(q[0], 15u), x = rnd_sat16(q[1], 15u);
+    int16_t y = rnd_sat16(q[2], 15u), z = rnd_sat16(q[3], 15u);
+    uint32_t xx = (uint32_t)dq_mul_s16(x, x), yy = (uint32_t)dq_mul_s16(y, y), zz = (uint32_t)dq_mul_s16(z, z);
+    uint32_t xy = (uint32_t)dq_mul_s16(x, y), xz = (uint32_t)dq_mul_s16(x, z), yz = (uint32_t)dq_mul_s16(y, z);
+    uint32_t wx = (uint32_t)dq_mul_s16(w, x), wy = (uint32_t)dq_mul_s16(w, y), wz = (uint32_t)dq_mul_s16(w, z);
+    const uint32_t half = (uint32_t)1 << 29;
+    r[0] = rnd_sat16(dq_u2s32(half - yy - zz), 14u);
+    r[1] = rnd_sat16(dq_u2s32(xy - wz), 14u);
+    r[2] = rnd_sat16(dq_u2s32(xz + wy), 14u);
+    r[3] = rnd_sat16(dq_u2s32(xy + wz), 14u);
+    r[4] = rnd_sat16(dq_u2s32(half - xx - zz), 14u);
+    r[5] = rnd_sat16(dq_u2s32(yz - wx), 14u);
+    r[6] = rnd_sat16(dq_u2s32(xz - wy), 14u);
+    r[7] = rnd_sat16(dq_u2s32(yz + wx), 14u);
+    r[8] = rnd_sat16(dq_u2s32(half - xx - yy), 14u);
+#endif
+}
+
+void dq_rot16(const int16_t m[9], unsigned ctl, const int32_t v[3], int32_t out[3])
+{
+#if DQ_ROT_ASM
+    dq__msp430_rot16(m, v, out, ctl);
+#else
+    uint32_t mx = dq_abs32(v[0]) | dq_abs32(v[1]) | dq_abs32(v[2]);
+    unsigned s = 0, i, n;
+    int16_t w[3];
+    for (; mx >= 0x8000u; mx >>= 1) s++;
+    for (i = 0; i < 3u; i++) {
+        int32_t t = (s == 0u) ? v[i] : dq_asr32(v[i] + (int32_t)(((uint32_t)1 << s) >> 1), s);
+        w[i] = (int16_t)((t > INT16_MAX) ? INT16_MAX : t);       /* t >= −2^15 */
+    }
+    n = (ctl & 0xFFu) - s;
+    for (i = 0; i < 3u; i++) {
+        uint32_t a = (uint32_t)dq_mul_s16(m[3u * i], w[0]) + (uint32_t)dq_mul_s16(m[3u * i + 1u], w[1])
+                   + (uint32_t)dq_mul_s16(m[3u * i + 2u], w[2]);
+        uint32_t d = (n == 0u) ? a : ((n >= 32u) ? 0u : (uint32_t)dq_rshr32(dq_u2s32(a), n));
+        out[i] = dq_u2s32(((ctl & DQ_ROT16_ADD) != 0u) ? (uint32_t)v[i] + d : d);
+    }
+#endif
+}
+
+unsigned dq_lpc16(const int32_t qp[4], const int32_t qm[4], int16_t e[9])
+{
+#if DQ_ROT_ASM
+    return dq__msp430_lpc16(qp, qm, e);
+#else
+    int32_t d[4], c[3];
+    int16_t md[4], p[4], mc[3];
+    uint32_t m = 0u;
+    unsigned i, sd = 0, k;
+    for (i = 0; i < 4u; i++) {
+        d[i] = dq_u2s32((uint32_t)qp[i] - (uint32_t)qm[i]);
+        m |= dq_abs32(d[i]);
+    }
+    if (m >= ((uint32_t)1 << 22)) return 0xFFFFu;
+    if (m == 0u) return 0u;
+    for (; m >= 0x4000u; m >>= 1) sd++;
+    for (i = 0; i < 4u; i++) {
+        md[i] = (int16_t)((sd == 0u) ? d[i] : dq_asr32(dq_asr32(d[i], sd - 1u) + 1, 1u));
+        p[i] = rnd_sat16(qm[i], 15u);
+    }
+#define P16(a, b) ((uint32_t)dq_mul_s16((a), (b)))
+    c[0] = dq_u2s32(P16(p[0], md[1]) + P16(p[2], md[3]) - P16(md[0], p[1]) - P16(md[2], p[3]));
+    c[1] = dq_u2s32(P16(p[0], md[2]) + P16(p[3], md[1]) - P16(md[0], p[2]) - P16(md[3], p[1]));
+    c[2] = dq_u2s32(P16(p[0], md[3]) + P16(p[1], md[2]) - P16(md[0], p[3]) - P16(md[1], p[2]));
+    for (i = 0; i < 3u; i++) mc[i] = (int16_t)dq_asr32(c[i] + 32768, 16u);     /* |c_i| <= 2^30 */
+    if (mc[0] == 0 && mc[1] == 0 && mc[2] == 0) return 0u;
+    k = 29u - sd;
+#define SO2(v) ((int16_t)dq_rshr32(dq_u2s32(v), k))
+    e[0] = (int16_t)-SO2(P16(mc[1], mc[1]) + P16(mc[2], mc[2]));
+    e[4] = (int16_t)-SO2(P16(mc[0], mc[0]) + P16(mc[2], mc[2]));
+    e[8] = (int16_t)-SO2(P16(mc[0], mc[0]) + P16(mc[1], mc[1]));
+    e[1] = (int16_t)(SO2(P16(mc[0], mc[1])) - mc[2]);
+    e[3] = (int16_t)(SO2(P16(mc[0], mc[1])) + mc[2]);
+    e[2] = (int16_t)(SO2(P16(mc[0], mc[2])) + mc[1]);
+    e[6] = (int16_t)(SO2(P16(mc[0], mc[2])) - mc[1]);
+    e[5] = (int16_t)(SO2(P16(mc[1], mc[2])) - mc[0]);
+    e[7] = (int16_t)(SO2(P16(mc[1], mc[2])) + mc[0]);
+#undef SO2
+#undef P16
+    return (28u - sd) | DQ_ROT16_ADD;
+#endif
 }

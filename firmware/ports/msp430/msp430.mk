@@ -303,3 +303,20 @@ $(MCU_T)/pf_kernel.o: $(MCU_TSRC)/pf_kernel.c firmware/core/src/pf.c $(CORE_HDRS
 	$(call mcu_cc,$(MCU_F1),-pedantic $(MCU_CORE_OPT_msp430f1611))
 $(eval $(call mcu_test_image,pf_helpers,$(MCU_T)/pf_kernel.o $(filter-out %/core/pf.o,$(patsubst firmware/core/src/%.c,$(MCU_OUT)/$(MCU_F1)/core/%.o,$(CORE_SRCS))),mul))
 mcu-test-images: $(MCU_T)/pf_helpers.elf
+
+# engineer B (wip/rot3): the Q15 rotation matrix and 16-bit rotation kernels (qmath.c's
+# dq_rotmat16 / dq_rot16 on the MPY16), archive members of libdqrt.a and of the test library
+define mcu_rot3_rules
+$(MCU_OUT)/$(1)/rt/rot_msp430.o: firmware/core/src/msp430/rot_msp430.S
+	$$(call mcu_cc,$(1),-DDQ_ASM_MPY_BASE=$(MCU_MPY_BASE_$(1)))
+$(MCU_OUT)/$(1)/libdqrt.a: $(MCU_OUT)/$(1)/rt/rot_msp430.o
+endef
+$(foreach m,$(MCUS),$(eval $(call mcu_rot3_rules,$(m))))
+$(MCU_T)/libdqrt_test.a: $(MCU_F1OUT)/rt/rot_msp430.o
+# the kernels called directly (tests/test_core_rot.py writes its blocks into the 8 KB slot)
+$(MCU_T)/rot_kernel.o: $(MCU_TSRC)/rot_kernel.c $(MUL_H)
+	$(call mcu_cc,$(MCU_F1),)
+$(MCU_T)/rot.elf: $(MCU_TBENCH) $(MCU_T)/rot_kernel.o $(MCU_T)/asm_block.o $(MCU_T)/libdqrt_test.a \
+                  $(MCU_LDDIR)/$(MCU_F1).ld $(MCU_LDDIR)/dipahrs_sections.ld
+	$(call mcu_link,$(MCU_F1),$@,$(filter %.o %.a,$^))
+mcu-test-images: $(MCU_T)/rot.elf

@@ -314,16 +314,6 @@ extern const uint32_t dq_recip_q30[65];   /* round(2^30 / n), n = 1..64 (index 0
  * (Horner in 32×16 products, u as Q17 from t's Q17 square; t·(u·P) one Q30 product), θ in
  * Q30 rad → BA by one Q31 product with 2/π. Max error 2e-6 rad (tested). No normalisation. */
 int32_t dq_atan2_fast_ba(int32_t y, int32_t x);
-/* ---- rotations (engineer B) -------------------------------------------------------------- */
-
-/* R(c) (Q30, row-major, as dq_rotmat) of a near-identity unit quaternion c: |c_i| < 2^22 for
- * i = 1..3 (2^-8) and d = 2^30 − c_0 in [−2^15, 2^15). R = I + 2w[c]× + 2[c]×² from 16-bit
- * operands: h_i = floor(c_i / 2^7) (|h_i| < 2^15), the second-order products
- * c_i·c_j ≈ floor((h_i·h_j + 2^15) / 2^16) (the dropped low bits of c_i are worth < 2 LSB there)
- * and w·c_i = c_i − floor((h_i·d + 2^22) / 2^23), all by dq_mul_s16; every entry within 8 LSB
- * (Q30) of dq_rotmat(c) (tested). Nine Q30 products less than dq_rotmat. */
-void dq_rotmat_near_identity(const int32_t c[4], int32_t r[9]);
-
 /* ---- measurement, round 2 (engineer G) ---------------------------------------------------- */
 
 /* Direction-only unit vector of v (any scale): u in Q30 with |u| = 1 within 2e-4, the
@@ -332,5 +322,55 @@ void dq_rotmat_near_identity(const int32_t c[4], int32_t r[9]);
  * tilt's 'up' (measure_tilt's small-tilt series takes u_x, u_y to first order: the length
  * error moves the tilt by < 2e-4 of itself). dq_vec3_unit where the norm is needed. */
 int dq_vec3_dir(const int32_t v[3], int32_t u[3]);
+
+
+/* ---- rotations, round 3: Q15 matrices and 16-bit rotations (engineer B, wip/rot3) --------- */
+
+/* R(q) as a Q15 int16 matrix (row-major, sensor → earth) from q's Q15 rounding: q15_i =
+ * sat16(floor((q_i + 2^14) / 2^15)) (q Q30, near unit, |q_i| < 2^31 − 2^14); the products
+ * q15_a·q15_b are exact (Q30); half entries h = xy − wz, …, 2^29 − (yy + zz), … in int32
+ * (modulo 2^32: for |q15|² < 1.9 they fit); entry = sat16(floor((h + 2^13) / 2^14)) (round half
+ * up of 2h in Q15; ±1 saturates to 32767 / −32768). Entry error vs R(q) <= 2^-13 (2^-14 unless a
+ * component of q saturates at 32767; tested).
+ * MSP430 (DQ_ROT_ASM below): the assembly dq__msp430_rotmat16 (msp430/rot_msp430.S), the same values. */
+void dq_rotmat16(const int32_t q[4], int16_t r[9]);
+/* out = [v +] M·v·2^-q for an int16 matrix M and v in any Q with |v_i| < 2^30, out in v's Q;
+ * ctl = q (bits 0..7, q >= 15) | DQ_ROT16_ADD (bit 8: add v). q = 15: R·v for a Q15 matrix R.
+ * Block exponent: s = the least s >= 0 with max|v_i| < 2^(15+s) (bitlen of |v0| | |v1| | |v2|,
+ * s <= 15), mantissas w_i = floor((v_i + 2^(s−1)) / 2^s) (w_i = v_i for s = 0; 2^15 clamps to
+ * 32767), the exact sums a_i = Σ_j M_ij·w_j modulo 2^32 (|a_i| < 2^31 for rows of norm
+ * <= 1 + 2^-14 at q = 15, and for dq_lpc16's E), then with n = q − s the round half up
+ * floor((a_i + 2^(n−1)) / 2^n) (a_i for n = 0, 0 for n >= 32), plus v_i (modulo 2^32) with
+ * DQ_ROT16_ADD. A Q15 rotation is within 2^-12·max|v_i| + 1 of R(q)·v (tested). out may alias v.
+ * MSP430 (DQ_ROT_ASM): dq__msp430_rot16 (three MPYS/MACS sums), the same values. */
+#define DQ_ROT16_ADD 0x100u
+void dq_rot16(const int16_t m[9], unsigned ctl, const int32_t v[3], int32_t out[3]);
+/* lp_follow's correction c = q⁺ ⊗ q⁻* as E = R(c) − I (int16, units 2^-(K−1)) from 16-bit
+ * products, for dq_rot16(e, ctl, v, v): v ← v + E·v. d = q⁺ − q⁻ (int32, modulo 2^32);
+ * max|d_i| >= 2^22 → returns 0xFFFF (the caller takes the exact path); d = 0 → 0 (c = identity);
+ * e is unspecified for these two (the MSP430 code keeps d in it). Else: sd = the least sd >= 0
+ * with max|d_i| < 2^(14+sd), md_i =
+ * floor((d_i + 2^(sd−1)) / 2^sd) (|md_i| <= 2^14), p = q⁻'s Q15 rounding (as dq_rotmat16), the
+ * vector part of d ⊗ q⁻* (= c_v: q⁻ ⊗ q⁻* has none) C_x = p_w·md_x + p_y·md_z − md_w·p_x − md_y·p_z
+ * (cyclic; exact int32, |C_i| <= 2^30), mc_i = floor((C_i + 2^15) / 2^16): c_v ≈ mc·2^-K with
+ * K = 29 − sd (20..29). mc = 0 → returns 0. E (c_w taken as 1; the error is O(|c|³) <= 2^-21):
+ * E = 2[c]× + 2(c cᵀ − |c|²I): E_ij (i ≠ j) = ±mc_k + floor((mc_i·mc_j + 2^(K−1)) / 2^K)
+ * (E01 = −mc_z, E10 = +mc_z, E02 = +mc_y, E20 = −mc_y, E12 = −mc_x, E21 = +mc_x),
+ * E_ii = −floor((mc_j² + mc_k² + 2^(K−1)) / 2^K). Returns (K − 1) | DQ_ROT16_ADD. The rotation's
+ * error is ~2^-15·|d|·|v| (the mantissas) per call (tested against R(c)).
+ * MSP430 (DQ_ROT_ASM): dq__msp430_lpc16, the same values. */
+unsigned dq_lpc16(const int32_t qp[4], const int32_t qm[4], int16_t e[9]);
+/* The assembly (msp430/rot_msp430.S) on the F1611's MPY16 at 0x0130 and on the F5437A's MPY32
+ * (its 16-bit-compatible registers at 0x04C0): clang, no IRQ-safe build, no DIPAHRS_MUL_NO_ASM. */
+#if defined(__MSP430__) && defined(__clang__) && DIPAHRS_MUL_IRQ_SAFE == 0 && !defined(DIPAHRS_MUL_NO_ASM) && \
+    ((DIPAHRS_MUL_IMPL == DIPAHRS_MUL_MSP430_MPY16 && DIPAHRS_MUL_MPY_BASE == 0x0130u) || \
+     (DIPAHRS_MUL_IMPL == DIPAHRS_MUL_MSP430_MPY32 && DIPAHRS_MUL_MPY_BASE == 0x04C0u))
+#define DQ_ROT_ASM 1
+void dq__msp430_rotmat16(const int32_t q[4], int16_t r[9]);
+void dq__msp430_rot16(const int16_t m[9], const int32_t v[3], int32_t out[3], unsigned ctl);
+unsigned dq__msp430_lpc16(const int32_t qp[4], const int32_t qm[4], int16_t e[9]);
+#else
+#define DQ_ROT_ASM 0
+#endif
 
 #endif /* DIPAHRS_QMATH_H */

@@ -1,0 +1,501 @@
+/*
+ * rot_msp430.S -- the Q15 rotation matrix and the 16-bit block-exponent rotation of
+ * qmath.c's end block (engineer B, round 3) on the MPY16 register file (SLAU049 ch. 7).
+ * The same values as the portable C beside them (dq_rotmat16, dq_rot16 in qmath.c; Python
+ * models dipahrs.fixedpoint.rotmat16 / rot16), checked directly in tests/test_core_rot.py's
+ * MSP430 image and by the whole-filter MSP430-vs-host bit-exact tests.
+ *
+ * Linked through libdqrt.a (msp430.mk, engineer B's block); called from qmath.c when
+ * DIPAHRS_MUL_ASM (mul.h: F1611, MPY16 at 0x0130, no IRQ-safe build). They do not disable
+ * interrupts: ISRs must not multiply (mul.h's rule).
+ * Convention (clang 14): arguments R12..R15, R11..R15 caller-saved, R4..R10 callee-saved.
+ */
+
+#ifndef DQ_ASM_MPY_BASE
+#define DQ_ASM_MPY_BASE 0x0130
+#endif
+#define MPYS   (DQ_ASM_MPY_BASE + 0x2)
+#define MACS   (DQ_ASM_MPY_BASE + 0x6)
+#define OP2    (DQ_ASM_MPY_BASE + 0x8)
+#define RESLO  (DQ_ASM_MPY_BASE + 0xA)
+#define RESHI  (DQ_ASM_MPY_BASE + 0xC)
+
+/*
+ * Internal helpers (not ABI functions): .Lq15 converts R15:R14 to sat16(floor((x + 2^14) /
+ * 2^15)) in R15 (x < 2^31 - 2^14); a half entry h of the matrix goes in as 2h (|h| < 2^30):
+ * floor((2h + 2^14) / 2^15) = floor((h + 2^13) / 2^14). .Lq15x4: the four int32 at R12 (R12
+ * advanced) to R4..R7. Both clobber R14, R15 only.
+ */
+    .section .text.dq__msp430_rot_helpers, "ax", @progbits
+.Lq15x4:
+    call    #.Lq15ld
+    mov     r15, r4
+    call    #.Lq15ld
+    mov     r15, r5
+    call    #.Lq15ld
+    mov     r15, r6
+    call    #.Lq15ld
+    mov     r15, r7
+    ret
+.Lq15ld:
+    mov     @r12+, r14
+    mov     @r12+, r15
+.Lq15:
+    add     #0x4000, r14
+    adc     r15
+    cmp     #0x4000, r15            /* >= 2^30: 32767 */
+    jge     1f
+    cmp     #0xC000, r15            /* < -2^30: -32768 */
+    jl      2f
+    rla     r14
+    rlc     r15
+    ret
+1:  mov     #0x7FFF, r15
+    ret
+2:  mov     #0x8000, r15
+    ret
+
+/* off(r13) <- the entry of the half entry h = r15:r14 */
+    .macro FIN16 off
+    rla     r14
+    rlc     r15
+    call    #.Lq15
+    mov     r15, \off(r13)
+    .endm
+
+/* a pair of off-diagonal entries: P = a*b, Q = c*d; offm(r13) <- P - Q, offp(r13) <- P + Q */
+    .macro PAIR a, b, c, d, offm, offp
+    mov     \a, &MPYS
+    mov     \b, &OP2
+    mov     &RESLO, r8
+    mov     &RESHI, r9
+    mov     \c, &MPYS
+    mov     \d, &OP2
+    mov     r8, r14
+    mov     r9, r15
+    sub     &RESLO, r14
+    subc    &RESHI, r15
+    FIN16   \offm
+    mov     r8, r14
+    mov     r9, r15
+    add     &RESLO, r14
+    addc    &RESHI, r15
+    FIN16   \offp
+    .endm
+
+/* a diagonal entry: off(r13) <- 2^29 - (a*a + b*b) */
+    .macro DIAG a, b, off
+    mov     \a, &MPYS
+    mov     \a, &OP2
+    mov     \b, &MACS
+    mov     \b, &OP2
+    clr     r14
+    mov     #0x2000, r15
+    sub     &RESLO, r14
+    subc    &RESHI, r15
+    FIN16   \off
+    .endm
+
+/*
+ * void dq__msp430_rotmat16(const int32_t q[4], int16_t r[9])   R12 = q, R13 = r
+ *   w, x, y, z (Q15) in R4..R7; R8:R9 the first product of a pair.
+ */
+    .section .text.dq__msp430_rotmat16, "ax", @progbits
+    .global dq__msp430_rotmat16
+    .type dq__msp430_rotmat16, @function
+dq__msp430_rotmat16:
+    push    r9
+    push    r8
+    push    r7
+    push    r6
+    push    r5
+    push    r4
+    call    #.Lq15x4
+    PAIR    r5, r6, r4, r7, 2, 6    /* r01 = xy - wz, r10 = xy + wz */
+    PAIR    r5, r7, r4, r6, 12, 4   /* r20 = xz - wy, r02 = xz + wy */
+    PAIR    r6, r7, r4, r5, 10, 14  /* r12 = yz - wx, r21 = yz + wx */
+    DIAG    r6, r7, 0               /* r00 = 1 - 2(yy + zz) */
+    DIAG    r5, r7, 8               /* r11 = 1 - 2(xx + zz) */
+    DIAG    r5, r6, 16              /* r22 = 1 - 2(xx + yy) */
+    pop     r4
+    pop     r5
+    pop     r6
+    pop     r7
+    pop     r8
+    pop     r9
+    ret
+    .size dq__msp430_rotmat16, . - dq__msp430_rotmat16
+
+    .section .rodata.dq__msp430_rot_zero, "a", @progbits
+    .p2align 1
+.Lzero32:
+    .word   0, 0, 0, 0, 0, 0
+
+/*
+ * void dq__msp430_rot16(const int16_t m[9], const int32_t v[3], int32_t out[3], unsigned ctl)
+ *   R12 = m, R13 = v, R14 = out (may alias v: the mantissas are taken first), R15 = ctl
+ *   (q = ctl & 0xFF, bit 8: add v). out_i = [v_i +] floor((a_i + 2^(n-1)) / 2^n), n = q - s,
+ *   a_i = sum_j m_ij w_j (MPYS/MACS, modulo 2^32). n <= 16: bits n.. of the 48-bit
+ *   a + 2^(n-1) after 16 - n left shifts; 17..31: (its top 32 bits) >> (n - 16); >= 32: 0.
+ *   R4 = s then n, R5 = 2^(s-1) then a counter, R7 = ctl then the rounding addend, mantissas
+ *   R6, R11, R15; R13 = v, or a zero vector when not adding; the end of m at 0(SP).
+ */
+    .section .text.dq__msp430_rot16, "ax", @progbits
+    .global dq__msp430_rot16
+    .type dq__msp430_rot16, @function
+dq__msp430_rot16:
+    push    r10
+    push    r9
+    push    r8
+    push    r7
+    push    r6
+    push    r5
+    push    r4
+    mov     r15, r7                 /* ctl */
+    clr     r11                     /* |v0| | |v1| | |v2| in r15:r11 */
+    clr     r15
+    mov     #3, r10
+1:  mov     @r13+, r8
+    mov     @r13+, r9
+    tst     r9
+    jge     2f
+    inv     r8
+    inv     r9
+    inc     r8
+    adc     r9
+2:  bis     r8, r11
+    bis     r9, r15
+    dec     r10
+    jnz     1b
+    sub     #12, r13
+    clr     r4
+    mov     #1, r5
+.Lrot_exp:
+    tst     r15                     /* m >= 2^15: s + 1 */
+    jnz     .Lrot_inc
+    cmp     #0x8000, r11
+    jlo     .Lrot_mant
+.Lrot_inc:
+    clrc
+    rrc     r15
+    rrc     r11
+    inc     r4
+    rla     r5
+    jmp     .Lrot_exp
+.Lrot_mant:
+    clrc
+    rrc     r5                      /* 2^(s-1), 0 for s = 0 */
+    mov     #3, r11                 /* w_i = floor((v_i + r5) / 2^s), 2^15 -> 32767, pushed */
+1:  mov     @r13+, r8
+    mov     @r13+, r9
+    add     r5, r8
+    adc     r9
+    mov     r4, r10
+    tst     r10
+    jz      3f
+2:  rra     r9
+    rrc     r8
+    dec     r10
+    jnz     2b
+3:  cmp     #0x8000, r8
+    jne     4f
+    tst     r9
+    jnz     4f
+    mov     #0x7FFF, r8
+4:  push    r8
+    dec     r11
+    jnz     1b
+    sub     #12, r13
+    pop     r15
+    pop     r11
+    pop     r6
+    mov.b   r7, r8                  /* n = q - s */
+    sub     r4, r8
+    mov     r8, r4
+    bit     #0x100, r7
+    jnz     1f
+    mov     #.Lzero32, r13
+1:  clr     r7                      /* addend 2^(k-1), k = n (n <= 16) or n - 16 */
+    mov     r4, r5
+    cmp     #17, r5
+    jlo     2f
+    sub     #16, r5
+2:  tst     r5
+    jz      4f
+    mov     #1, r7
+3:  dec     r5
+    jz      4f
+    rla     r7
+    jmp     3b
+4:  push    r12
+    add     #18, 0(r1)              /* the end of m */
+.Lrot_row:
+    mov     @r12, &MPYS
+    mov     r6, &OP2
+    mov     2(r12), &MACS
+    mov     r11, &OP2
+    mov     4(r12), &MACS
+    mov     r15, &OP2
+    add     #6, r12
+    mov     &RESLO, r8
+    mov     &RESHI, r9
+    mov     r9, r10                 /* ext = the sign of a */
+    rla     r10
+    subc    r10, r10
+    inv     r10
+    cmp     #17, r4
+    jhs     .Lrot_big
+    add     r7, r8
+    adc     r9
+    adc     r10
+    mov     #16, r5
+    sub     r4, r5
+    jz      .Lrot_store
+1:  rla     r8
+    rlc     r9
+    rlc     r10
+    dec     r5
+    jnz     1b
+    jmp     .Lrot_store
+.Lrot_big:
+    cmp     #32, r4
+    jhs     .Lrot_zero
+    add     r7, r9
+    adc     r10
+    mov     r4, r5
+    sub     #16, r5
+1:  rra     r10
+    rrc     r9
+    dec     r5
+    jnz     1b
+    jmp     .Lrot_store
+.Lrot_zero:
+    clr     r9
+    clr     r10
+.Lrot_store:
+    add     @r13+, r9
+    addc    @r13+, r10
+    mov     r9, 0(r14)
+    mov     r10, 2(r14)
+    add     #4, r14
+    cmp     @r1, r12
+    jne     .Lrot_row
+    add     #2, r1
+    pop     r4
+    pop     r5
+    pop     r6
+    pop     r7
+    pop     r8
+    pop     r9
+    pop     r10
+    ret
+    .size dq__msp430_rot16, . - dq__msp430_rot16
+
+/* C = a1*b1 + a2*b2 - a3*b3 - a4*b4 (exact int32), reg <- floor((C + 2^15) / 2^16);
+ * uses r12, r13 */
+    .macro CMAC a1, b1, a2, b2, a3, b3, a4, b4, reg
+    mov     \a1, &MPYS
+    mov     \b1, &OP2
+    mov     \a2, &MACS
+    mov     \b2, &OP2
+    mov     &RESLO, r12
+    mov     &RESHI, r13
+    mov     \a3, &MPYS
+    mov     \b3, &OP2
+    mov     \a4, &MACS
+    mov     \b4, &OP2
+    sub     &RESLO, r12
+    subc    &RESHI, r13
+    rla     r12
+    adc     r13
+    push    r13
+    .endm
+
+/* r8 = floor((P + 2^(K-1)) / 2^K) of the product (sum) in the multiplier: (RESHI + r14) >>
+ * r15 (r14 = 2^(K-17), r15 = K - 16 >= 1; K >= 17); clobbers r9 */
+    .section .text.dq__msp430_rot_helpers, "ax", @progbits
+.Lso2:
+    mov     &RESHI, r8
+    add     r14, r8
+    mov     r15, r9
+1:  rra     r8
+    dec     r9
+    jnz     1b
+    ret
+
+/*
+ * unsigned dq__msp430_lpc16(const int32_t qp[4], const int32_t qm[4], int16_t e[9])
+ *   R12 = qp (q+), R13 = qm (q-), R14 = e. qmath.c's dq_lpc16: the near-identity matrix
+ *   E = R(c) - I of c = q+ (x) q-* in units of 2^-(K-1) and the dq_rot16 control word.
+ *   d = q+ - q- is kept in e[0..7] (e is unspecified when 0 or 0xFFFF is returned);
+ *   Q15 q- in R4..R7, md in R8..R11, sd in R15, mc in R4..R6.
+ */
+    .section .text.dq__msp430_lpc16, "ax", @progbits
+    .global dq__msp430_lpc16
+    .type dq__msp430_lpc16, @function
+dq__msp430_lpc16:
+    push    r10
+    push    r9
+    push    r8
+    push    r7
+    push    r6
+    push    r5
+    push    r4
+    push    r14                     /* e at 2(SP), qm at 0(SP) */
+    push    r13
+    clr     r10                     /* |d_0| | ... | |d_3| in r11:r10 */
+    clr     r11
+    mov     #4, r9
+1:  mov     @r12+, r6
+    mov     @r12+, r7
+    sub     @r13+, r6
+    subc    @r13+, r7
+    mov     r6, 0(r14)
+    mov     r7, 2(r14)
+    add     #4, r14
+    tst     r7
+    jge     2f
+    inv     r6
+    inv     r7
+    inc     r6
+    adc     r7
+2:  bis     r6, r10
+    bis     r7, r11
+    dec     r9
+    jnz     1b
+    cmp     #0x40, r11              /* max |d_i| >= 2^22: the exact path */
+    jhs     .Llpc_far
+    mov     r10, r9
+    bis     r11, r9                 /* (BIS sets no flags) */
+    tst     r9
+    jz      .Llpc_none              /* d = 0 */
+    mov     @r1, r12
+    call    #.Lq15x4                /* Q15 q- in R4..R7 */
+    clr     r15                     /* sd: max |d_i| < 2^(14 + sd) */
+.Llpc_exp:
+    tst     r11
+    jnz     .Llpc_inc
+    cmp     #0x4000, r10
+    jlo     .Llpc_mant
+.Llpc_inc:
+    clrc
+    rrc     r11
+    rrc     r10
+    inc     r15
+    jmp     .Llpc_exp
+.Llpc_mant:
+    mov     2(r1), r12              /* md_i = floor((d_i + 2^(sd-1)) / 2^sd), pushed */
+    mov     #4, r9
+1:  mov     @r12+, r13
+    mov     @r12+, r14
+    mov     r15, r8
+    tst     r8
+    jz      4f
+    dec     r8
+    jz      3f
+2:  rra     r14
+    rrc     r13
+    dec     r8
+    jnz     2b
+3:  inc     r13
+    adc     r14
+    rra     r14
+    rrc     r13
+4:  push    r13
+    dec     r9
+    jnz     1b
+    pop     r11                     /* md_z */
+    pop     r10
+    pop     r9
+    pop     r8                      /* md_w */
+    /* c_x = pw mdx + py mdz - mdw px - mdy pz, c_y = pw mdy + pz mdx - mdw py - mdz px,
+     * c_z = pw mdz + px mdy - mdw pz - mdx py; mc pushed */
+    CMAC    r4, r9, r6, r11, r8, r5, r10, r7
+    CMAC    r4, r10, r7, r9, r8, r6, r11, r5
+    CMAC    r4, r11, r5, r10, r8, r7, r9, r6
+    pop     r6                      /* mc_z */
+    pop     r5
+    pop     r4                      /* mc_x */
+    mov     r4, r8
+    bis     r5, r8
+    bis     r6, r8
+    tst     r8
+    jz      .Llpc_none              /* mc = 0 */
+    mov     2(r1), r7               /* e */
+    mov     #28, r12                /* q = K - 1 = 28 - sd */
+    sub     r15, r12
+    sub     #13, r15                /* K - 16 = 13 - sd */
+    inv     r15
+    inc     r15
+    mov     #1, r14                 /* 2^(K-17) */
+    mov     r15, r9
+1:  dec     r9
+    jz      2f
+    rla     r14
+    jmp     1b
+2:  mov     r5, &MPYS               /* E00 = -rshr(yy + zz, K) */
+    mov     r5, &OP2
+    mov     r6, &MACS
+    mov     r6, &OP2
+    call    #.Lso2
+    inv     r8
+    inc     r8
+    mov     r8, 0(r7)
+    mov     r4, &MPYS               /* E11 = -rshr(xx + zz, K) */
+    mov     r4, &OP2
+    mov     r6, &MACS
+    mov     r6, &OP2
+    call    #.Lso2
+    inv     r8
+    inc     r8
+    mov     r8, 8(r7)
+    mov     r4, &MPYS               /* E22 = -rshr(xx + yy, K) */
+    mov     r4, &OP2
+    mov     r5, &MACS
+    mov     r5, &OP2
+    call    #.Lso2
+    inv     r8
+    inc     r8
+    mov     r8, 16(r7)
+    mov     r4, &MPYS               /* E01 = rshr(xy, K) - mc_z, E10 = + mc_z */
+    mov     r5, &OP2
+    call    #.Lso2
+    mov     r8, r9
+    sub     r6, r8
+    mov     r8, 2(r7)
+    add     r6, r9
+    mov     r9, 6(r7)
+    mov     r4, &MPYS               /* E02 = rshr(xz, K) + mc_y, E20 = - mc_y */
+    mov     r6, &OP2
+    call    #.Lso2
+    mov     r8, r9
+    add     r5, r8
+    mov     r8, 4(r7)
+    sub     r5, r9
+    mov     r9, 12(r7)
+    mov     r5, &MPYS               /* E12 = rshr(yz, K) - mc_x, E21 = + mc_x */
+    mov     r6, &OP2
+    call    #.Lso2
+    mov     r8, r9
+    sub     r4, r8
+    mov     r8, 10(r7)
+    add     r4, r9
+    mov     r9, 14(r7)
+    bis     #0x100, r12
+    jmp     .Llpc_ret
+.Llpc_far:
+    mov     #0xFFFF, r12
+    jmp     .Llpc_ret
+.Llpc_none:
+    clr     r12
+.Llpc_ret:
+    add     #4, r1
+    pop     r4
+    pop     r5
+    pop     r6
+    pop     r7
+    pop     r8
+    pop     r9
+    pop     r10
+    ret
+    .size dq__msp430_lpc16, . - dq__msp430_lpc16
