@@ -134,34 +134,38 @@ def _i16(v):
 
 
 @given(st.one_of(QUAT, AXES, Q_EDGE))
-def test_rotmat16_bit_exact_and_within_2e_13(q):
-    """dq_rotmat16 = the Python model; every entry within 2^-13 of the exact R(q) (2^-14 unless
-    a quaternion component saturates at 32767: then (1 − 2^-15)² makes 2^-13)."""
+def test_rotmat14_bit_exact_and_within_1_25_lsb(q):
+    """dq_rotmat14 = the Python model; every entry within 1.25·2^-13 of the exact R(q): the Q14
+    rounding (2^-15) plus q's Q15 rounding (<= 2^-14, 2^-13 when a component saturates at 32767:
+    (1 − 2^-15)²)."""
     r = FFI.new("int16_t[9]")
-    LIB.dq_rotmat16(_i32(q), r)
-    assert list(r) == fx.rotmat16(q)
-    assert np.abs(np.array(list(r), float).reshape(3, 3) / 2 ** 15 - _rot_float(q)).max() <= 2 ** -13 + 2 ** -20
+    LIB.dq_rotmat14(_i32(q), r)
+    assert list(r) == fx.rotmat14(q)
+    assert np.abs(np.array(list(r), float).reshape(3, 3) / 2 ** 14 - _rot_float(q)).max() <= 1.25 * 2 ** -13
 
 
-@given(st.one_of(QUAT, AXES, Q_EDGE), st.one_of(VEC, VEC_EDGE))
+VEC29 = st.one_of(VEC, VEC_EDGE.map(lambda v: [max(-(2 ** 29) + 1, min(2 ** 29 - 1, x)) for x in v]))
+
+
+@given(st.one_of(QUAT, AXES, Q_EDGE), VEC29)
 def test_rot16_bit_exact_and_close_to_exact_rotation(q, v):
-    """dq_rot16 with a dq_rotmat16 matrix: the model's values, within 2^-12 of max|v| of R(q)·v."""
+    """dq_rot16 with a dq_rotmat14 matrix: the model's values, within 2^-12 of max|v| of R(q)·v."""
     r = FFI.new("int16_t[9]")
     out = FFI.new("int32_t[3]")
-    LIB.dq_rotmat16(_i32(q), r)
-    LIB.dq_rot16(r, 15, _i32(v), out)
-    assert list(out) == fx.rot16(list(r), v)
+    LIB.dq_rotmat14(_i32(q), r)
+    LIB.dq_rot16(r, 14, _i32(v), out)
+    assert list(out) == fx.rot16(list(r), v, 14)
     exact = _rot_float(q) @ np.array(v, float)
     assert np.abs(np.array(list(out), float) - exact).max() <= 2 ** -12 * max(abs(x) for x in v) + 1
 
 
-CTL = st.one_of(st.integers(15, 44), st.integers(15, 44).map(lambda q: q | 0x100))
+CTL = st.one_of(st.integers(14, 30), st.integers(14, 30).map(lambda q: q | 0x100))
 
 
 @given(M16, st.one_of(VEC, VEC_EDGE), CTL)
 def test_rot16_bit_exact_any_matrix(m, v, ctl):
-    """Any int16 matrix, any shift q in 15..44, with and without adding v (sums modulo 2^32 as
-    the MSP430's MACS): the model's values, and out may alias v."""
+    """Any int16 matrix, any q in 14..30 with and without adding v, vectors in and beyond
+    ±2^29 (sums modulo 2^32 as the MSP430's MACS): the model's values, and out may alias v."""
     out = FFI.new("int32_t[3]")
     LIB.dq_rot16(_i16(m), ctl, _i32(v), out)
     assert list(out) == fx.rot16(m, v, ctl)
@@ -170,15 +174,28 @@ def test_rot16_bit_exact_any_matrix(m, v, ctl):
     assert list(vv) == fx.rot16(m, v, ctl)
 
 
-def test_rot16_model_reaches_every_exponent_and_the_clamp():
-    """Powers of two up to 2^29 reach s = 0..15; 2^16 − 1 rounds to the mantissa 2^15 → 32767."""
-    ss = {max(0, (2 ** k).bit_length() - 15) for k in range(30)}
-    assert ss == set(range(16))
-    eye = [32767, 0, 0, 0, 32767, 0, 0, 0, 32767]
-    assert fx.rot16(eye, [2 ** 16 - 1, 0, 0])[0] == (32767 * 32767 * 2 + 2 ** 14) >> 15
-    out = FFI.new("int32_t[3]")
-    LIB.dq_rot16(_i16(eye), 15, _i32([2 ** 16 - 1, 0, 0]), out)
-    assert out[0] == (32767 * 32767 * 2 + 2 ** 14) >> 15
+def test_rot16_is_the_exact_rounded_product():
+    """For rotation-sized matrices: floor((Σ M_ij·v_j + 2^(q−1)) / 2^q) exactly for |v_i| < 2^29
+    (q = 14..30, with and without v added), and of floor(v / 2), doubled, beyond."""
+    rng = random.Random(7)
+    lim = 2 ** 29
+    for k in range(600):
+        q = 14 + k % 17
+        m = [rng.randrange(-16386, 16387) for _ in range(9)]
+        big = k % 4 == 3
+        v = [rng.choice([lim - 1, -lim, rng.randrange(-lim, lim)]) for _ in range(3)]
+        if big:
+            v[k % 3] = rng.choice([lim, -lim - 1, 2 ** 30 - 1, -(2 ** 30) + 1])
+        vv = [x >> 1 for x in v] if big else v
+        want = [((sum(m[3 * i + j] * vv[j] for j in range(3)) + 2 ** (q - 1)) >> q) << (1 if big else 0)
+                for i in range(3)]
+        add = 0x100 if k % 2 else 0
+        if add:
+            want = [fx._wrap32(a + b) for a, b in zip(v, want)]     # the sum modulo 2^32
+        assert fx.rot16(m, v, q | add) == want
+        out = FFI.new("int32_t[3]")
+        LIB.dq_rot16(_i16(m), q | add, _i32(v), out)
+        assert list(out) == want
 
 
 def _step(qm, step, rng):
@@ -196,7 +213,7 @@ def _rot_cases():
     edge_q = [[2 ** 30, 0, 0, 0], [-(2 ** 30), 0, 0, 0], [2 ** 30 - 2 ** 14, 0, 0, 0], [0, 0, 0, 2 ** 30],
               [759250125, 0, 0, -759250125], [-(2 ** 29), 2 ** 29, -(2 ** 29), 2 ** 29]]
     edge_v = [0, 1, -1, 2 ** 15 - 1, 2 ** 15, -(2 ** 15), -(2 ** 15) - 1, 2 ** 16 - 1, 2 ** 29 - 1,
-              -(2 ** 29) + 1, 2 ** 30 - 1, -(2 ** 30) + 1]
+              -(2 ** 29) + 1, 2 ** 29, -(2 ** 29), -(2 ** 29) - 1, 2 ** 30 - 1, -(2 ** 30) + 1]
     edge_m = [-32768, 32767, 0, 1, -1, 23170, -23170]
     edge_d = [0, 1, -1, 2 ** 14 - 1, 2 ** 14, -(2 ** 14), 2 ** 22 - 1, -(2 ** 22) + 1, 2 ** 22, -(2 ** 22)]
     for k in range(480):
@@ -212,12 +229,12 @@ def _rot_cases():
             e = rng.randrange(0, 30)
             v = [rng.randrange(-(2 ** e), 2 ** e + 1) for _ in range(3)]
         if k % 2 == 0:
-            m = fx.rotmat16(q)
+            m = fx.rotmat14(q)
         elif k % 4 == 1:
             m = [rng.choice(edge_m) for _ in range(9)]
         else:
             m = [rng.randrange(-32768, 32768) for _ in range(9)]
-        ctl = 15 if k % 3 == 0 else rng.randrange(15, 45) | (0x100 if rng.random() < 0.5 else 0)
+        ctl = 14 if k % 3 == 0 else rng.randrange(14, 31) | (0x100 if rng.random() < 0.5 else 0)
         if k % 5 == 0:
             p = [x + rng.choice(edge_d) for x in q]
         else:
@@ -254,7 +271,7 @@ def _rot_decode(rec: bytes):
 def _rot_expected(q, v, m, ctl, p):
     o = fx.rot16(m, v, ctl)
     lc, le = fx.lpc16(p, q)
-    return fx.rotmat16(q) + o + o + [lc] + (le if le is not None else [None] * 9)
+    return fx.rotmat14(q) + o + o + [lc] + (le if le is not None else [None] * 9)
 
 
 def test_rot_cases_reach_every_lpc16_outcome():
@@ -264,9 +281,9 @@ def test_rot_cases_reach_every_lpc16_outcome():
 
 
 def test_rot_asm_kernels_bit_exact_msp430(mcu_build):  # noqa: F811
-    """rot_msp430.S's dq__msp430_rotmat16 / rot16 / lpc16 called directly on the simulated F1611
-    (dipahrs.msp430iss) against the Python models (seeded cases: saturating quaternions, every
-    exponent, clamped mantissas, any int16 matrix and shift, aliased output, lp_follow pairs
+    """rot_msp430.S's dq__msp430_rotmat14 / rot16 / lpc16 called directly on the simulated F1611
+    (dipahrs.msp430iss) against the Python models (seeded cases: saturating quaternions, any
+    int16 matrix and q in 14..30, vectors beyond ±2^29 (halved), aliased output, lp_follow pairs
     with steps from 1 LSB to 2^22 and every dq_lpc16 outcome)."""
     from dipahrs import msp430iss, mspsim
     from msp430_support import image

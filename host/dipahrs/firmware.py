@@ -125,7 +125,7 @@ void t_pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], 
 void dq_rotmat(const int32_t q[4], int32_t r[9]);
 void dq_rotate(const int32_t r[9], const int32_t v[3], int32_t out[3]);
 void dq_rotate_t(const int32_t r[9], const int32_t v[3], int32_t out[3]);
-void dq_rotmat16(const int32_t q[4], int16_t r[9]);          /* round 3 */
+void dq_rotmat14(const int32_t q[4], int16_t r[9]);          /* round 3 */
 void dq_rot16(const int16_t m[9], unsigned ctl, const int32_t v[3], int32_t out[3]);
 unsigned dq_lpc16(const int32_t qp[4], const int32_t qm[4], int16_t e[9]);
 """

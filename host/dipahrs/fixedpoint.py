@@ -529,26 +529,29 @@ def _wrap32(x: int) -> int:
     return ((x + (1 << 31)) & 0xFFFFFFFF) - (1 << 31)
 
 
-def rotmat16(q):
-    """dq_rotmat16: R(q) as a Q15 int16 matrix from q's Q15 rounding (see qmath.h)."""
+def rotmat14(q):
+    """dq_rotmat14: R(q) as a Q14 int16 matrix from q's Q15 rounding (see qmath.h)."""
     w, x, y, z = (_sat16((v + (1 << 14)) >> 15) for v in q)
     half = 1 << 29
     h = [half - y * y - z * z, x * y - w * z, x * z + w * y,
          x * y + w * z, half - x * x - z * z, y * z - w * x,
          x * z - w * y, y * z + w * x, half - x * x - y * y]
-    return [_sat16((_wrap32(v) + (1 << 13)) >> 14) for v in h]
+    return [(_wrap32(v) + (1 << 14)) >> 15 for v in h]
 
 
-def rot16(m, v, ctl=15):
-    """dq_rot16: [v +] M·v·2^-q by 16-bit mantissas under a block exponent (see qmath.h)."""
-    mx = abs(v[0]) | abs(v[1]) | abs(v[2])
-    s = max(0, mx.bit_length() - 15)
-    w = [min(32767, (x + ((1 << s) >> 1)) >> s) for x in v]
-    n = (ctl & 0xFF) - s
+def rot16(m, v, ctl=14):
+    """dq_rot16: [v +] M·v·2^-q (q = ctl & 0xFF in 14..30), exact by the vh/vl split of v (of
+    floor(v / 2) when some |v_i| >= 2^29) — see qmath.h."""
+    q = ctl & 0xFF
+    h = 0 if all(-(1 << 29) <= x < (1 << 29) for x in v) else 1
+    vv = [x >> h for x in v]
+    vh = [((x >> 14) + (1 << 15)) % (1 << 16) - (1 << 15) for x in vv]
+    vl = [x & 0x3FFF for x in vv]
     out = []
     for i in range(3):
-        a = _wrap32(sum(m[3 * i + j] * w[j] for j in range(3)))
-        d = a if n == 0 else (0 if n >= 32 else (a + (1 << (n - 1))) >> n)
+        a = _wrap32(sum(m[3 * i + j] * vl[j] for j in range(3)))
+        b = _wrap32(sum(m[3 * i + j] * vh[j] for j in range(3)))
+        d = _wrap32((_wrap32(b + (_wrap32(a + (1 << (q - 1))) >> 14)) >> (q - 14)) << h)
         out.append(_wrap32(v[i] + d) if ctl & 0x100 else d)
     return out
 

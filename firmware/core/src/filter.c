@@ -302,9 +302,9 @@ static void update_one(dipahrs_state_t *st, const dipahrs_raw_t *raw, uint32_t d
     }
 
     /* earth-frame low-pass of the specific force (§8 change 1) */
-    /* R(q⁻) as a Q15 matrix, a_w = R·acc by 16-bit products (engineer B, round 3) */
-    dq_rotmat16(q_prior, r16);
-    dq_rot16(r16, 15u, acc, a_w);
+    /* R(q⁻) as a Q14 matrix, a_w = R·acc by 16-bit products (engineer B, round 3) */
+    dq_rotmat14(q_prior, r16);
+    dq_rot16(r16, 14u, acc, a_w);
     if (s->acc_order == 2u) {
         lowpass(st->acc_e1_q16, st->acc_e1_lo, a_w, st->alpha_acc);
         lowpass(st->acc_e_q16, st->acc_e_lo, st->acc_e1_q16, st->alpha_acc);
@@ -318,15 +318,15 @@ static void update_one(dipahrs_state_t *st, const dipahrs_raw_t *raw, uint32_t d
     if ((s->tilt_lowpass || quasi) && dq_vec3_dir(s->tilt_lowpass ? st->acc_e_q16 : a_w, up_e) == 0) {
         up_e[2] = DQ_ONE_Q30;                           /* zero vector (u = 0): keep e_z */
     }
-    /* R(q⁻)ᵀ·e_z for the particle filter (Q30; pf_update's Q15 rounding gives r16 back) */
-    for (i = 0; i < 3u; i++) up_s[i] = (int32_t)r16[6u + i] * 32768;
+    /* R(q⁻)ᵀ·e_z for the particle filter (Q30; pf_update's Q15 rounding gives 2·r16 back) */
+    for (i = 0; i < 3u; i++) up_s[i] = (int32_t)r16[6u + i] * 65536;
 
     {
         int16_t th[3];                                  /* the 16-bit T (unused here) */
         (void)measure_tilt(q_prior, up_e, q_tilt, th);
     }
-    dq_rotmat16(q_tilt, r16);
-    dq_rot16(r16, 15u, mag, m_w);                           /* field, tilt-corrected earth frame */
+    dq_rotmat14(q_tilt, r16);
+    dq_rot16(r16, 14u, mag, m_w);                           /* field, tilt-corrected earth frame */
     dpsi_inst = measure_heading_ba(m_w);
     st->dpsi_lp_ba = dq_u2s32((uint32_t)st->dpsi_lp_ba
                               + (uint32_t)dq_mul_s32_s32_q30(dq_u2s32((uint32_t)dpsi_inst - (uint32_t)st->dpsi_lp_ba),

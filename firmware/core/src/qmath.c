@@ -525,6 +525,7 @@ int32_t dq_asin_ba(int32_t s)
 
 /* ---- rotations, round 3: Q15 matrices and 16-bit rotations (engineer B, wip/rot3) --------- */
 
+/* the portable C (the host; the MSP430 builds call the assembly: qmath.h's macros) */
 #if !DQ_ROT_ASM
 /* sat16(floor((x + 2^(n−1)) / 2^n)) */
 static int16_t rnd_sat16(int32_t x, unsigned n)
@@ -532,59 +533,66 @@ static int16_t rnd_sat16(int32_t x, unsigned n)
     int32_t r = dq_rshr32(x, n);
     return (int16_t)((r > INT16_MAX) ? INT16_MAX : ((r < INT16_MIN) ? INT16_MIN : r));
 }
-#endif
 
-void dq_rotmat16(const int32_t q[4], int16_t r[9])
+/* floor((h + 2^14) / 2^15) of a half entry (|h| <= 2^29 + 2^17: fits int16) */
+static int16_t fin14(uint32_t h)
 {
-#if DQ_ROT_ASM
-    dq__msp430_rotmat16(q, r);
-#else
+    return (int16_t)dq_asr32(dq_u2s32(h + 0x4000u), 15u);
+}
+
+/* a 16-bit word as int16 (two's complement, well defined) */
+static int16_t s16_of(uint32_t w)
+{
+    uint16_t u = (uint16_t)w;
+    return (u < 0x8000u) ? (int16_t)u : (int16_t)((int32_t)u - 65536);
+}
+
+void dq_rotmat14(const int32_t q[4], int16_t r[9])
+{
     int16_t w = rnd_sat16(q[0], 15u), x = rnd_sat16(q[1], 15u);
     int16_t y = rnd_sat16(q[2], 15u), z = rnd_sat16(q[3], 15u);
     uint32_t xx = (uint32_t)dq_mul_s16(x, x), yy = (uint32_t)dq_mul_s16(y, y), zz = (uint32_t)dq_mul_s16(z, z);
     uint32_t xy = (uint32_t)dq_mul_s16(x, y), xz = (uint32_t)dq_mul_s16(x, z), yz = (uint32_t)dq_mul_s16(y, z);
     uint32_t wx = (uint32_t)dq_mul_s16(w, x), wy = (uint32_t)dq_mul_s16(w, y), wz = (uint32_t)dq_mul_s16(w, z);
     const uint32_t half = (uint32_t)1 << 29;
-    r[0] = rnd_sat16(dq_u2s32(half - yy - zz), 14u);
-    r[1] = rnd_sat16(dq_u2s32(xy - wz), 14u);
-    r[2] = rnd_sat16(dq_u2s32(xz + wy), 14u);
-    r[3] = rnd_sat16(dq_u2s32(xy + wz), 14u);
-    r[4] = rnd_sat16(dq_u2s32(half - xx - zz), 14u);
-    r[5] = rnd_sat16(dq_u2s32(yz - wx), 14u);
-    r[6] = rnd_sat16(dq_u2s32(xz - wy), 14u);
-    r[7] = rnd_sat16(dq_u2s32(yz + wx), 14u);
-    r[8] = rnd_sat16(dq_u2s32(half - xx - yy), 14u);
-#endif
+    r[0] = fin14(half - yy - zz);
+    r[1] = fin14(xy - wz);
+    r[2] = fin14(xz + wy);
+    r[3] = fin14(xy + wz);
+    r[4] = fin14(half - xx - zz);
+    r[5] = fin14(yz - wx);
+    r[6] = fin14(xz - wy);
+    r[7] = fin14(yz + wx);
+    r[8] = fin14(half - xx - yy);
 }
 
 void dq_rot16(const int16_t m[9], unsigned ctl, const int32_t v[3], int32_t out[3])
 {
-#if DQ_ROT_ASM
-    dq__msp430_rot16(m, v, out, ctl);
-#else
-    uint32_t mx = dq_abs32(v[0]) | dq_abs32(v[1]) | dq_abs32(v[2]);
-    unsigned s = 0, i, n;
-    int16_t w[3];
-    for (; mx >= 0x8000u; mx >>= 1) s++;
+    const unsigned q = ctl & 0xFFu;
+    const int32_t lim = INT32_C(1) << 29;
+    unsigned i, h = 0u;
+    int16_t vh[3], vl[3];
+    int32_t o[3];
+    for (i = 0; i < 3u; i++) if (v[i] < -lim || v[i] >= lim) h = 1u;
     for (i = 0; i < 3u; i++) {
-        int32_t t = (s == 0u) ? v[i] : dq_asr32(v[i] + (int32_t)(((uint32_t)1 << s) >> 1), s);
-        w[i] = (int16_t)((t > INT16_MAX) ? INT16_MAX : t);       /* t >= −2^15 */
+        uint32_t x = (uint32_t)((h != 0u) ? dq_asr32(v[i], 1u) : v[i]);
+        vh[i] = s16_of(x >> 14);                       /* bits 14..29 */
+        vl[i] = (int16_t)(x & 0x3FFFu);                /* bits 0..13 */
     }
-    n = (ctl & 0xFFu) - s;
     for (i = 0; i < 3u; i++) {
-        uint32_t a = (uint32_t)dq_mul_s16(m[3u * i], w[0]) + (uint32_t)dq_mul_s16(m[3u * i + 1u], w[1])
-                   + (uint32_t)dq_mul_s16(m[3u * i + 2u], w[2]);
-        uint32_t d = (n == 0u) ? a : ((n >= 32u) ? 0u : (uint32_t)dq_rshr32(dq_u2s32(a), n));
-        out[i] = dq_u2s32(((ctl & DQ_ROT16_ADD) != 0u) ? (uint32_t)v[i] + d : d);
+        uint32_t a = (uint32_t)dq_mul_s16(m[3u * i], vl[0]) + (uint32_t)dq_mul_s16(m[3u * i + 1u], vl[1])
+                   + (uint32_t)dq_mul_s16(m[3u * i + 2u], vl[2]);
+        uint32_t b = (uint32_t)dq_mul_s16(m[3u * i], vh[0]) + (uint32_t)dq_mul_s16(m[3u * i + 1u], vh[1])
+                   + (uint32_t)dq_mul_s16(m[3u * i + 2u], vh[2]);
+        uint32_t g = b + (uint32_t)dq_asr32(dq_u2s32(a + ((uint32_t)1 << (q - 1u))), 14u);
+        uint32_t d = (uint32_t)dq_asr32(dq_u2s32(g), q - 14u) << h;
+        o[i] = dq_u2s32(((ctl & DQ_ROT16_ADD) != 0u) ? (uint32_t)v[i] + d : d);
     }
-#endif
+    out[0] = o[0]; out[1] = o[1]; out[2] = o[2];
 }
 
 unsigned dq_lpc16(const int32_t qp[4], const int32_t qm[4], int16_t e[9])
 {
-#if DQ_ROT_ASM
-    return dq__msp430_lpc16(qp, qm, e);
-#else
     int32_t d[4], c[3];
     int16_t md[4], p[4], mc[3];
     uint32_t m = 0u;
@@ -620,5 +628,5 @@ unsigned dq_lpc16(const int32_t qp[4], const int32_t qm[4], int16_t e[9])
 #undef SO2
 #undef P16
     return (28u - sd) | DQ_ROT16_ADD;
-#endif
 }
+#endif /* !DQ_ROT_ASM */

@@ -305,7 +305,7 @@ $(eval $(call mcu_test_image,pf_helpers,$(MCU_T)/pf_kernel.o $(filter-out %/core
 mcu-test-images: $(MCU_T)/pf_helpers.elf
 
 # engineer B (wip/rot3): the Q15 rotation matrix and 16-bit rotation kernels (qmath.c's
-# dq_rotmat16 / dq_rot16 on the MPY16), archive members of libdqrt.a and of the test library
+# dq_rotmat14 / dq_rot16 on the MPY16), archive members of libdqrt.a and of the test library
 define mcu_rot3_rules
 $(MCU_OUT)/$(1)/rt/rot_msp430.o: firmware/core/src/msp430/rot_msp430.S
 	$$(call mcu_cc,$(1),-DDQ_ASM_MPY_BASE=$(MCU_MPY_BASE_$(1)))

@@ -326,23 +326,23 @@ int dq_vec3_dir(const int32_t v[3], int32_t u[3]);
 
 /* ---- rotations, round 3: Q15 matrices and 16-bit rotations (engineer B, wip/rot3) --------- */
 
-/* R(q) as a Q15 int16 matrix (row-major, sensor → earth) from q's Q15 rounding: q15_i =
+/* R(q) as a Q14 int16 matrix (row-major, sensor → earth) from q's Q15 rounding: q15_i =
  * sat16(floor((q_i + 2^14) / 2^15)) (q Q30, near unit, |q_i| < 2^31 − 2^14); the products
  * q15_a·q15_b are exact (Q30); half entries h = xy − wz, …, 2^29 − (yy + zz), … in int32
- * (modulo 2^32: for |q15|² < 1.9 they fit); entry = sat16(floor((h + 2^13) / 2^14)) (round half
- * up of 2h in Q15; ±1 saturates to 32767 / −32768). Entry error vs R(q) <= 2^-13 (2^-14 unless a
- * component of q saturates at 32767; tested).
- * MSP430 (DQ_ROT_ASM below): the assembly dq__msp430_rotmat16 (msp430/rot_msp430.S), the same values. */
-void dq_rotmat16(const int32_t q[4], int16_t r[9]);
+ * (modulo 2^32: for |q15|² < 1.9 they fit); entry = floor((h + 2^14) / 2^15) (round half up of
+ * 2h in Q14; no saturation: |entry| <= 2^14 + 2). Entry error vs R(q) <= 1.5·2^-14 (tested).
+ * MSP430 (DQ_ROT_ASM below): the assembly dq__msp430_rotmat14 (msp430/rot_msp430.S), the same values. */
+void dq_rotmat14(const int32_t q[4], int16_t r[9]);
 /* out = [v +] M·v·2^-q for an int16 matrix M and v in any Q with |v_i| < 2^30, out in v's Q;
- * ctl = q (bits 0..7, q >= 15) | DQ_ROT16_ADD (bit 8: add v). q = 15: R·v for a Q15 matrix R.
- * Block exponent: s = the least s >= 0 with max|v_i| < 2^(15+s) (bitlen of |v0| | |v1| | |v2|,
- * s <= 15), mantissas w_i = floor((v_i + 2^(s−1)) / 2^s) (w_i = v_i for s = 0; 2^15 clamps to
- * 32767), the exact sums a_i = Σ_j M_ij·w_j modulo 2^32 (|a_i| < 2^31 for rows of norm
- * <= 1 + 2^-14 at q = 15, and for dq_lpc16's E), then with n = q − s the round half up
- * floor((a_i + 2^(n−1)) / 2^n) (a_i for n = 0, 0 for n >= 32), plus v_i (modulo 2^32) with
- * DQ_ROT16_ADD. A Q15 rotation is within 2^-12·max|v_i| + 1 of R(q)·v (tested). out may alias v.
- * MSP430 (DQ_ROT_ASM): dq__msp430_rot16 (three MPYS/MACS sums), the same values. */
+ * ctl = q (bits 0..7, 14 <= q <= 30) | DQ_ROT16_ADD (bit 8: add v). q = 14: R·v for a Q14
+ * rotation matrix (dq_rotmat14); q = K − 1 with dq_lpc16's E. Exact 32×16 products: h = 1 if
+ * some v_i is outside [−2^29, 2^29) (then v' = floor(v / 2), else v' = v), v'_j = vh_j·2^14 + vl_j
+ * (vh = bits 14..29, vl = bits 0..13 >= 0), A_i = Σ_j M_ij·vl_j, B_i = Σ_j M_ij·vh_j (modulo
+ * 2^32), G_i = B_i + floor((A_i + 2^(q−1)) / 2^14) (modulo 2^32), d_i = floor(G_i / 2^(q−14))·2^h:
+ * the round half up floor((Σ_j M_ij·v'_j + 2^(q−1)) / 2^q)·2^h when nothing wraps (|M| <= 2^14 + 2
+ * rows of a rotation, or dq_lpc16's E); out_i = d_i, or v_i + d_i (modulo 2^32) with
+ * DQ_ROT16_ADD. A dq_rotmat14 rotation is within 2^-12·max|v_i| + 1 of R(q)·v (tested). out may
+ * alias v. MSP430 (DQ_ROT_ASM): dq__msp430_rot16 (MPYS/MACS sums), the same values. */
 #define DQ_ROT16_ADD 0x100u
 void dq_rot16(const int16_t m[9], unsigned ctl, const int32_t v[3], int32_t out[3]);
 /* lp_follow's correction c = q⁺ ⊗ q⁻* as E = R(c) − I (int16, units 2^-(K−1)) from 16-bit
@@ -350,7 +350,7 @@ void dq_rot16(const int16_t m[9], unsigned ctl, const int32_t v[3], int32_t out[
  * max|d_i| >= 2^22 → returns 0xFFFF (the caller takes the exact path); d = 0 → 0 (c = identity);
  * e is unspecified for these two (the MSP430 code keeps d in it). Else: sd = the least sd >= 0
  * with max|d_i| < 2^(14+sd), md_i =
- * floor((d_i + 2^(sd−1)) / 2^sd) (|md_i| <= 2^14), p = q⁻'s Q15 rounding (as dq_rotmat16), the
+ * floor((d_i + 2^(sd−1)) / 2^sd) (|md_i| <= 2^14), p = q⁻'s Q15 rounding (as dq_rotmat14's), the
  * vector part of d ⊗ q⁻* (= c_v: q⁻ ⊗ q⁻* has none) C_x = p_w·md_x + p_y·md_z − md_w·p_x − md_y·p_z
  * (cyclic; exact int32, |C_i| <= 2^30), mc_i = floor((C_i + 2^15) / 2^16): c_v ≈ mc·2^-K with
  * K = 29 − sd (20..29). mc = 0 → returns 0. E (c_w taken as 1; the error is O(|c|³) <= 2^-21):
@@ -366,9 +366,13 @@ unsigned dq_lpc16(const int32_t qp[4], const int32_t qm[4], int16_t e[9]);
     ((DIPAHRS_MUL_IMPL == DIPAHRS_MUL_MSP430_MPY16 && DIPAHRS_MUL_MPY_BASE == 0x0130u) || \
      (DIPAHRS_MUL_IMPL == DIPAHRS_MUL_MSP430_MPY32 && DIPAHRS_MUL_MPY_BASE == 0x04C0u))
 #define DQ_ROT_ASM 1
-void dq__msp430_rotmat16(const int32_t q[4], int16_t r[9]);
+void dq__msp430_rotmat14(const int32_t q[4], int16_t r[9]);
 void dq__msp430_rot16(const int16_t m[9], const int32_t v[3], int32_t out[3], unsigned ctl);
 unsigned dq__msp430_lpc16(const int32_t qp[4], const int32_t qm[4], int16_t e[9]);
+/* called directly (no C wrapper between: the MSP430 core is built -fno-inline) */
+#define dq_rotmat14(q, r) dq__msp430_rotmat14((q), (r))
+#define dq_rot16(m, ctl, v, out) dq__msp430_rot16((m), (v), (out), (ctl))
+#define dq_lpc16(qp, qm, e) dq__msp430_lpc16((qp), (qm), (e))
 #else
 #define DQ_ROT_ASM 0
 #endif

@@ -1,8 +1,8 @@
 /*
  * rot_msp430.S -- the Q15 rotation matrix and the 16-bit block-exponent rotation of
  * qmath.c's end block (engineer B, round 3) on the MPY16 register file (SLAU049 ch. 7).
- * The same values as the portable C beside them (dq_rotmat16, dq_rot16 in qmath.c; Python
- * models dipahrs.fixedpoint.rotmat16 / rot16), checked directly in tests/test_core_rot.py's
+ * The same values as the portable C beside them (dq_rotmat14, dq_rot16 in qmath.c; Python
+ * models dipahrs.fixedpoint.rotmat14 / rot16), checked directly in tests/test_core_rot.py's
  * MSP430 image and by the whole-filter MSP430-vs-host bit-exact tests.
  *
  * Linked through libdqrt.a (msp430.mk, engineer B's block); called from qmath.c when
@@ -14,6 +14,7 @@
 #ifndef DQ_ASM_MPY_BASE
 #define DQ_ASM_MPY_BASE 0x0130
 #endif
+#define MPY    (DQ_ASM_MPY_BASE + 0x0)
 #define MPYS   (DQ_ASM_MPY_BASE + 0x2)
 #define MACS   (DQ_ASM_MPY_BASE + 0x6)
 #define OP2    (DQ_ASM_MPY_BASE + 0x8)
@@ -22,9 +23,8 @@
 
 /*
  * Internal helpers (not ABI functions): .Lq15 converts R15:R14 to sat16(floor((x + 2^14) /
- * 2^15)) in R15 (x < 2^31 - 2^14); a half entry h of the matrix goes in as 2h (|h| < 2^30):
- * floor((2h + 2^14) / 2^15) = floor((h + 2^13) / 2^14). .Lq15x4: the four int32 at R12 (R12
- * advanced) to R4..R7. Both clobber R14, R15 only.
+ * 2^15)) in R15 (x < 2^31 - 2^14); .Lq15x4: the four int32 at R12 (R12 advanced) to R4..R7.
+ * Both clobber R14, R15 only.
  */
     .section .text.dq__msp430_rot_helpers, "ax", @progbits
 .Lq15x4:
@@ -55,11 +55,13 @@
 2:  mov     #0x8000, r15
     ret
 
-/* off(r13) <- the entry of the half entry h = r15:r14 */
-    .macro FIN16 off
+/* off(r13) <- floor((h + 2^14) / 2^15) of the half entry h = r15:r14 (|h| <= 2^29 + 2^17:
+ * no saturation; bits 15..30 after one left shift) */
+    .macro FIN14 off
+    add     #0x4000, r14
+    adc     r15
     rla     r14
     rlc     r15
-    call    #.Lq15
     mov     r15, \off(r13)
     .endm
 
@@ -75,12 +77,12 @@
     mov     r9, r15
     sub     &RESLO, r14
     subc    &RESHI, r15
-    FIN16   \offm
+    FIN14   \offm
+    add     &RESLO, r8
+    addc    &RESHI, r9
     mov     r8, r14
     mov     r9, r15
-    add     &RESLO, r14
-    addc    &RESHI, r15
-    FIN16   \offp
+    FIN14   \offp
     .endm
 
 /* a diagonal entry: off(r13) <- 2^29 - (a*a + b*b) */
@@ -93,17 +95,17 @@
     mov     #0x2000, r15
     sub     &RESLO, r14
     subc    &RESHI, r15
-    FIN16   \off
+    FIN14   \off
     .endm
 
 /*
- * void dq__msp430_rotmat16(const int32_t q[4], int16_t r[9])   R12 = q, R13 = r
+ * void dq__msp430_rotmat14(const int32_t q[4], int16_t r[9])   R12 = q, R13 = r (Q14)
  *   w, x, y, z (Q15) in R4..R7; R8:R9 the first product of a pair.
  */
-    .section .text.dq__msp430_rotmat16, "ax", @progbits
-    .global dq__msp430_rotmat16
-    .type dq__msp430_rotmat16, @function
-dq__msp430_rotmat16:
+    .section .text.dq__msp430_rotmat14, "ax", @progbits
+    .global dq__msp430_rotmat14
+    .type dq__msp430_rotmat14, @function
+dq__msp430_rotmat14:
     push    r9
     push    r8
     push    r7
@@ -124,21 +126,52 @@ dq__msp430_rotmat16:
     pop     r8
     pop     r9
     ret
-    .size dq__msp430_rotmat16, . - dq__msp430_rotmat16
+    .size dq__msp430_rotmat14, . - dq__msp430_rotmat14
 
     .section .rodata.dq__msp430_rot_zero, "a", @progbits
     .p2align 1
 .Lzero32:
     .word   0, 0, 0, 0, 0, 0
+.Lpow2:
+    .word   1, 2, 4, 8, 16, 32, 64, 128, 256, 512, 1024, 2048, 4096, 8192, 16384, 32768
+
+/* vl, vh = bits 0..13 (>= 0), bits 14..29 of the int32 at off(r13), halved first (floor) when
+ * r10 != 0; uses r11 */
+    .macro SPLIT off, vl, vh
+    mov     \off(r13), \vl
+    mov     \off+2(r13), \vh
+    tst     r10
+    jz      1f
+    rra     \vh
+    rrc     \vl
+1:  mov     \vl, r11
+    rla     r11
+    rlc     \vh
+    rla     r11
+    rlc     \vh
+    and     #0x3FFF, \vl
+    .endm
+
+/* r10 = 1 if the int32 at off(r13) is outside [-2^29, 2^29); uses r8 */
+    .macro RANGE off
+    mov     \off+2(r13), r8
+    add     #0x2000, r8
+    cmp     #0x4000, r8
+    jlo     1f
+    mov     #1, r10
+1:
+    .endm
 
 /*
  * void dq__msp430_rot16(const int16_t m[9], const int32_t v[3], int32_t out[3], unsigned ctl)
- *   R12 = m, R13 = v, R14 = out (may alias v: the mantissas are taken first), R15 = ctl
- *   (q = ctl & 0xFF, bit 8: add v). out_i = [v_i +] floor((a_i + 2^(n-1)) / 2^n), n = q - s,
- *   a_i = sum_j m_ij w_j (MPYS/MACS, modulo 2^32). n <= 16: bits n.. of the 48-bit
- *   a + 2^(n-1) after 16 - n left shifts; 17..31: (its top 32 bits) >> (n - 16); >= 32: 0.
- *   R4 = s then n, R5 = 2^(s-1) then a counter, R7 = ctl then the rounding addend, mantissas
- *   R6, R11, R15; R13 = v, or a zero vector when not adding; the end of m at 0(SP).
+ *   R12 = m, R13 = v, R14 = out (may alias v: v is split first), R15 = ctl (q = ctl & 0xFF,
+ *   14..30; bit 8: add v). h = 1 when some v_i is outside [-2^29, 2^29) (then v' = floor(v/2),
+ *   else v' = v); v'_j = vh_j 2^14 + vl_j (vh = bits 14..29, vl = bits 0..13), A = sum m vl,
+ *   B = sum m vh (MPYS/MACS, modulo 2^32), G = B + floor((A + 2^(q-1)) / 2^14) (modulo 2^32),
+ *   d = floor(G / 2^(q-14)) * 2^h (k = q - 14 >= 2: the multiplier's floor(G 2^(16-k) / 2^16)),
+ *   out = [v +] d. vl in R4..R6, vh in R7..R9; frame: 0(SP) 2^(q-1) low word, 2 its high word,
+ *   4 h, 6 2^(16-k) (0 for k = 0; 2^15 for k = 1: one shift), 8 the end of m; R13 = v, or a
+ *   zero vector when not adding.
  */
     .section .text.dq__msp430_rot16, "ax", @progbits
     .global dq__msp430_rot16
@@ -151,136 +184,102 @@ dq__msp430_rot16:
     push    r6
     push    r5
     push    r4
-    mov     r15, r7                 /* ctl */
-    clr     r11                     /* |v0| | |v1| | |v2| in r15:r11 */
-    clr     r15
-    mov     #3, r10
-1:  mov     @r13+, r8
-    mov     @r13+, r9
-    tst     r9
-    jge     2f
-    inv     r8
-    inv     r9
-    inc     r8
-    adc     r9
-2:  bis     r8, r11
-    bis     r9, r15
-    dec     r10
-    jnz     1b
-    sub     #12, r13
-    clr     r4
-    mov     #1, r5
-.Lrot_exp:
-    tst     r15                     /* m >= 2^15: s + 1 */
-    jnz     .Lrot_inc
-    cmp     #0x8000, r11
-    jlo     .Lrot_mant
-.Lrot_inc:
-    clrc
-    rrc     r15
-    rrc     r11
-    inc     r4
-    rla     r5
-    jmp     .Lrot_exp
-.Lrot_mant:
-    clrc
-    rrc     r5                      /* 2^(s-1), 0 for s = 0 */
-    mov     #3, r11                 /* w_i = floor((v_i + r5) / 2^s), 2^15 -> 32767, pushed */
-1:  mov     @r13+, r8
-    mov     @r13+, r9
-    add     r5, r8
-    adc     r9
-    mov     r4, r10
-    tst     r10
-    jz      3f
-2:  rra     r9
-    rrc     r8
-    dec     r10
-    jnz     2b
-3:  cmp     #0x8000, r8
-    jne     4f
-    tst     r9
-    jnz     4f
-    mov     #0x7FFF, r8
-4:  push    r8
-    dec     r11
-    jnz     1b
-    sub     #12, r13
-    pop     r15
-    pop     r11
-    pop     r6
-    mov.b   r7, r8                  /* n = q - s */
-    sub     r4, r8
-    mov     r8, r4
-    bit     #0x100, r7
-    jnz     1f
+    clr     r10
+    RANGE   0
+    RANGE   4
+    RANGE   8
+    SPLIT   0, r4, r7
+    SPLIT   4, r5, r8
+    SPLIT   8, r6, r9
+    mov     r12, r11
+    add     #18, r11
+    push    r11                     /* the end of m */
+    mov.b   r15, r11
+    sub     #14, r11                /* k = q - 14: 2^(16-k) for k >= 1, 0 for k = 0 */
+    tst     r11
+    jz      1f
+    sub     #16, r11
+    inv     r11
+    inc     r11
+    rla     r11
+    mov     .Lpow2(r11), r11
+1:  push    r11
+    push    r10                     /* h */
+    mov.b   r15, r11
+    dec     r11                     /* q - 1 */
+    clr     r10
+    cmp     #16, r11
+    jhs     1f
+    rla     r11
+    mov     .Lpow2(r11), r10        /* 2^(q-1) = 0:lo */
+    clr     r11
+    jmp     2f
+1:  sub     #16, r11
+    rla     r11
+    mov     .Lpow2(r11), r11        /* = hi:0 */
+2:  push    r11
+    push    r10
+    bit     #0x100, r15
+    jnz     .Lrot_row
     mov     #.Lzero32, r13
-1:  clr     r7                      /* addend 2^(k-1), k = n (n <= 16) or n - 16 */
-    mov     r4, r5
-    cmp     #17, r5
-    jlo     2f
-    sub     #16, r5
-2:  tst     r5
-    jz      4f
-    mov     #1, r7
-3:  dec     r5
-    jz      4f
-    rla     r7
-    jmp     3b
-4:  push    r12
-    add     #18, 0(r1)              /* the end of m */
 .Lrot_row:
     mov     @r12, &MPYS
-    mov     r6, &OP2
+    mov     r4, &OP2
     mov     2(r12), &MACS
-    mov     r11, &OP2
+    mov     r5, &OP2
     mov     4(r12), &MACS
-    mov     r15, &OP2
+    mov     r6, &OP2
+    mov     &RESLO, r10
+    mov     &RESHI, r11
+    mov     @r12, &MPYS
+    mov     r7, &OP2
+    mov     2(r12), &MACS
+    mov     r8, &OP2
+    mov     4(r12), &MACS
+    mov     r9, &OP2
     add     #6, r12
-    mov     &RESLO, r8
-    mov     &RESHI, r9
-    mov     r9, r10                 /* ext = the sign of a */
+    add     @r1, r10                /* A + 2^(q-1), then its bits 14.. (sign-extended) */
+    addc    2(r1), r11
+    mov     r11, r15
+    rla     r15
+    subc    r15, r15
+    inv     r15
     rla     r10
-    subc    r10, r10
-    inv     r10
-    cmp     #17, r4
-    jhs     .Lrot_big
-    add     r7, r8
-    adc     r9
-    adc     r10
-    mov     #16, r5
-    sub     r4, r5
-    jz      .Lrot_store
-1:  rla     r8
-    rlc     r9
-    rlc     r10
-    dec     r5
-    jnz     1b
-    jmp     .Lrot_store
-.Lrot_big:
-    cmp     #32, r4
-    jhs     .Lrot_zero
-    add     r7, r9
-    adc     r10
-    mov     r4, r5
-    sub     #16, r5
-1:  rra     r10
-    rrc     r9
-    dec     r5
-    jnz     1b
-    jmp     .Lrot_store
-.Lrot_zero:
-    clr     r9
-    clr     r10
-.Lrot_store:
-    add     @r13+, r9
-    addc    @r13+, r10
-    mov     r9, 0(r14)
-    mov     r10, 2(r14)
+    rlc     r11
+    rlc     r15
+    rla     r10
+    rlc     r11
+    rlc     r15
+    add     &RESLO, r11             /* G */
+    addc    &RESHI, r15
+    mov     6(r1), r10              /* floor(G / 2^k) */
+    tst     r10
+    jz      2f
+    cmp     #0x8000, r10
+    jne     5f
+    rra     r15
+    rrc     r11
+    jmp     2f
+5:  mov     r11, &MPY               /* k >= 2: G 2^(16-k) / 2^16 as (lo(G) m >> 16) + hi(G) m */
+    mov     r10, &OP2
+    mov     &RESHI, &RESLO
+    clr     &RESHI
+    mov     r15, &MACS
+    mov     r10, &OP2
+    mov     &RESLO, r11
+    mov     &RESHI, r15
+2:  tst     4(r1)
+    jz      3f
+    rla     r11
+    rlc     r15
+3:  add     @r13+, r11
+    addc    @r13+, r15
+    mov     r11, 0(r14)
+    mov     r15, 2(r14)
     add     #4, r14
-    cmp     @r1, r12
+    cmp     8(r1), r12
     jne     .Lrot_row
-    add     #2, r1
+    add     #10, r1
     pop     r4
     pop     r5
     pop     r6
@@ -311,16 +310,16 @@ dq__msp430_rot16:
     push    r13
     .endm
 
-/* r8 = floor((P + 2^(K-1)) / 2^K) of the product (sum) in the multiplier: (RESHI + r14) >>
- * r15 (r14 = 2^(K-17), r15 = K - 16 >= 1; K >= 17); clobbers r9 */
+/* r8 = floor((P + 2^(K-1)) / 2^K) of the product (sum) P in the multiplier (|P| < 2^30):
+ * hi = floor(P / 2^16) + 2^(K-17) (r14; K >= 17), then floor(hi / 2^(K-16)) as the high word of
+ * hi * 2^(32-K) (r15, <= 2^15 - 1: K >= 18) */
     .section .text.dq__msp430_rot_helpers, "ax", @progbits
 .Lso2:
     mov     &RESHI, r8
     add     r14, r8
-    mov     r15, r9
-1:  rra     r8
-    dec     r9
-    jnz     1b
+    mov     r8, &MPYS
+    mov     r15, &OP2
+    mov     &RESHI, r8
     ret
 
 /*
@@ -424,16 +423,16 @@ dq__msp430_lpc16:
     mov     2(r1), r7               /* e */
     mov     #28, r12                /* q = K - 1 = 28 - sd */
     sub     r15, r12
-    sub     #13, r15                /* K - 16 = 13 - sd */
-    inv     r15
-    inc     r15
-    mov     #1, r14                 /* 2^(K-17) */
-    mov     r15, r9
-1:  dec     r9
-    jz      2f
-    rla     r14
-    jmp     1b
-2:  mov     r5, &MPYS               /* E00 = -rshr(yy + zz, K) */
+    mov     r15, r9                 /* 2^(K-17) = 2^(12-sd), 2^(32-K) = 2^(3+sd) */
+    sub     #12, r9
+    inv     r9
+    inc     r9
+    rla     r9
+    mov     .Lpow2(r9), r14
+    add     #3, r15
+    rla     r15
+    mov     .Lpow2(r15), r15
+    mov     r5, &MPYS               /* E00 = -rshr(yy + zz, K) */
     mov     r5, &OP2
     mov     r6, &MACS
     mov     r6, &OP2

@@ -1,12 +1,12 @@
 /*
  * rot_kernel.c -- bench kernel for engineer B's round-3 rotation kernels
  * (firmware/core/src/msp430/rot_msp430.S) called directly, for tests/test_core_rot.py (the
- * expected values come from dipahrs.fixedpoint.rotmat16 / rot16).
+ * expected values come from dipahrs.fixedpoint.rotmat14 / rot16).
  *
  * Record (32 words): q[0..3] (int32, low word first, words 0..7), v[0..2] (int32, words
  * 8..13), m[0..8] (int16, words 14..22), ctl (word 23), p[0..3] (int32, words 24..31).
  * Emits, in order:
- *   s16 x9  dq__msp430_rotmat16(q)
+ *   s16 x9  dq__msp430_rotmat14(q)
  *   s32 x3  dq__msp430_rot16(m, v, out, ctl)
  *   s32 x3  the same with out = a copy of v (aliased input and output)
  *   u16     dq__msp430_lpc16(p, q, e), then s16 x9 e (unspecified for 0 / 0xFFFF)
@@ -40,7 +40,7 @@ void bench_kernel_step(const int16_t *rec)
     for (i = 0; i < 4u; i++) p[i] = s32_of(rec + 24u + 2u * i);
     for (i = 0; i < 3u; i++) v[i] = s32_of(rec + 8u + 2u * i);
     for (i = 0; i < 9u; i++) m[i] = rec[14u + i];
-    dq__msp430_rotmat16(q, r_mat);
+    dq__msp430_rotmat14(q, r_mat);
     dq__msp430_rot16(m, v, r_rot, ctl);
     for (i = 0; i < 3u; i++) r_alias[i] = v[i];
     dq__msp430_rot16(m, r_alias, r_alias, ctl);
