@@ -104,6 +104,9 @@ HISTORY = [
     ("wip/meas2: the 16-bit T straight from 'up' (tilt_th16, six 16x16 products)", 77351),
     ("wip/meas2: flash fit (R(q_tilt) kept for the field, dq_vec3_dir inside unit_n)", 77643),
     ("merged: round 2 (wip/asm + wip/pf2 + wip/meas2; rows above measured on their own branches from 83,073)", 70385),
+    # engineer B, round 3 (wip/rot3), measured on the branch from main's 70,403
+    ("wip/rot3: Q15 matrices + block-exponent 16-bit rotations (asm) for a_w, up_s, m_w; lp_follow's E = R(c) - I from q+ - q- (dq_lpc16)", 65192),
+    ("wip/rot3: Q14 matrix, exact 32x16 rotations (asm, v split at bit 14), lpc16 roundings on the MPY, direct asm calls", 63365),
 ]
 
 
