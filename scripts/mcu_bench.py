@@ -107,6 +107,9 @@ HISTORY = [
     # engineer D (round 3, wip/in3): the input side
     ("wip/in3: calib_apply as two 16x16 MACS sums (one rounding) and the low-pass, both in MSP430 assembly", 65157),
     ("wip/in3: small-angle propagation q + q (x) (p - 1) from 16x16 MACS (Q14 q + its low word, asm), 16-bit |h|^2 terms", 63765),
+    # engineer B, round 3 (wip/rot3), measured on the branch from main's 70,403
+    ("wip/rot3: Q15 matrices + block-exponent 16-bit rotations (asm) for a_w, up_s, m_w; lp_follow's E = R(c) - I from q+ - q- (dq_lpc16)", 65192),
+    ("wip/rot3: Q14 matrix, exact 32x16 rotations (asm, v split at bit 14), lpc16 roundings on the MPY, direct asm calls", 63365),
 ]
 
 
