@@ -104,6 +104,9 @@ HISTORY = [
     ("wip/meas2: the 16-bit T straight from 'up' (tilt_th16, six 16x16 products)", 77351),
     ("wip/meas2: flash fit (R(q_tilt) kept for the field, dq_vec3_dir inside unit_n)", 77643),
     ("merged: round 2 (wip/asm + wip/pf2 + wip/meas2; rows above measured on their own branches from 83,073)", 70385),
+    # ---- wip/meas3 (engineer C, round 3; base: main 70,403 mspdebug / 66,057 SLAU049) ----------
+    ("wip/meas3: 16-bit mantissa norm + Newton step for |acc| (norm only), 'up' from the same mantissas (dq_vec3_norm16/dq_vec3_dir; SLAU049 63,856)", 68052),
+    ("wip/meas3: quat_rot_z_mul writes out in place (no copy; same values; SLAU049 63,663)", 67811),
 ]
 
 

@@ -253,6 +253,7 @@ def test_quat_normalize_newton_step_for_power_of_four_scales(qv, dn, k):
 
 # ------------------------------------------------------ direction-only unit vector (engineer G)
 DIR_LEN_BOUND = 2e-4
+DIR16_BOUND = 4e-5        # round 3: 16-bit mantissas (engineer C)
 
 
 def _check_dir(v):
@@ -266,9 +267,10 @@ def _check_dir(v):
     n = math.sqrt(sum(float(x) * x for x in v))
     ln = math.sqrt(sum(float(x) * x for x in u)) / 2 ** 30
     assert abs(ln - 1) < DIR_LEN_BOUND, (v, ln)
-    # direction: u / |u| against v / |v| (v's own resolution bounds it for tiny v)
+    # direction: u / |u| against v / |v| (16-bit mantissas: 2^-15 of the largest component,
+    # or v's own resolution for tiny v)
     err = max(abs(a / (ln * 2 ** 30) - b / n) for a, b in zip(u, v))
-    assert err < 4e-9 + 2.0 / n, (v, err)
+    assert err < DIR16_BOUND + 2.0 / n, (v, err)
 
 
 @given(st.tuples(st.one_of(I32, SMALL), st.one_of(I32, SMALL), st.one_of(I32, SMALL)))
@@ -310,3 +312,81 @@ def test_asin_fast_monotone_over_dips():
         a = LIB.dq_asin_ba(s)
         assert a >= prev - 1
         prev = a
+
+
+# ------------------------------------------- 16-bit norm and unit vector (round 3, engineer C)
+NORM16_REL_BOUND = 5e-5     # qmath.h, dq_vec3_norm16
+UNIT16_LEN_BOUND = 1e-4
+
+
+def _check_norm16(v, with_u=True):
+    u = FFI.new("int32_t[3]") if with_u else FFI.NULL
+    r = LIB.dq_vec3_norm16(v, u)
+    want_u, want_n = fx.vec3_norm16(v)
+    assert r == want_n, v
+    if with_u:
+        assert list(u) == want_u, v
+    if not any(v):
+        assert r == 0 and (not with_u or list(u) == [0, 0, 0])
+        return
+    n = math.sqrt(sum(float(x) * x for x in v))
+    if n >= 2 ** 31 - 1:
+        assert r == 2 ** 31 - 1 or abs(r - n) <= NORM16_REL_BOUND * n
+    else:
+        assert abs(r - n) <= NORM16_REL_BOUND * n + 0.5, (v, r, n)
+    if with_u:
+        ln = math.sqrt(sum(float(x) * x for x in u)) / 2 ** 30
+        assert abs(ln - 1) < UNIT16_LEN_BOUND, (v, ln)
+        err = max(abs(a / 2 ** 30 - b / n) for a, b in zip(u, v))
+        assert err < UNIT16_LEN_BOUND + DIR16_BOUND + 2.0 / n, (v, err)
+
+
+@given(st.tuples(st.one_of(I32, SMALL), st.one_of(I32, SMALL), st.one_of(I32, SMALL)), st.booleans())
+def test_norm16_bit_exact_and_error_bounds(v, with_u):
+    _check_norm16(list(v), with_u)
+
+
+@pytest.mark.parametrize("v", [[0, 0, 0], [1, 0, 0], [0, -1, 0], [0, 0, 2 ** 31 - 1], [-(2 ** 31), 0, 0],
+                               [-(2 ** 31), -(2 ** 31), -(2 ** 31)], [2 ** 31 - 1] * 3, [3, -4, 12],
+                               [32767, 0, 0], [32768, 0, 0], [-32768, 0, 0], [65535, 65535, 65535],
+                               [65536, -1, 0], [2 ** 17 - 1, 2 ** 17 - 1, 0], [642000, -1200, 31000],
+                               [2 ** 30, -(2 ** 30), 1], [46341, 46341, 0], [2 ** 24 - 1, 1, -(2 ** 24)]])
+def test_norm16_edges(v):
+    _check_norm16(v)
+
+
+@given(st.floats(-1.0, 1.0), st.floats(-1.0, 1.0), st.floats(-1.0, 1.0), st.integers(4, 30))
+def test_norm16_over_scales_and_directions(a, b, c, e):
+    # every scale from tiny to the int32 range, acceleration- and field-like vectors included
+    v = [int(round(x * 2 ** e)) for x in (a, b, c)]
+    _check_norm16(v)
+
+
+def test_norm16_is_unbiased_over_random_vectors():
+    # the mantissas are rounded half up and the Newton step is symmetric: the mean relative
+    # error of |v| over many directions stays far below its bound (no systematic shrink/grow)
+    import random
+    rng = random.Random(1234)
+    errs = []
+    for _ in range(3000):
+        v = [rng.randint(-(2 ** 20), 2 ** 20) for _ in range(3)]
+        n = math.sqrt(sum(float(x) * x for x in v))
+        if n == 0:
+            continue
+        r = LIB.dq_vec3_norm16(v, FFI.NULL)
+        errs.append((r - n) / n)
+    mean = sum(errs) / len(errs)
+    assert abs(mean) < NORM16_REL_BOUND / 10, mean
+    assert max(abs(x) for x in errs) < NORM16_REL_BOUND
+
+
+def test_norm16_newton_residual_fits_without_clamp():
+    # vec16 takes ê = floor((n2 − s0²) / 2^6) as one 16-bit word without clamping: exhaustive
+    # over m16 (s0 depends on m16 only) at both ends of n2's range for that m16
+    worst = 0
+    for m16 in range(1 << 14, 1 << 16):
+        z = fx.invsqrt_u16(m16)
+        s0 = min(65535, (m16 * z) >> 14)
+        for n2 in (m16 << 16, (m16 << 16) + 65535):
+            worst = max(worst, abs(n2 - s0 * s0))
+    assert worst < 2 ** 20

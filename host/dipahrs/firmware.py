@@ -108,7 +108,8 @@ uint32_t dq_isqrt64(uint64_t x);
 int32_t dq_invsqrt_q30(int32_t x);
 uint16_t dq_invsqrt_u16(uint16_t m);
 int32_t dq_vec3_unit(const int32_t v[3], int32_t u[3]);
-int dq_vec3_dir(const int32_t v[3], int32_t u[3]);     /* engineer G */
+int dq_vec3_dir(const int32_t v[3], int32_t u[3]);     /* engineer G; round 3: engineer C */
+int32_t dq_vec3_norm16(const int32_t v[3], int32_t u[3]);   /* round 3, engineer C */
 void dq_quat_normalize(const int32_t in[4], int32_t out[4]);
 void dq_quat_mul(const int32_t a[4], const int32_t b[4], int32_t out[4]);
 int32_t dq_atan2_ba(int32_t y, int32_t x);

@@ -507,20 +507,6 @@ def tilt_mul16(th, q):
     return [q[i] + rshr(s[i] - rshr(c[i] * d, 6), 6) for i in range(4)]
 
 
-def vec3_dir(v):
-    """dq_vec3_dir (qmath.c): (u, nonzero) — unit_n's block normalisation, one 16-bit inverse
-    norm for all components."""
-    m = max(abs(x) for x in v)
-    if m == 0:
-        return [0, 0, 0], 0
-    s = 29 - m.bit_length()
-    w = [2 * shift(x, s) for x in v]
-    n2 = sum((x >> 15) ** 2 for x in w)
-    e = 1 if n2 < (1 << 30) else 0
-    z = invsqrt_u16((n2 << (2 * e)) >> 16)
-    return [(2 * (x >> 16) * z + (((x & 0xFFFF) * z + 16384) >> 15)) << e for x in w], 1
-
-
 def asin_fast_ba(s: int) -> int:
     """dq_asin_ba (qmath.c, engineer G): atan2_fast_ba(s, c) with c = floor(m16·invsqrt_u16(m16) / 2^h)."""
     s = max(-(1 << 30), min(1 << 30, s))
@@ -534,3 +520,41 @@ def asin_fast_ba(s: int) -> int:
         m16 = min(65535, t >> 14)
         c = (m16 * invsqrt_u16(m16)) >> h
     return atan2_fast_ba(s, c)
+
+
+# ------------------------------------------------ measurement chain, round 3 (engineer C), bit-exact
+def vec16(v, want_norm=True):
+    """vec16 of qmath.c: (u, r) with u from 16-bit mantissas and r = |v| (want_norm) or 1; zero → ([0]*3, 0)."""
+    m = max(abs(x) for x in v)
+    if m == 0:
+        return [0, 0, 0], 0
+    bl = m.bit_length()
+    if bl >= 16:
+        h = [max(-32767, min(32767, ((x >> (bl - 16)) + 1) >> 1)) for x in v]
+    else:
+        h = [x << (15 - bl) for x in v]
+    n2 = sum(x * x for x in h)
+    e = 1 if n2 < (1 << 30) else 0
+    n2 <<= 2 * e
+    m16 = n2 >> 16
+    z = invsqrt_u16(m16)
+    u = [(x * z) << e for x in h]
+    if not want_norm:
+        return u, 1
+    s0 = min(65535, (m16 * z) >> 14)
+    e16 = (n2 - s0 * s0) >> 6                 # |·| < 2^14 (exhaustive, tests)
+    s1 = 4 * s0 + ((e16 * z + (1 << 22)) >> 23)
+    k = bl - 17 - e
+    if k < 0:
+        return u, (s1 + (1 << (-k - 1))) >> (-k)
+    return u, min(s1 << k, 2 ** 31 - 1)
+
+
+def vec3_norm16(v):
+    """dq_vec3_norm16: (u, |v|)."""
+    return vec16(v, True)
+
+
+def vec3_dir(v):
+    """dq_vec3_dir (qmath.c, round 3): (u, nonzero) — vec16's u, no norm."""
+    return vec16(v, False)

@@ -272,10 +272,9 @@ static void update_one(dipahrs_state_t *st, const dipahrs_raw_t *raw, uint32_t d
     calib_apply(&st->cal[DIPAHRS_SENSOR_ACC], raw->acc, acc);
     calib_apply(&st->cal[DIPAHRS_SENSOR_MAG], raw->mag, mag);
     if (dt_us != st->dt_us) set_dt(st, dt_us);
-    an = dq_vec3_unit(acc, unit);
-
     if (st->phase == PHASE_CALIBRATING) {
         int32_t q[4];
+        an = dq_vec3_unit(acc, unit);                   /* calibration: exact norm and direction */
         calib_accumulate(st, gyr_raw, acc, mag, unit, an, dt_us);
         calib_output(st->sum_acc, st->sum_mag, q);
         /* t_cal >= calib − dt/2, in integers */
@@ -287,6 +286,7 @@ static void update_one(dipahrs_state_t *st, const dipahrs_raw_t *raw, uint32_t d
         return;
     }
 
+    an = dq_vec3_norm16(acc, NULL);                     /* the norm only: quasistatic, rest tests */
     track_bias(st, gyr_raw, an, dt_us);
     /* |gyr_raw|, |bias| <= VEC_LIMIT (the bias is a low-pass of calibrated samples): exact */
     for (i = 0; i < 3u; i++) gyr[i] = gyr_raw[i] - st->bias_q23[i];

@@ -16,7 +16,7 @@ void quat_rot_z_mul(int32_t angle_ba, const int32_t q[4], int32_t out[4])
      * c ← 1 − 2s², s ← 2cs (k <= 6; errors grow by 2^k: < 2e-7 at k = 6). The heading step's
      * angles are small (k = 0: five Q30 products instead of dq_sincos_ba's eighteen). */
     int32_t a = dq_mul_s32_s32_q30(dq_asr32(angle_ba, 1u), DQ_PI_OVER_2_Q30);
-    int32_t a2, a2s, p, c, s, o[4];
+    int32_t a2, a2s, p, c, s;
     unsigned i, k = 0;
     while (dq_abs32(a) >= (uint32_t)ROTZ_SERIES_Q30) { a = dq_shift32(a, -1); k++; }
     a2 = dq_mul_s32_s32_q30(a, a);
@@ -30,12 +30,12 @@ void quat_rot_z_mul(int32_t angle_ba, const int32_t q[4], int32_t out[4])
         c = DQ_ONE_Q30 - ss - ss;                                 /* no overflow at s = ±1 */
         s = 2 * s2;
     }
-    /* w, x take −s·q_{3−i}, y, z +s·q_{3−i} */
+    /* w, x take −s·q_{3−i}, y, z +s·q_{3−i}; out must not alias q (no caller does: written
+     * in place, no copy) */
     for (i = 0; i < 4u; i++) {
         int32_t t = dq_mul_s32_s32_q30(s, q[3u - i]);
-        o[i] = dq_mul_s32_s32_q30(c, q[i]) + ((i < 2u) ? -t : t);
+        out[i] = dq_mul_s32_s32_q30(c, q[i]) + ((i < 2u) ? -t : t);
     }
-    for (i = 0; i < 4u; i++) out[i] = o[i];
 }
 
 #define TILT_SMALL ((int32_t)1 << 25)           /* |u_x|, |u_y| < 2^-5 (Q30): tilt < 2.5° */

@@ -103,11 +103,10 @@ int32_t dq_invsqrt_q30(int32_t x)
     return z;
 }
 
-static int32_t vec_dir16(const int32_t w[3], int32_t u[3]);
+static int32_t vec16(const int32_t v[3], int32_t *u, bool want_norm);
 
-/* Unit vector of an n-component vector (n = 2, 3, 4); see dq_vec3_unit. Returns |v|; with dir
- * (n = 3) the direction-only tail instead (vec_dir16, engineer G), returning 1. */
-static int32_t unit_n(const int32_t *v, int32_t *u, unsigned n, bool dir)
+/* Unit vector of an n-component vector (n = 2, 3, 4); see dq_vec3_unit. Returns |v|. */
+static int32_t unit_n(const int32_t *v, int32_t *u, unsigned n)
 {
     uint32_t m = 0;
     int32_t w[4], z, norm;
@@ -127,9 +126,8 @@ static int32_t unit_n(const int32_t *v, int32_t *u, unsigned n, bool dir)
     for (i = 0; i < n; i++) {
         /* s >= 0 cannot saturate (|v_i|·2^s <= 2^29): a plain left shift, as dq_shift32 gives */
         w[i] = (s >= 0) ? dq_u2s32((uint32_t)v[i] << (unsigned)s) : dq_shift32(v[i], s);
-        if (!dir) n2s += dq_mul_s32_s32_s64(w[i], w[i]);    /* exact, in [2^56, 2^60] */
+        n2s += dq_mul_s32_s32_s64(w[i], w[i]);    /* exact, in [2^56, 2^60] */
     }
-    if (dir) return vec_dir16(w, u);
     /* n2x = n2s / 2^30 (k = 29) or n2s / 2^28 (k = 28), rounded, in [2^28, 2^30] */
     /* (n2s + 2^(k-1)) / 2^k' >= 0 and < 2^31: dq_u64_shr_to_u32 is the floor shift */
     if (n2s >= ((int64_t)1 << 58)) { n2x = (int32_t)dq_u64_shr_to_u32((uint64_t)(n2s + ((int64_t)1 << 29)), 30u); k = 29u; }
@@ -151,14 +149,14 @@ static int32_t unit_n(const int32_t *v, int32_t *u, unsigned n, bool dir)
     return dq_shift32(norm, -s);
 }
 
-int32_t dq_vec3_unit(const int32_t v[3], int32_t u[3]) { return unit_n(v, u, 3u, false); }
+int32_t dq_vec3_unit(const int32_t v[3], int32_t u[3]) { return unit_n(v, u, 3u); }
 
 int32_t dq_vec2_unit(int32_t x, int32_t y, int32_t *ux, int32_t *uy)
 {
     int32_t v[2], u[2], r;
     v[0] = x;
     v[1] = y;
-    r = unit_n(v, u, 2u, false);
+    r = unit_n(v, u, 2u);
     *ux = u[0];
     *uy = u[1];
     return r;
@@ -180,7 +178,7 @@ void dq_quat_normalize(const int32_t in[4], int32_t out[4])
         for (i = 0; i < 4u; i++) out[i] = dq_mul_s32_s32_q30(dq_u2s32((uint32_t)in[i] << k), z);   /* in == out is fine */
         return;
     }
-    if (unit_n(in, out, 4u, false) == 0 && out[0] == 0 && out[1] == 0 && out[2] == 0 && out[3] == 0) {
+    if (unit_n(in, out, 4u) == 0 && out[0] == 0 && out[1] == 0 && out[2] == 0 && out[3] == 0) {
         out[0] = DQ_ONE_Q30;
     }
 }
@@ -491,46 +489,9 @@ void dq_rotmat_near_identity(const int32_t c[4], int32_t r[9])
 
 /* ---- measurement, round 2 (engineer G) ---------------------------------------------------- */
 
-/* Direction-only tail of unit_n (engineer G): w = v block-normalised by unit_n (max|w_i| in
- * [2^28, 2^29]); w'_i = 2·w_i; n² = Σ floor(w'_i / 2^15)² (exact, [2^28, 3·2^30]), times 4 when
- * below 2^30 (e = 1, else e = 0); z = dq_invsqrt_u16(floor(n²·4^e / 2^16)) (Q15);
- * u_i = 2^e·round(w'_i·z / 2^15) from w'_i's words: 2·(w'_h·z) + floor((w'_l·z + 2^14) / 2^15).
- * All components share one z: the direction is v's to the rounding of u (~2 LSB Q30 plus v's
- * own bits for small v), the length is 1 within 2e-4 (the 16-bit n² and z; tested). The 4^e
- * and 2^e as masked additions: clang 14 otherwise folds the two cases into helper-call
- * variable shifts. */
-static int32_t vec_dir16(const int32_t w[3], int32_t u[3])
-{
-    uint32_t n2 = 0, e;
-    uint16_t z;
-    unsigned i;
-    for (i = 0; i < 3u; i++) {
-        /* floor(w'/2^15) = floor(w/2^14); w = 2^29 reads as −2^15: the same square */
-        uint16_t hw = (uint16_t)(((uint32_t)w[i] << 2) >> 16);
-        int16_t wi = (hw < 0x8000u) ? (int16_t)hw : (int16_t)((int32_t)hw - 65536);
-        n2 += (uint32_t)dq_mul_s16(wi, wi);
-    }
-    e = (n2 < ((uint32_t)1 << 30)) ? 0xFFFFFFFFu : 0u;              /* mask */
-    n2 += n2 & e;
-    n2 += n2 & e;                                                     /* [2^30, 2^32) */
-    z = dq_invsqrt_u16((uint16_t)(n2 >> 16));
-    for (i = 0; i < 3u; i++) {
-        uint32_t w2 = (uint32_t)w[i] << 1;                            /* |w'| <= 2^30 */
-        uint16_t hu = (uint16_t)(w2 >> 16), lo = (uint16_t)w2;
-        int16_t vh = (hu < 0x8000u) ? (int16_t)hu : (int16_t)((int32_t)hu - 65536);
-        uint32_t lp = dq_mul_u16(lo, z) + 16384u;                     /* < 2^31 */
-        uint32_t x;
-        lp += lp;                                                     /* floor(·/2^15) = high word */
-        x = 2u * (uint32_t)dq_mul_s16_u16(vh, z) + (lp >> 16);       /* |·| < 2^30 */
-        x += x & e;
-        u[i] = dq_u2s32(x);
-    }
-    return 1;
-}
-
-/* Direction-only unit vector (engineer G): unit_n's block normalisation, then vec_dir16. Zero
- * vector: u = 0, returns 0; else returns 1. No norm (dq_vec3_unit when |v| is needed). */
-int dq_vec3_dir(const int32_t v[3], int32_t u[3]) { return (int)unit_n(v, u, 3u, true); }
+/* Direction-only unit vector (engineer G's interface; round 3, engineer C: the 16-bit
+ * mantissas of vec16, no norm). Zero vector: u = 0, returns 0; else returns 1. */
+int dq_vec3_dir(const int32_t v[3], int32_t u[3]) { return (int)vec16(v, u, false); }
 
 /* dq_asin_ba: asin(s) as a binary angle, s in Q30 clamped to [−1, 1], with a 16-bit √(1 − s²)
  * (engineer G; the runtime dip of detect.c and the calibration's dip reference share it, so
@@ -566,3 +527,120 @@ int32_t dq_asin_ba(int32_t s)
     }
     return dq_atan2_fast_ba(s, (int32_t)c);
 }
+
+/* ---- measurement chain, round 3 (engineer C, wip/meas3) ----------------------------------- */
+
+/* floor(v / 2^n), 0 <= n <= 16, then rounded by one more bit: floor((y + 1) / 2), clamped to
+ * ±(2^15 − 1) (|v| < 2^(n+16): y in [−2^16, 2^16]). On the MSP430 the shift is a word move
+ * (n = 16) or n one-bit RRA/RRC steps: no helper call. */
+static int16_t mant16(int32_t v, unsigned n)
+{
+#if defined(__MSP430__)
+    uint16_t lo = (uint16_t)(uint32_t)v, hi = (uint16_t)((uint32_t)v >> 16);
+    if (n >= 16u) {
+        lo = hi;
+        __asm__("rla %0\n\tsubc %0, %0\n\tinv %0" : "+r"(hi));     /* sign of hi */
+        n -= 16u;
+    }
+    for (; n != 0u; n--) __asm__("rra %1\n\trrc %0" : "+r"(lo), "+r"(hi));
+    __asm__("add #1, %0\n\tadc %1\n\trra %1\n\trrc %0" : "+r"(lo), "+r"(hi));
+    /* h in [−2^15, 2^15]: hi is lo's sign extension except at +2^15 (hi = 0, lo = 0x8000) */
+    if (lo == 0x8000u) return (hi == 0u) ? 32767 : -32767;
+    return (int16_t)lo;
+#else
+    int32_t h = dq_asr32(dq_asr32(v, n) + 1, 1u);
+    return (int16_t)((h > 32767) ? 32767 : ((h < -32767) ? -32767 : h));
+#endif
+}
+
+/* The 16-bit unit vector / norm (see qmath.h, dq_vec3_norm16). Returns 0 for v = 0, else
+ * |v| (want_norm) or 1. */
+static int32_t vec16(const int32_t v[3], int32_t *u, bool want_norm)
+{
+    uint32_t m = 0, n2 = 0, s1;
+    uint16_t x, m16, z, s0;
+    int16_t h[3], e16;
+    int32_t en;
+    unsigned i, bl;
+    bool e;
+    int k;
+    /* bl = bit length of max|v_i| = that of the OR of the |v_i| (no 32-bit compares) */
+    /* v = 0 takes the tiny-vector path below: h = 0, u = 0, |v| = 0 (no separate exit) */
+    for (i = 0; i < 3u; i++) m |= dq_abs32(v[i]);
+    /* from the high word when nonzero (16-bit loop) */
+    x = (uint16_t)(m >> 16);
+    bl = 16u;
+    if (x == 0u) { x = (uint16_t)m; bl = 0u; }
+#if defined(__MSP430__)
+    __asm__("1:\n\tinc %0\n\tclrc\n\trrc %1\n\tjnz 1b" : "+r"(bl), "+r"(x));
+#else
+    while (x != 0u) { x >>= 1; bl++; }
+#endif
+    if (bl >= 16u) {
+        for (i = 0; i < 3u; i++) h[i] = mant16(v[i], bl - 16u);
+    } else {
+        /* |v_i| < 2^15: exact left shift to max|h_i| in [2^14, 2^15) (rare: tiny vectors) */
+        for (i = 0; i < 3u; i++) h[i] = (int16_t)(v[i] * ((int32_t)1 << (15u - bl)));
+    }
+    for (i = 0; i < 3u; i++) n2 += (uint32_t)dq_mul_s16(h[i], h[i]);    /* [2^28, 3·2^30] */
+    e = n2 < ((uint32_t)1 << 30);
+    if (e) n2 <<= 2;                                                    /* [2^30, 2^32) */
+    m16 = (uint16_t)(n2 >> 16);
+    z = dq_invsqrt_u16(m16);
+    if (u) {
+        for (i = 0; i < 3u; i++) {
+            int32_t t = dq_mul_s16_u16(h[i], z);
+#if defined(__MSP430__)
+            /* the doubling as RLA/RLC (clang 14 makes a variable-shift loop of t << e) */
+            uint16_t lo = (uint16_t)(uint32_t)t, hi = (uint16_t)((uint32_t)t >> 16);
+            if (e) __asm__("rla %0\n\trlc %1" : "+r"(lo), "+r"(hi));
+            u[i] = (int32_t)(((uint32_t)hi << 16) | lo);
+#else
+            u[i] = e ? t + t : t;                                       /* no overflow (qmath.h) */
+#endif
+        }
+    }
+    if (!want_norm) return (m != 0u) ? 1 : 0;
+    /* s0 ≈ √n2, one Newton step s1 = s0 + (n2 − s0²)/(2·s0) with 1/(2·s0) ≈ z/2^31, s1 in Q2 */
+    {
+        uint32_t p = dq_mul_u16(m16, z) >> 14;
+        s0 = (uint16_t)((p > 65535u) ? 65535u : p);
+    }
+    en = dq_u2s32(n2 - dq_mul_u16(s0, s0));
+    /* ê = floor(en / 2^6) as the high word of en·2^10: |en| < 8e5 < 2^20 for every m16 and n2
+     * (exhaustive over m16, tests/test_core_meas.py), so |ê| < 2^14 and nothing overflows */
+    e16 = (int16_t)(uint16_t)(((uint32_t)en << 10) >> 16);
+    {
+        /* floor((ê·z + 2^22) / 2^23): the high word of ê·z + 2^22, then 7 bits (sign-folded) */
+        uint16_t hu = (uint16_t)(((uint32_t)dq_mul_s16_u16(e16, z) + 0x400000u) >> 16);
+        uint16_t sm = (hu < 0x8000u) ? 0u : 0xFFFFu;
+        uint16_t c = (uint16_t)(((uint16_t)(hu ^ sm) >> 7) ^ sm);
+        s1 = ((uint32_t)s0 << 2) + ((c < 0x8000u) ? (uint32_t)c : (uint32_t)c - 65536u);
+    }
+    /* |v| = s1·2^k, k = (bl − 15) − e − 2 in [−18, 15]: rounded (half up) down, saturated up */
+    k = (int)bl - 17 - (e ? 1 : 0);
+#if defined(__MSP430__)
+    {
+        uint16_t lo = (uint16_t)s1, hi = (uint16_t)(s1 >> 16);
+        if (k < 0) {
+            for (k = -k - 1; k != 0; k--) __asm__("clrc\n\trrc %1\n\trrc %0" : "+r"(lo), "+r"(hi));
+            __asm__("add #1, %0\n\tadc %1\n\tclrc\n\trrc %1\n\trrc %0" : "+r"(lo), "+r"(hi));
+        } else {
+            for (; k != 0; k--) {
+                if (hi >= 0x4000u) return INT32_MAX;
+                __asm__("rla %0\n\trlc %1" : "+r"(lo), "+r"(hi));
+            }
+        }
+        return (int32_t)(((uint32_t)hi << 16) | lo);
+    }
+#else
+    if (k < 0) return (int32_t)((s1 + ((uint32_t)1 << (-k - 1))) >> (-k));
+    for (; k != 0; k--) {
+        if (s1 >= ((uint32_t)1 << 30)) return INT32_MAX;
+        s1 <<= 1;
+    }
+    return (int32_t)s1;
+#endif
+}
+
+int32_t dq_vec3_norm16(const int32_t v[3], int32_t u[3]) { return vec16(v, u, true); }

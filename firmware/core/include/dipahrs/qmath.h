@@ -326,11 +326,27 @@ void dq_rotmat_near_identity(const int32_t c[4], int32_t r[9]);
 
 /* ---- measurement, round 2 (engineer G) ---------------------------------------------------- */
 
-/* Direction-only unit vector of v (any scale): u in Q30 with |u| = 1 within 2e-4, the
- * direction v's (one 16-bit inverse norm z for all components: u_i = round(v'_i·z / 2^15),
- * v' = v block-normalised to [2^29, 2^30)). Zero vector → u = 0, returns 0; else 1. For the
- * tilt's 'up' (measure_tilt's small-tilt series takes u_x, u_y to first order: the length
- * error moves the tilt by < 2e-4 of itself). dq_vec3_unit where the norm is needed. */
+/* Direction-only unit vector of v (any scale): dq_vec3_norm16's u without the norm (round 3,
+ * engineer C; was block-normalised 32-bit components with a 16-bit inverse norm). Zero vector
+ * → u = 0, returns 0; else 1. For the tilt's 'up' (measure_tilt's small-tilt path takes u_x,
+ * u_y at Q20: the 16-bit mantissas lose nothing it uses; the length error moves the tilt by
+ * < 2e-4 of itself). */
 int dq_vec3_dir(const int32_t v[3], int32_t u[3]);
+
+/* ---- measurement chain, round 3 (engineer C, wip/meas3) ----------------------------------- */
+
+/* |v| and the unit vector from 16-bit mantissas (v any scale, |v_i| <= 2^31): bl = bit length of
+ * m = max|v_i|; bl >= 16: h_i = round(v_i / 2^(bl−15)) (half up, as floor((floor(v/2^(bl−16)) + 1)/2),
+ * clamped to ±(2^15 − 1)); bl < 16: h_i = v_i·2^(15−bl) (exact); max|h_i| in [2^14, 2^15].
+ * n2 = Σ h_i² (exact), ×4 when below 2^30 (e = 1) so n2 in [2^30, 2^32); m16 = floor(n2/2^16),
+ * z = dq_invsqrt_u16(m16) (Q15, ≈ 2^22/√m16). u (optional, NULL skips it): u_i = h_i·z·2^e in
+ * Q30 (exact product; |u| = 1 within 1e-4, direction to the mantissas' rounding, 3e-5 rad).
+ * Norm: s0 = min(2^16 − 1, floor(m16·z / 2^14)) ≈ √n2, one Newton step in Q2:
+ * s1 = 4·s0 + floor((ê·z + 2^22) / 2^23), ê = clamp(floor((n2 − s0²) / 2^6), ±(2^15 − 1));
+ * |v| = s1·2^k, k = bl − 17 − e: k < 0 rounded half up, k > 0 saturated at 2^31 − 1.
+ * Relative error of |v| <= 5e-5 (the mantissas' rounding; tested). Zero vector: u = 0,
+ * returns 0. Replaces dq_vec3_unit (64-bit squares, Q30 inverse root) at run time: the
+ * acceleration norm (quasistatic and rest tests) and the field's strength and dip. */
+int32_t dq_vec3_norm16(const int32_t v[3], int32_t u[3]);
 
 #endif /* DIPAHRS_QMATH_H */
