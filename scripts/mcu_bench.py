@@ -107,6 +107,7 @@ HISTORY = [
     # ---- wip/meas3 (engineer C, round 3; base: main 70,403 mspdebug / 66,057 SLAU049) ----------
     ("wip/meas3: 16-bit mantissa norm + Newton step for |acc| (norm only), 'up' from the same mantissas (dq_vec3_norm16/dq_vec3_dir; SLAU049 63,856)", 68052),
     ("wip/meas3: quat_rot_z_mul writes out in place (no copy; same values; SLAU049 63,663)", 67811),
+    ("wip/meas3: tilt_mul16 as one MPYS/MACS chain per component, d in Q21 in the sum (one rounding); 5*num of atan2 without the multiply helper (SLAU049 63,059)", 67127),
 ]
 
 

@@ -157,7 +157,7 @@ def _exact_tilt(q, up):
 
 
 SMALLU = st.integers(-(2 ** 25) + 1, 2 ** 25 - 1)
-TILT16_BOUND = 2e-6         # the 16-bit T ⊗ q (engineer G): h_i = round(t_i / 2^9), measure.c
+TILT16_BOUND = 2e-6         # the 16-bit T ⊗ q (engineer G; round 3: d in Q21), measure.c
 
 
 @given(SMALLU, SMALLU, QUAT)

@@ -495,16 +495,17 @@ def tilt_th16(up):
         return None
     xh = (h1 * h1 + h2 * h2) >> 15
     d = ((xh + 1) >> 1) + ((xh * xh + (1 << 29)) >> 30)
-    return [h1, h2, min(d, 32767)]
+    return [h1, h2, (min(d, 32767) + 32) >> 6]      # d_21 (round 3: Q21)
 
 
 def tilt_mul16(th, q):
-    """tilt_mul16 (measure.c): q̂ = Q15 of q (rounded, saturated); q + round((Σ ±q̂_k·h_j
-    − round(q̂_i·d_16 / 2^6)) / 2^6)."""
+    """tilt_mul16 (measure.c) on measure_tilt's th = [h_1, h_2, d_21] (round 3, engineer C:
+    d in Q21 in the one sum per component): q + floor((Σ q̂_k·h_j − q̂_i·d_21 + 2^5) / 2^6)."""
     h1, h2, d = th
     c = [max(-32768, min(32767, rshr(v, 15))) for v in q]
-    s = [-c[1] * h1 - c[2] * h2, c[0] * h1 + c[3] * h2, c[0] * h2 - c[3] * h1, c[2] * h1 - c[1] * h2]
-    return [q[i] + rshr(s[i] - rshr(c[i] * d, 6), 6) for i in range(4)]
+    s = [-c[1] * h1 - c[2] * h2 - c[0] * d, c[0] * h1 + c[3] * h2 - c[1] * d,
+         c[0] * h2 - c[3] * h1 - c[2] * d, c[2] * h1 - c[1] * h2 - c[3] * d]
+    return [q[i] + ((s[i] + 32) >> 6) for i in range(4)]
 
 
 def asin_fast_ba(s: int) -> int:

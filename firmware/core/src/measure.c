@@ -38,23 +38,54 @@ void quat_rot_z_mul(int32_t angle_ba, const int32_t q[4], int32_t out[4])
     }
 }
 
+
 #define TILT_SMALL ((int32_t)1 << 25)           /* |u_x|, |u_y| < 2^-5 (Q30): tilt < 2.5° */
 
-/* floor((a + 2^(s−1)) / 2^s) (qmath.h's dq_rshr32) for the constant s used here, out of line
- * (the core is built -fno-inline for the MSP430: one copy each, the F1611 flash) */
-static int32_t rsh6(int32_t a) { return dq_rshr32(a, 6u); }
 
-/* T ⊗ q with 16-bit operands (engineer G). th = {h_1, h_2, d_16} (tilt_th16): h_i = t_i in Q21
- * (|h_i| <= 2^15 − 1), d_16 = 1 − t_0 in Q27 (<= 2^15 − 1). q_k as Q15 int16 (q̂_k = round(q_k / 2^15),
- * saturated at 2^15 − 1; |q_k| <= 2^30 + 2^14, a unit quaternion):
- * T ⊗ q = q − d·q + (0, t_1, t_2, 0) ⊗ q, the vector part's terms q̂_k·h_j exact 16×16
- * products (Q36) summed per component (|Σ| <= |t|·|q|·2^36 < 2^30.6), minus d·q_i = q̂_i·d_16
- * (Q42) rounded to Q36, and the difference rounded once to Q30. No saturation for
- * |q| <= 1 + 2^-20. Error vs the
- * exact T ⊗ q: <= 2^-16·(|t_1| + |t_2|) (q̂) + 2^-22·|q| (h) + 2 LSB per component, < 1e-6. */
+/* Σ a_k·b_k of three 16×16 products, exact (the sums here are < 2^30.6): on the MSP430 one
+ * MPYS/MACS chain accumulating in RESHI:RESLO (as pf.c's dot3_s16). */
+#if defined(__MSP430__) && DIPAHRS_MUL_IMPL != DIPAHRS_MUL_PORTABLE
+DQ_FORCE_INLINE int32_t mdot3(int16_t a0, int16_t b0, int16_t a1, int16_t b1, int16_t a2, int16_t b2)
+{
+    uint16_t lo, hi;
+    DQ__IRQ_SAVE();
+    DQ__MPYS = (uint16_t)a0; DQ__OP2 = (uint16_t)b0;
+    DQ__MACS = (uint16_t)a1; DQ__OP2 = (uint16_t)b1;
+    DQ__MACS = (uint16_t)a2; DQ__OP2 = (uint16_t)b2;
+    lo = DQ__RESLO; hi = DQ__RESHI;
+    DQ__IRQ_RESTORE();
+    return dq__join(hi, lo);
+}
+/* floor((x + 2^5) / 2^6): the carry chain and six RRA/RRC steps */
+DQ_FORCE_INLINE int32_t rnd6(int32_t x)
+{
+    uint16_t lo = (uint16_t)(uint32_t)x, hi = (uint16_t)((uint32_t)x >> 16);
+    __asm__("add #32, %0\n\tadc %1\n\t"
+            "rra %1\n\trrc %0\n\trra %1\n\trrc %0\n\trra %1\n\trrc %0\n\t"
+            "rra %1\n\trrc %0\n\trra %1\n\trrc %0\n\trra %1\n\trrc %0" : "+r"(lo), "+r"(hi));
+    return dq__join(hi, lo);
+}
+#else
+DQ_FORCE_INLINE int32_t mdot3(int16_t a0, int16_t b0, int16_t a1, int16_t b1, int16_t a2, int16_t b2)
+{
+    return dq_mul_s16(a0, b0) + dq_mul_s16(a1, b1) + dq_mul_s16(a2, b2);
+}
+DQ_FORCE_INLINE int32_t rnd6(int32_t x) { return dq_asr32(x + 32, 6u); }
+#endif
+
+/* T ⊗ q with 16-bit operands (engineer G; round 3, engineer C: d in Q21 inside the one sum per
+ * component, on the MSP430 one MPYS/MACS chain). th = {h_1, h_2, d_21}: h_i = t_i in Q21
+ * (|h_i| <= 2^15 − 1), d_21 = 1 − t_0 in Q21 (0 <= d_21 <= 512). q_k as Q15 int16
+ * (q̂_k = round(q_k / 2^15), saturated at 2^15 − 1; |q_k| <= 2^30 + 2^14, a unit quaternion):
+ * T ⊗ q = q − d·q + (0, t_1, t_2, 0) ⊗ q, per component one exact sum of three 16×16 products
+ * (Q36: the two q̂_k·h_j and −q̂_i·d_21; |Σ| < 2^30.6), rounded once to Q30
+ * (floor((Σ + 2^5) / 2^6)) and added to q_i. No saturation for |q| <= 1 + 2^-20. Error vs the
+ * exact T ⊗ q: <= 2^-16·(|t_1| + |t_2|) (q̂) + 2^-22·(|q| + 1) (h, d) + 1 LSB per component,
+ * < 1e-6. */
 static void tilt_mul16(const int16_t th[3], const int32_t q[4], int32_t out[4])
 {
-    const int16_t h1 = th[0], h2 = th[1];
+    const int16_t h1 = th[0], h2 = th[1], d = th[2];
+    const int16_t n1 = (int16_t)-h1, n2 = (int16_t)-h2, nd = (int16_t)-d;
     int16_t c[4];
     int32_t s[4];
     unsigned i;
@@ -64,11 +95,11 @@ static void tilt_mul16(const int16_t th[3], const int32_t q[4], int32_t out[4])
         uint16_t hw = (uint16_t)((((uint32_t)q[i] + 0x4000u) << 1) >> 16);
         c[i] = (hw < 0x8000u) ? (int16_t)hw : ((q[i] > 0) ? INT16_MAX : (int16_t)((int32_t)hw - 65536));
     }
-    s[0] = -dq_mul_s16(c[1], h1) - dq_mul_s16(c[2], h2);
-    s[1] = dq_mul_s16(c[0], h1) + dq_mul_s16(c[3], h2);
-    s[2] = dq_mul_s16(c[0], h2) - dq_mul_s16(c[3], h1);
-    s[3] = dq_mul_s16(c[2], h1) - dq_mul_s16(c[1], h2);
-    for (i = 0; i < 4u; i++) out[i] = q[i] + rsh6(s[i] - rsh6(dq_mul_s16(c[i], th[2])));
+    s[0] = mdot3(c[1], n1, c[2], n2, c[0], nd);
+    s[1] = mdot3(c[0], h1, c[3], h2, c[1], nd);
+    s[2] = mdot3(c[0], h2, c[3], n1, c[2], nd);
+    s[3] = mdot3(c[2], h1, c[1], n2, c[3], nd);
+    for (i = 0; i < 4u; i++) out[i] = q[i] + rnd6(s[i]);
 }
 
 /* floor((p + 2^26) / 2^27) of a 16×16 product p (|p| <= 2^30 + 2^15): the high word of
@@ -85,7 +116,8 @@ static int16_t rnd27(int32_t p)
  * (Q20, so û_y is t_1 = u_y/2 in Q21), r̂² = û_x² + û_y² (Q40, exact), c = floor(r̂² / 2^16)
  * (Q24, < 2^15); h_1 = û_y + round(û_y·c / 2^27), h_2 = −(û_x + round(û_x·c / 2^27)) (the
  * 1 + r²/8 factor); x̂ = floor((h_1² + h_2²) / 2^15) (x = t_1² + t_2² in Q27, < 2^16);
- * d_16 = min(2^15 − 1, round(x̂ / 2) + round(x̂² / 2^30)) (x/2 + x²/8 in Q27). Returns false
+ * d_16 = min(2^15 − 1, round(x̂ / 2) + round(x̂² / 2^30)) (x/2 + x²/8 in Q27), stored as
+ * d_21 = floor((d_16 + 2^5) / 2^6) (Q21, <= 512; round 3: tilt_mul16's format). Returns false
  * (th unset) when |û_i| or |h_i| > 2^15 − 1. Six 16×16 products where the
  * Q30 series took seven Q30 and two general-shift products; T's error vs the exact tilt
  * < 2^-21 per component (û's rounding) + 2^-27. */
@@ -111,7 +143,10 @@ static bool tilt_th16(int32_t ux, int32_t uy, int16_t th[3])
     d = ((xh + 1u) >> 1) + (((dq_mul_u16((uint16_t)xh, (uint16_t)xh) >> 29) + 1u) >> 1);   /* no wrap */
     th[0] = (int16_t)h1;
     th[1] = (int16_t)h2;
-    th[2] = (int16_t)((d > (uint32_t)INT16_MAX) ? (uint32_t)INT16_MAX : d);
+    {
+        const uint16_t dc = (uint16_t)((d > (uint32_t)INT16_MAX) ? (uint32_t)INT16_MAX : d);
+        th[2] = (int16_t)(uint16_t)((uint16_t)(dc + 32u) >> 6);         /* 16-bit shift */
+    }
     return true;
 }
 

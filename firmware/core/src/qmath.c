@@ -81,26 +81,17 @@ DQ_COLD uint32_t dq_isqrt64(uint64_t x)
 int32_t dq_invsqrt_q30(int32_t x)
 {
     uint32_t i = ((uint32_t)x >> 22);
+    uint16_t sd;
     int32_t z, t;
-    int k;
     i = (i < 64u) ? 0u : ((i > 255u) ? 191u : i - 64u);
-    z = (int32_t)((uint32_t)dq_invsqrt_seed[i] << 15);
-    for (k = 0; k < 2; k++) {
-        if (k == 0) {
-            /* z = seed·2^15 (seed < 2^15): z·z rounded by 2^30 is seed² exactly, and
-             * z·h rounded by 2^30 is the Q15 product h·seed — the same values from one
-             * 16×16 and one 32×16 product instead of two 32×32 ones */
-            uint16_t sd = dq_invsqrt_seed[i];
-            t = (int32_t)dq_mul_u16(sd, sd);
-            t = dq_mul_s32_s32_q30(x, t);
-            z = dq_mul_s32_s16_q15(3 * ((int32_t)1 << 29) - 2 * t, (int16_t)sd);
-        } else {
-            t = dq_mul_s32_s32_q30(z, z);
-            t = dq_mul_s32_s32_q30(x, t);
-            z = dq_mul_s32_s32_q30(z, 3 * ((int32_t)1 << 29) - 2 * t);
-        }
-    }
-    return z;
+    sd = dq_invsqrt_seed[i];
+    /* first Newton step from z0 = seed·2^15 (seed < 2^15): z0·z0 rounded by 2^30 is seed²
+     * exactly, and z0·h rounded by 2^30 is the Q15 product h·seed — the same values from one
+     * 16×16 and one 32×16 product instead of two 32×32 ones (straight-line: no loop) */
+    t = dq_mul_s32_s32_q30(x, (int32_t)dq_mul_u16(sd, sd));
+    z = dq_mul_s32_s16_q15(3 * ((int32_t)1 << 29) - 2 * t, (int16_t)sd);
+    t = dq_mul_s32_s32_q30(x, dq_mul_s32_s32_q30(z, z));
+    return dq_mul_s32_s32_q30(z, 3 * ((int32_t)1 << 29) - 2 * t);
 }
 
 static int32_t vec16(const int32_t v[3], int32_t *u, bool want_norm);
@@ -416,7 +407,19 @@ int32_t dq_atan2_fast_ba(int32_t y, int32_t x)
     num = swap ? ax : ay;
     den = swap ? ay : ax;                           /* 0 <= num <= den, den > 0 */
     while (den >= ((uint32_t)1 << 28)) { num >>= 1; den >>= 1; }     /* den < 2^28 (floor) */
-    if ((num << 2) + num > (den << 1)) {          /* 5·num > 2·den (< 2^31) */                      /* atan(n/d) = π/4 − atan((d−n)/(d+n)) */
+#if defined(__MSP430__)
+    {
+        /* 5·num as two RLA/RLC steps and an add (clang 14 calls the 32-bit multiply helper) */
+        uint16_t l, h;
+        __asm__("mov %2, %0\n\tmov %3, %1\n\trla %0\n\trlc %1\n\trla %0\n\trlc %1\n\t"
+                "add %2, %0\n\taddc %3, %1"
+                : "=&r"(l), "=&r"(h) : "r"((uint16_t)num), "r"((uint16_t)(num >> 16)));
+        t = ((uint32_t)h << 16) | l;
+    }
+#else
+    t = (num << 2) + num;
+#endif
+    if (t > (den << 1)) {          /* 5·num > 2·den (< 2^31) */                      /* atan(n/d) = π/4 − atan((d−n)/(d+n)) */
         uint32_t n2 = den - num;
         den += num;                                 /* < 2^29 */
         num = n2;
@@ -530,8 +533,8 @@ int32_t dq_asin_ba(int32_t s)
 
 /* ---- measurement chain, round 3 (engineer C, wip/meas3) ----------------------------------- */
 
-/* floor(v / 2^n), 0 <= n <= 16, then rounded by one more bit: floor((y + 1) / 2), clamped to
- * ±(2^15 − 1) (|v| < 2^(n+16): y in [−2^16, 2^16]). On the MSP430 the shift is a word move
+/* round(v / 2^(n+1)) for 0 <= n <= 16 and |v| < 2^(n+16): floor((floor(v / 2^n) + 1) / 2) (half
+ * up, = dq_rshr32(v, n + 1)), clamped to ±(2^15 − 1). On the MSP430 the shift is a word move
  * (n = 16) or n one-bit RRA/RRC steps: no helper call. */
 static int16_t mant16(int32_t v, unsigned n)
 {
@@ -580,7 +583,7 @@ static int32_t vec16(const int32_t v[3], int32_t *u, bool want_norm)
         for (i = 0; i < 3u; i++) h[i] = mant16(v[i], bl - 16u);
     } else {
         /* |v_i| < 2^15: exact left shift to max|h_i| in [2^14, 2^15) (rare: tiny vectors) */
-        for (i = 0; i < 3u; i++) h[i] = (int16_t)(v[i] * ((int32_t)1 << (15u - bl)));
+        for (i = 0; i < 3u; i++) h[i] = (int16_t)dq_shift32(v[i], (int)(15u - bl));
     }
     for (i = 0; i < 3u; i++) n2 += (uint32_t)dq_mul_s16(h[i], h[i]);    /* [2^28, 3·2^30] */
     e = n2 < ((uint32_t)1 << 30);
@@ -609,18 +612,22 @@ static int32_t vec16(const int32_t v[3], int32_t *u, bool want_norm)
     en = dq_u2s32(n2 - dq_mul_u16(s0, s0));
     /* ê = floor(en / 2^6) as the high word of en·2^10: |en| < 8e5 < 2^20 for every m16 and n2
      * (exhaustive over m16, tests/test_core_meas.py), so |ê| < 2^14 and nothing overflows */
-    e16 = (int16_t)(uint16_t)(((uint32_t)en << 10) >> 16);
     {
-        /* floor((ê·z + 2^22) / 2^23): the high word of ê·z + 2^22, then 7 bits (sign-folded) */
-        uint16_t hu = (uint16_t)(((uint32_t)dq_mul_s16_u16(e16, z) + 0x400000u) >> 16);
-        uint16_t sm = (hu < 0x8000u) ? 0u : 0xFFFFu;
-        uint16_t c = (uint16_t)(((uint16_t)(hu ^ sm) >> 7) ^ sm);
-        s1 = ((uint32_t)s0 << 2) + ((c < 0x8000u) ? (uint32_t)c : (uint32_t)c - 65536u);
+        const uint16_t w = (uint16_t)(((uint32_t)en << 10) >> 16);
+        e16 = (w < 0x8000u) ? (int16_t)w : (int16_t)((int32_t)w - 65536);
     }
-    /* |v| = s1·2^k, k = (bl − 15) − e − 2 in [−18, 15]: rounded (half up) down, saturated up */
+    {
+        /* floor((ê·z + 2^22) / 2^23) = round(floor(ê·z / 2^16) / 2^7) (nested floors) */
+        uint16_t hu = (uint16_t)((uint32_t)dq_mul_s16_u16(e16, z) >> 16);
+        int16_t ph = (hu < 0x8000u) ? (int16_t)hu : (int16_t)((int32_t)hu - 65536);
+        s1 = ((uint32_t)s0 << 2) + (uint32_t)(int32_t)mant16(ph, 6u);
+    }
+    /* |v| = s1·2^k, k = (bl − 15) − e − 2 in [−18, 15]: rounded half up for k < 0, saturated
+     * for k > 0 (dq_shift32's values; s1 < 2^19) */
     k = (int)bl - 17 - (e ? 1 : 0);
 #if defined(__MSP430__)
     {
+        /* one-bit RRC / RLA-RLC steps (dq_shift32's variable shifts are helper calls) */
         uint16_t lo = (uint16_t)s1, hi = (uint16_t)(s1 >> 16);
         if (k < 0) {
             for (k = -k - 1; k != 0; k--) __asm__("clrc\n\trrc %1\n\trrc %0" : "+r"(lo), "+r"(hi));
@@ -634,12 +641,7 @@ static int32_t vec16(const int32_t v[3], int32_t *u, bool want_norm)
         return (int32_t)(((uint32_t)hi << 16) | lo);
     }
 #else
-    if (k < 0) return (int32_t)((s1 + ((uint32_t)1 << (-k - 1))) >> (-k));
-    for (; k != 0; k--) {
-        if (s1 >= ((uint32_t)1 << 30)) return INT32_MAX;
-        s1 <<= 1;
-    }
-    return (int32_t)s1;
+    return dq_shift32((int32_t)s1, k);
 #endif
 }
 
