@@ -3,11 +3,13 @@ dip and TRIAD atan2) and dq_asin_ba on top of it — bit-exact against the Pytho
 dipahrs.fixedpoint and within their documented error bounds of the exact functions, edge
 cases included (zero vector, axes, ±π wrap, octant and π/4-rotation boundaries, extremes)."""
 import math
+import random
 
 import pytest
 from hypothesis import given, settings as hsettings, strategies as st
 
 from dipahrs import fixedpoint as fx
+from msp430_support import mcu_build  # noqa: F401  (the session build of the MSP430 images)
 
 fw = pytest.importorskip("dipahrs.firmware")
 FFI, LIB = fw.load()
@@ -390,3 +392,83 @@ def test_norm16_newton_residual_fits_without_clamp():
         for n2 in (m16 << 16, (m16 << 16) + 65535):
             worst = max(worst, abs(n2 - s0 * s0))
     assert worst < 2 ** 20
+
+
+# ------------------- the same routines in the simulated MSP430F1611 (round 3, engineer C)
+MEAS_WORDS = 24
+
+
+def _meas_cases():
+    rng = random.Random(20261217)
+    edge_v = [[0, 0, 0], [1, 0, 0], [0, -1, 0], [-(2 ** 31), 0, 0], [2 ** 31 - 1] * 3,
+              [-(2 ** 31)] * 3, [32767, 0, 0], [32768, 0, 0], [-32768, 5, 0], [65535, 65535, 65535],
+              [65536, -1, 0], [2 ** 17 - 1, 2 ** 17 - 1, 0], [642000, -1200, 31000], [3, -4, 12],
+              [2 ** 30, -(2 ** 30), 1], [2 ** 24 - 1, 1, -(2 ** 24)], [46341, 46341, 0]]
+    edge_yx = [(0, 0), (0, 5), (5, 0), (-5, 0), (0, -5), (7, 7), (1000, -(2 ** 28)), (-1000, -(2 ** 28)),
+               (2 ** 31 - 1, -(2 ** 31)), (-(2 ** 31), 2 ** 31 - 1), (2 ** 30, 0), (-(2 ** 30) - 5, 3)]
+    out = []
+    for i in range(260):
+        if i < len(edge_v):
+            v = edge_v[i]
+        else:
+            e = rng.randint(0, 31)
+            v = [rng.randint(-(2 ** e), 2 ** e - 1) for _ in range(3)]
+        if i < len(edge_yx):
+            y, x = edge_yx[i]
+        else:
+            e = rng.randint(0, 31)
+            y, x = rng.randint(-(2 ** e), 2 ** e - 1), rng.randint(-(2 ** e), 2 ** e - 1)
+        q = _unit_q([rng.uniform(-1, 1) for _ in range(4)])
+        if i % 5 == 4:                                       # large tilts: the exact path
+            uv = [rng.uniform(-1, 1) for _ in range(3)]
+        else:                                                # small tilts: the 16-bit path
+            uv = [rng.uniform(-0.031, 0.031), rng.uniform(-0.031, 0.031), 1.0]
+        n = math.sqrt(sum(c * c for c in uv)) or 1.0
+        up = [int(round(c / n * 2 ** 30)) for c in uv]
+        out.append((v, y, x, q, up))
+    return out
+
+
+def _meas_record(v, y, x, q, up):
+    words = []
+    for w in list(v) + [y, x] + list(q) + list(up):
+        words += [w & 0xFFFF, (w >> 16) & 0xFFFF]
+    return words
+
+
+def _meas_expected(v, y, x, q, up):
+    u, n = fx.vec3_norm16(v)
+    ud, r = fx.vec3_dir(v)
+    qt = FFI.new("int32_t[4]")
+    th = FFI.new("int16_t[3]", [0, 0, 0])
+    t = LIB.measure_tilt(q, up, qt, th)
+    small = fx.measure_tilt_small(q, up)
+    if t:                                                    # the 16-bit path: the Python model
+        assert list(qt) == small and list(th) == fx.tilt_th16(up)
+    return [n, *u, r, *ud, n, fx.atan2_fast_ba(y, x), fx.asin_ba(y), int(t), *qt, *th]
+
+
+def test_meas_chain_bit_exact_on_the_msp430(mcu_build):
+    """dq_vec3_norm16 / dq_vec3_dir (every shift path: tiny, bl = 16..17 rounding right,
+    saturation), dq_atan2_fast_ba, dq_asin_ba and measure_tilt (both paths) run in the simulated
+    MSP430F1611 (mspdebug) give the Python models' values (measure_tilt's exact path: the
+    host build's)."""
+    from dipahrs import mspsim
+    from msp430_support import image
+    elf = image("meas_helpers")
+    cases = _meas_cases()
+    recs = [_meas_record(*c) for c in cases]
+    per = (mspsim.bench_slot_bytes(elf) - 8) // (2 * MEAS_WORDS)
+    blocks = [mspsim.bench_block(recs[i:i + per], MEAS_WORDS) for i in range(0, len(recs), per)]
+    res = mspsim.run_bench_blocks(elf, blocks)
+    assert res.info and set(res.info) == {"meas helpers"}
+    assert len(res.records) == len(cases)
+    got = [[int.from_bytes(r[i:i + 4], "little", signed=True) for i in range(0, 76, 4)] for r in res.records]
+    bad = [(c, g, w) for c, g, w in zip(cases, got, (_meas_expected(*c) for c in cases)) if g != w]
+    assert bad == []
+    # the cases reach the rare paths: zero, tiny (bl < 16), k < 0 (bl = 16, 17), saturation,
+    # and both tilt paths
+    bls = {max(abs(c) for c in cs[0]).bit_length() for cs in cases}
+    assert {0, 1, 15, 16, 17, 32} <= bls
+    assert 2 ** 31 - 1 in [g[0] for g in got]
+    assert {0, 1} == {g[11] for g in got}

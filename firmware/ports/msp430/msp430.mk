@@ -303,3 +303,11 @@ $(MCU_T)/pf_kernel.o: $(MCU_TSRC)/pf_kernel.c firmware/core/src/pf.c $(CORE_HDRS
 	$(call mcu_cc,$(MCU_F1),-pedantic $(MCU_CORE_OPT_msp430f1611))
 $(eval $(call mcu_test_image,pf_helpers,$(MCU_T)/pf_kernel.o $(filter-out %/core/pf.o,$(patsubst firmware/core/src/%.c,$(MCU_OUT)/$(MCU_F1)/core/%.o,$(CORE_SRCS))),mul))
 mcu-test-images: $(MCU_T)/pf_helpers.elf
+
+# engineer C (round 3): the measurement chain's MSP430 code paths (qmath.c dq_vec3_norm16 /
+# dq_vec3_dir / dq_atan2_fast_ba / dq_asin_ba, measure.c measure_tilt) in a test image against
+# the Python models, tests/test_core_meas.py
+$(MCU_T)/meas_kernel.o: $(MCU_TSRC)/meas_kernel.c $(CORE_HDRS) firmware/core/src/internal.h $(MCU_BENCH)/bench.h
+	$(call mcu_cc,$(MCU_F1),-pedantic $(MCU_CORE_OPT_msp430f1611))
+$(eval $(call mcu_test_image,meas_helpers,$(MCU_T)/meas_kernel.o $(patsubst firmware/core/src/%.c,$(MCU_OUT)/$(MCU_F1)/core/%.o,$(CORE_SRCS)),mul))
+mcu-test-images: $(MCU_T)/meas_helpers.elf
