@@ -108,6 +108,7 @@ HISTORY = [
     ("wip/meas3: 16-bit mantissa norm + Newton step for |acc| (norm only), 'up' from the same mantissas (dq_vec3_norm16/dq_vec3_dir; SLAU049 63,856)", 68052),
     ("wip/meas3: quat_rot_z_mul writes out in place (no copy; same values; SLAU049 63,663)", 67811),
     ("wip/meas3: tilt_mul16 as one MPYS/MACS chain per component, d in Q21 in the sum (one rounding); 5*num of atan2 without the multiply helper (SLAU049 63,059)", 67127),
+    ("wip/meas3: atan2's division skips its always-zero first quotient bit; Horner product inline (same values; SLAU049 62,919)", 66981),
 ]
 
 

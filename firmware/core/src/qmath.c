@@ -320,15 +320,18 @@ void dq_sincos_ba(int32_t a, int32_t *c_q30, int32_t *s_q30)
 
 /* ---- measurement: fast trigonometry (engineer C) ----------------------------------------- */
 
-/* floor(n·2^24 / d) for 0 <= n < d < 2^30: restoring division, 24 quotient bits (the
- * remainder stays below d, so 2·n never overflows). On the MSP430 the same loop in a few
- * instructions per bit (clang 14's 32-bit compare-and-shift code took ~85 cycles a bit). */
+/* floor(n·2^24 / d) for 0 <= 2·n < d < 2^30: restoring division, 24 quotient bits (the
+ * remainder stays below d, so 2·n never overflows); the first bit (weight 2^23) is 0 for
+ * n/d < 1/2 (atan2's t < 3/7) and its step is only the shift (round 3: 23 steps). On the
+ * MSP430 the same loop in a few instructions per bit (clang 14's 32-bit compare-and-shift
+ * code took ~85 cycles a bit). */
 static uint32_t frac24(uint32_t n, uint32_t d)
 {
 #if defined(__MSP430__)
-    uint16_t nl = (uint16_t)n, nh = (uint16_t)(n >> 16), ql = 0u, qh = 0u, cnt = 24u;
+    uint16_t nl = (uint16_t)n, nh = (uint16_t)(n >> 16), ql = 0u, qh = 0u, cnt = 23u;
     const uint16_t dl = (uint16_t)d, dh = (uint16_t)(d >> 16);
-    __asm__("1:\n\t"
+    __asm__("rla %0\n\trlc %1\n"
+            "1:\n\t"
             "rla %0\n\trlc %1\n\trla %2\n\trlc %3\n\t"
             "cmp %6, %1\n\tjlo 3f\n\tjne 2f\n\tcmp %5, %0\n\tjlo 3f\n"
             "2:\n\tsub %5, %0\n\tsubc %6, %1\n\tbis #1, %2\n"
@@ -339,7 +342,8 @@ static uint32_t frac24(uint32_t n, uint32_t d)
 #else
     uint32_t q = 0;
     unsigned i;
-    for (i = 0; i < 24u; i++) {
+    n <<= 1;                                        /* the first step: 2·n < d, bit 0 */
+    for (i = 0; i < 23u; i++) {
         n <<= 1;
         q <<= 1;
         if (n >= d) { n -= d; q |= 1u; }
@@ -367,7 +371,7 @@ static uint32_t frac24(uint32_t n, uint32_t d)
 #endif
 #endif
 
-static int32_t mul_u17(int32_t p, int16_t u)
+DQ_FORCE_INLINE int32_t mul_u17(int32_t p, int16_t u)
 {
 #if DIPAHRS_MUL_IMPL != DIPAHRS_MUL_PORTABLE
     /* MPY p_l·u, then RES ← high word, MACS p_h·u: H = high(p_l·u) + p_h·u (u >= 0: no sign
