@@ -109,6 +109,7 @@ HISTORY = [
     ("wip/meas3: quat_rot_z_mul writes out in place (no copy; same values; SLAU049 63,663)", 67811),
     ("wip/meas3: tilt_mul16 as one MPYS/MACS chain per component, d in Q21 in the sum (one rounding); 5*num of atan2 without the multiply helper (SLAU049 63,059)", 67127),
     ("wip/meas3: atan2's division skips its always-zero first quotient bit; Horner product inline (same values; SLAU049 62,919)", 66981),
+    ("wip/meas3: unit_n's bit length and shifts as one-bit loops (shared with vec16; same values; SLAU049 62,803)", 66830),
 ]
 
 

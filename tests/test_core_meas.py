@@ -445,12 +445,13 @@ def _meas_expected(v, y, x, q, up):
     small = fx.measure_tilt_small(q, up)
     if t:                                                    # the 16-bit path: the Python model
         assert list(qt) == small and list(th) == fx.tilt_th16(up)
-    return [n, *u, r, *ud, n, fx.atan2_fast_ba(y, x), fx.asin_ba(y), int(t), *qt, *th]
+    uu, nu = fx.unit_n(v)
+    return [n, *u, r, *ud, n, fx.atan2_fast_ba(y, x), fx.asin_ba(y), int(t), *qt, *th, nu, *uu]
 
 
 def test_meas_chain_bit_exact_on_the_msp430(mcu_build):
     """dq_vec3_norm16 / dq_vec3_dir (every shift path: tiny, bl = 16..17 rounding right,
-    saturation), dq_atan2_fast_ba, dq_asin_ba and measure_tilt (both paths) run in the simulated
+    saturation), dq_vec3_unit (unit_n's shift loops), dq_atan2_fast_ba, dq_asin_ba and measure_tilt (both paths) run in the simulated
     MSP430F1611 (mspdebug) give the Python models' values (measure_tilt's exact path: the
     host build's)."""
     from dipahrs import mspsim
@@ -463,7 +464,7 @@ def test_meas_chain_bit_exact_on_the_msp430(mcu_build):
     res = mspsim.run_bench_blocks(elf, blocks)
     assert res.info and set(res.info) == {"meas helpers"}
     assert len(res.records) == len(cases)
-    got = [[int.from_bytes(r[i:i + 4], "little", signed=True) for i in range(0, 76, 4)] for r in res.records]
+    got = [[int.from_bytes(r[i:i + 4], "little", signed=True) for i in range(0, 92, 4)] for r in res.records]
     bad = [(c, g, w) for c, g, w in zip(cases, got, (_meas_expected(*c) for c in cases)) if g != w]
     assert bad == []
     # the cases reach the rare paths: zero, tiny (bl < 16), k < 0 (bl = 16, 17), saturation,

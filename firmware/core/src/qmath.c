@@ -96,6 +96,48 @@ int32_t dq_invsqrt_q30(int32_t x)
 
 static int32_t vec16(const int32_t v[3], int32_t *u, bool want_norm);
 
+/* Shift helpers of unit_n and vec16 (round 3, engineer C): on the MSP430 one-bit steps in
+ * inline assembly (clang 14 makes helper calls of variable 32-bit shifts and of dq_bitlen32's
+ * constant ones). bitlen_w: the bit length of m (0 for 0), by a 16-bit loop on the nonzero
+ * high or low word. shl_w: x·2^n for n <= 31 (no overflow: the callers' bounds). rshr_w:
+ * floor((x + 2^(n−1)) / 2^n) for 1 <= n <= 31 and x < 2^31 (rounded half up). */
+static unsigned bitlen_w(uint32_t m)
+{
+    uint16_t x = (uint16_t)(m >> 16);
+    unsigned bl = 16u;
+    if (x == 0u) { x = (uint16_t)m; bl = 0u; }
+    if (x == 0u) return 0u;
+#if defined(__MSP430__)
+    __asm__("1:\n\tinc %0\n\tclrc\n\trrc %1\n\tjnz 1b" : "+r"(bl), "+r"(x));
+#else
+    while (x != 0u) { x >>= 1; bl++; }
+#endif
+    return bl;
+}
+
+static uint32_t shl_w(uint32_t x, unsigned n)
+{
+#if defined(__MSP430__)
+    uint16_t lo = (uint16_t)x, hi = (uint16_t)(x >> 16);
+    for (; n != 0u; n--) __asm__("rla %0\n\trlc %1" : "+r"(lo), "+r"(hi));
+    return ((uint32_t)hi << 16) | lo;
+#else
+    return x << n;
+#endif
+}
+
+static uint32_t rshr_w(uint32_t x, unsigned n)
+{
+#if defined(__MSP430__)
+    uint16_t lo = (uint16_t)x, hi = (uint16_t)(x >> 16);
+    for (n--; n != 0u; n--) __asm__("clrc\n\trrc %1\n\trrc %0" : "+r"(lo), "+r"(hi));
+    __asm__("add #1, %0\n\tadc %1\n\tclrc\n\trrc %1\n\trrc %0" : "+r"(lo), "+r"(hi));
+    return ((uint32_t)hi << 16) | lo;
+#else
+    return ((x >> (n - 1u)) + 1u) >> 1;
+#endif
+}
+
 /* Unit vector of an n-component vector (n = 2, 3, 4); see dq_vec3_unit. Returns |v|. */
 static int32_t unit_n(const int32_t *v, int32_t *u, unsigned n)
 {
@@ -105,18 +147,15 @@ static int32_t unit_n(const int32_t *v, int32_t *u, unsigned n)
     int32_t n2x;
     unsigned i, k;
     int s;
-    for (i = 0; i < n; i++) {
-        uint32_t a = dq_abs32(v[i]);
-        if (a > m) m = a;
-    }
+    for (i = 0; i < n; i++) m |= dq_abs32(v[i]);   /* bit length of the OR = of the max */
     if (m == 0u) {
         for (i = 0; i < n; i++) u[i] = 0;
         return 0;
     }
-    s = 29 - (int)dq_bitlen32(m);                 /* max |w_i| in [2^28, 2^29] */
+    s = 29 - (int)bitlen_w(m);                    /* max |w_i| in [2^28, 2^29] */
     for (i = 0; i < n; i++) {
         /* s >= 0 cannot saturate (|v_i|·2^s <= 2^29): a plain left shift, as dq_shift32 gives */
-        w[i] = (s >= 0) ? dq_u2s32((uint32_t)v[i] << (unsigned)s) : dq_shift32(v[i], s);
+        w[i] = (s >= 0) ? dq_u2s32(shl_w((uint32_t)v[i], (unsigned)s)) : dq_shift32(v[i], s);
         n2s += dq_mul_s32_s32_s64(w[i], w[i]);    /* exact, in [2^56, 2^60] */
     }
     /* n2x = n2s / 2^30 (k = 29) or n2s / 2^28 (k = 28), rounded, in [2^28, 2^30] */
@@ -137,7 +176,8 @@ static int32_t unit_n(const int32_t *v, int32_t *u, unsigned n)
         for (i = 0; i < n; i++) u[i] = dq_mul_s32_s32_q30(dq_u2s32((uint32_t)w[i] << 2), z);
         norm = dq_mul_s32_s32_q30(n2x, z);
     }
-    return dq_shift32(norm, -s);
+    /* norm >= 0: dq_shift32(norm, −s) (s <= 28) */
+    return (s > 0) ? (int32_t)rshr_w((uint32_t)norm, (unsigned)s) : dq_shift32(norm, -s);
 }
 
 int32_t dq_vec3_unit(const int32_t v[3], int32_t u[3]) { return unit_n(v, u, 3u); }
@@ -565,7 +605,7 @@ static int16_t mant16(int32_t v, unsigned n)
 static int32_t vec16(const int32_t v[3], int32_t *u, bool want_norm)
 {
     uint32_t m = 0, n2 = 0, s1;
-    uint16_t x, m16, z, s0;
+    uint16_t m16, z, s0;
     int16_t h[3], e16;
     int32_t en;
     unsigned i, bl;
@@ -574,15 +614,7 @@ static int32_t vec16(const int32_t v[3], int32_t *u, bool want_norm)
     /* bl = bit length of max|v_i| = that of the OR of the |v_i| (no 32-bit compares) */
     /* v = 0 takes the tiny-vector path below: h = 0, u = 0, |v| = 0 (no separate exit) */
     for (i = 0; i < 3u; i++) m |= dq_abs32(v[i]);
-    /* from the high word when nonzero (16-bit loop) */
-    x = (uint16_t)(m >> 16);
-    bl = 16u;
-    if (x == 0u) { x = (uint16_t)m; bl = 0u; }
-#if defined(__MSP430__)
-    __asm__("1:\n\tinc %0\n\tclrc\n\trrc %1\n\tjnz 1b" : "+r"(bl), "+r"(x));
-#else
-    while (x != 0u) { x >>= 1; bl++; }
-#endif
+    bl = bitlen_w(m);
     if (bl >= 16u) {
         for (i = 0; i < 3u; i++) h[i] = mant16(v[i], bl - 16u);
     } else {
@@ -633,14 +665,10 @@ static int32_t vec16(const int32_t v[3], int32_t *u, bool want_norm)
     {
         /* one-bit RRC / RLA-RLC steps (dq_shift32's variable shifts are helper calls) */
         uint16_t lo = (uint16_t)s1, hi = (uint16_t)(s1 >> 16);
-        if (k < 0) {
-            for (k = -k - 1; k != 0; k--) __asm__("clrc\n\trrc %1\n\trrc %0" : "+r"(lo), "+r"(hi));
-            __asm__("add #1, %0\n\tadc %1\n\tclrc\n\trrc %1\n\trrc %0" : "+r"(lo), "+r"(hi));
-        } else {
-            for (; k != 0; k--) {
-                if (hi >= 0x4000u) return INT32_MAX;
-                __asm__("rla %0\n\trlc %1" : "+r"(lo), "+r"(hi));
-            }
+        if (k < 0) return (int32_t)rshr_w(s1, (unsigned)(-k));
+        for (; k != 0; k--) {
+            if (hi >= 0x4000u) return INT32_MAX;
+            __asm__("rla %0\n\trlc %1" : "+r"(lo), "+r"(hi));
         }
         return (int32_t)(((uint32_t)hi << 16) | lo);
     }

@@ -1,7 +1,7 @@
 /*
  * meas_kernel.c -- bench kernel for the measurement chain's MSP430 code paths (engineer C,
  * round 3): qmath.c's dq_vec3_norm16 / dq_vec3_dir (inline RRA/RRC, RLA/RLC shift loops),
- * dq_atan2_fast_ba (frac24's loop, the MPY Horner steps, 5·num by shifts), dq_asin_ba and
+ * dq_vec3_unit (unit_n's shift loops), dq_atan2_fast_ba (frac24's loop, the MPY Horner steps, 5·num by shifts), dq_asin_ba and
  * measure.c's measure_tilt (tilt_th16 + the MPYS/MACS tilt_mul16), called directly in the
  * simulated MSP430F1611 against the Python models (tests/test_core_meas.py).
  *
@@ -12,6 +12,7 @@
  *   dq_vec3_norm16(v, NULL)
  *   dq_atan2_fast_ba(y, x), dq_asin_ba(y)
  *   t, q_tilt[4], th[3]   t = measure_tilt(q, up, q_tilt, th)
+ *   n, u[3]          n = dq_vec3_unit(v, u) (unit_n's shift helpers)
  */
 #include <stdint.h>
 
@@ -20,7 +21,7 @@
 
 const uint16_t bench_kernel_record_words = 24;
 
-static int32_t r_out[19];
+static int32_t r_out[23];
 
 void bench_kernel_init(void)
 {
@@ -51,10 +52,12 @@ void bench_kernel_step(const int16_t *rec)
     r_out[11] = measure_tilt(q, up, qt, th) ? 1 : 0;
     for (i = 0; i < 4u; i++) r_out[12u + i] = qt[i];
     for (i = 0; i < 3u; i++) r_out[16u + i] = th[i];
+    r_out[19] = dq_vec3_unit(v, u);
+    for (i = 0; i < 3u; i++) r_out[20u + i] = u[i];
 }
 
 void bench_kernel_emit(void)
 {
     unsigned i;
-    for (i = 0; i < 19u; i++) bench_out_s32(r_out[i]);
+    for (i = 0; i < 23u; i++) bench_out_s32(r_out[i]);
 }
