@@ -110,6 +110,7 @@ HISTORY = [
     ("wip/meas3: tilt_mul16 as one MPYS/MACS chain per component, d in Q21 in the sum (one rounding); 5*num of atan2 without the multiply helper (SLAU049 63,059)", 67127),
     ("wip/meas3: atan2's division skips its always-zero first quotient bit; Horner product inline (same values; SLAU049 62,919)", 66981),
     ("wip/meas3: unit_n's bit length and shifts as one-bit loops (shared with vec16; same values; SLAU049 62,803)", 66830),
+    ("wip/meas3: quat_rot_z_mul's a^2/2, a^4/24 roundings inline (no dq_shift32 calls; same values; SLAU049 62,644)", 66665),
 ]
 
 

@@ -8,6 +8,20 @@
 
 #define ROTZ_SERIES_Q30 ((int32_t)1 << 25)      /* series for |a| < 2^-5 rad */
 
+/* dq_rshr32(x, n) for n = 1, 2 and 0 <= x < 2^30 (a², a⁴/6 here): on the MSP430 the add and
+ * n RRA/RRC steps inline (dq_shift32 is a call, dq_rshr32's generic form ~20 instructions) */
+DQ_FORCE_INLINE int32_t rshr_small(int32_t x, unsigned n)
+{
+#if defined(__MSP430__)
+    uint16_t lo = (uint16_t)(uint32_t)x, hi = (uint16_t)((uint32_t)x >> 16);
+    __asm__("add %2, %0\n\tadc %1" : "+r"(lo), "+r"(hi) : "r"((uint16_t)(1u << (n - 1u))));
+    for (; n != 0u; n--) __asm__("rra %1\n\trrc %0" : "+r"(lo), "+r"(hi));
+    return (int32_t)(((uint32_t)hi << 16) | lo);
+#else
+    return dq_rshr32(x, n);
+#endif
+}
+
 void quat_rot_z_mul(int32_t angle_ba, const int32_t q[4], int32_t out[4])
 {
     /* (cos ½a, 0, 0, sin ½a) ⊗ q, eight Q30 products. cos and sin of a = ½angle (rad Q30,
@@ -22,7 +36,7 @@ void quat_rot_z_mul(int32_t angle_ba, const int32_t q[4], int32_t out[4])
     a2 = dq_mul_s32_s32_q30(a, a);
     a2s = dq_mul_s32_s32_q30(a2, DQ_ASIN_C3);                   /* a²/6 */
     p = dq_mul_s32_s32_q30(a2, a2s);                            /* a⁴/6 */
-    c = DQ_ONE_Q30 - dq_shift32(a2, -1) + dq_shift32(p, -2);
+    c = DQ_ONE_Q30 - rshr_small(a2, 1u) + rshr_small(p, 2u);    /* = dq_shift32(·, −1 / −2) */
     s = a - dq_mul_s32_s32_q30(a, a2s);
     for (; k > 0u; k--) {
         int32_t s2 = dq_mul_s32_s32_q30(c, s);
