@@ -110,6 +110,13 @@ HISTORY = [
     # engineer B, round 3 (wip/rot3), measured on the branch from main's 70,403
     ("wip/rot3: Q15 matrices + block-exponent 16-bit rotations (asm) for a_w, up_s, m_w; lp_follow's E = R(c) - I from q+ - q- (dq_lpc16)", 65192),
     ("wip/rot3: Q14 matrix, exact 32x16 rotations (asm, v split at bit 14), lpc16 roundings on the MPY, direct asm calls", 63365),
+    # ---- wip/meas3 (engineer C, round 3; base: main 70,403 mspdebug / 66,057 SLAU049) ----------
+    ("wip/meas3: 16-bit mantissa norm + Newton step for |acc| (norm only), 'up' from the same mantissas (dq_vec3_norm16/dq_vec3_dir; SLAU049 63,856)", 68052),
+    ("wip/meas3: quat_rot_z_mul writes out in place (no copy; same values; SLAU049 63,663)", 67811),
+    ("wip/meas3: tilt_mul16 as one MPYS/MACS chain per component, d in Q21 in the sum (one rounding); 5*num of atan2 without the multiply helper (SLAU049 63,059)", 67127),
+    ("wip/meas3: atan2's division skips its always-zero first quotient bit; Horner product inline (same values; SLAU049 62,919)", 66981),
+    ("wip/meas3: unit_n's bit length and shifts as one-bit loops (shared with vec16; same values; SLAU049 62,803)", 66830),
+    ("wip/meas3: quat_rot_z_mul's a^2/2, a^4/24 roundings inline (no dq_shift32 calls; same values; SLAU049 62,644)", 66665),
 ]
 
 

@@ -3,11 +3,13 @@ dip and TRIAD atan2) and dq_asin_ba on top of it — bit-exact against the Pytho
 dipahrs.fixedpoint and within their documented error bounds of the exact functions, edge
 cases included (zero vector, axes, ±π wrap, octant and π/4-rotation boundaries, extremes)."""
 import math
+import random
 
 import pytest
 from hypothesis import given, settings as hsettings, strategies as st
 
 from dipahrs import fixedpoint as fx
+from msp430_support import mcu_build  # noqa: F401  (the session build of the MSP430 images)
 
 fw = pytest.importorskip("dipahrs.firmware")
 FFI, LIB = fw.load()
@@ -157,7 +159,7 @@ def _exact_tilt(q, up):
 
 
 SMALLU = st.integers(-(2 ** 25) + 1, 2 ** 25 - 1)
-TILT16_BOUND = 2e-6         # the 16-bit T ⊗ q (engineer G): h_i = round(t_i / 2^9), measure.c
+TILT16_BOUND = 2e-6         # the 16-bit T ⊗ q (engineer G; round 3: d in Q21), measure.c
 
 
 @given(SMALLU, SMALLU, QUAT)
@@ -253,6 +255,7 @@ def test_quat_normalize_newton_step_for_power_of_four_scales(qv, dn, k):
 
 # ------------------------------------------------------ direction-only unit vector (engineer G)
 DIR_LEN_BOUND = 2e-4
+DIR16_BOUND = 4e-5        # round 3: 16-bit mantissas (engineer C)
 
 
 def _check_dir(v):
@@ -266,9 +269,10 @@ def _check_dir(v):
     n = math.sqrt(sum(float(x) * x for x in v))
     ln = math.sqrt(sum(float(x) * x for x in u)) / 2 ** 30
     assert abs(ln - 1) < DIR_LEN_BOUND, (v, ln)
-    # direction: u / |u| against v / |v| (v's own resolution bounds it for tiny v)
+    # direction: u / |u| against v / |v| (16-bit mantissas: 2^-15 of the largest component,
+    # or v's own resolution for tiny v)
     err = max(abs(a / (ln * 2 ** 30) - b / n) for a, b in zip(u, v))
-    assert err < 4e-9 + 2.0 / n, (v, err)
+    assert err < DIR16_BOUND + 2.0 / n, (v, err)
 
 
 @given(st.tuples(st.one_of(I32, SMALL), st.one_of(I32, SMALL), st.one_of(I32, SMALL)))
@@ -310,3 +314,162 @@ def test_asin_fast_monotone_over_dips():
         a = LIB.dq_asin_ba(s)
         assert a >= prev - 1
         prev = a
+
+
+# ------------------------------------------- 16-bit norm and unit vector (round 3, engineer C)
+NORM16_REL_BOUND = 5e-5     # qmath.h, dq_vec3_norm16
+UNIT16_LEN_BOUND = 1e-4
+
+
+def _check_norm16(v, with_u=True):
+    u = FFI.new("int32_t[3]") if with_u else FFI.NULL
+    r = LIB.dq_vec3_norm16(v, u)
+    want_u, want_n = fx.vec3_norm16(v)
+    assert r == want_n, v
+    if with_u:
+        assert list(u) == want_u, v
+    if not any(v):
+        assert r == 0 and (not with_u or list(u) == [0, 0, 0])
+        return
+    n = math.sqrt(sum(float(x) * x for x in v))
+    if n >= 2 ** 31 - 1:
+        assert r == 2 ** 31 - 1 or abs(r - n) <= NORM16_REL_BOUND * n
+    else:
+        assert abs(r - n) <= NORM16_REL_BOUND * n + 0.5, (v, r, n)
+    if with_u:
+        ln = math.sqrt(sum(float(x) * x for x in u)) / 2 ** 30
+        assert abs(ln - 1) < UNIT16_LEN_BOUND, (v, ln)
+        err = max(abs(a / 2 ** 30 - b / n) for a, b in zip(u, v))
+        assert err < UNIT16_LEN_BOUND + DIR16_BOUND + 2.0 / n, (v, err)
+
+
+@given(st.tuples(st.one_of(I32, SMALL), st.one_of(I32, SMALL), st.one_of(I32, SMALL)), st.booleans())
+def test_norm16_bit_exact_and_error_bounds(v, with_u):
+    _check_norm16(list(v), with_u)
+
+
+@pytest.mark.parametrize("v", [[0, 0, 0], [1, 0, 0], [0, -1, 0], [0, 0, 2 ** 31 - 1], [-(2 ** 31), 0, 0],
+                               [-(2 ** 31), -(2 ** 31), -(2 ** 31)], [2 ** 31 - 1] * 3, [3, -4, 12],
+                               [32767, 0, 0], [32768, 0, 0], [-32768, 0, 0], [65535, 65535, 65535],
+                               [65536, -1, 0], [2 ** 17 - 1, 2 ** 17 - 1, 0], [642000, -1200, 31000],
+                               [2 ** 30, -(2 ** 30), 1], [46341, 46341, 0], [2 ** 24 - 1, 1, -(2 ** 24)]])
+def test_norm16_edges(v):
+    _check_norm16(v)
+
+
+@given(st.floats(-1.0, 1.0), st.floats(-1.0, 1.0), st.floats(-1.0, 1.0), st.integers(4, 30))
+def test_norm16_over_scales_and_directions(a, b, c, e):
+    # every scale from tiny to the int32 range, acceleration- and field-like vectors included
+    v = [int(round(x * 2 ** e)) for x in (a, b, c)]
+    _check_norm16(v)
+
+
+def test_norm16_is_unbiased_over_random_vectors():
+    # the mantissas are rounded half up and the Newton step is symmetric: the mean relative
+    # error of |v| over many directions stays far below its bound (no systematic shrink/grow)
+    import random
+    rng = random.Random(1234)
+    errs = []
+    for _ in range(3000):
+        v = [rng.randint(-(2 ** 20), 2 ** 20) for _ in range(3)]
+        n = math.sqrt(sum(float(x) * x for x in v))
+        if n == 0:
+            continue
+        r = LIB.dq_vec3_norm16(v, FFI.NULL)
+        errs.append((r - n) / n)
+    mean = sum(errs) / len(errs)
+    assert abs(mean) < NORM16_REL_BOUND / 10, mean
+    assert max(abs(x) for x in errs) < NORM16_REL_BOUND
+
+
+def test_norm16_newton_residual_fits_without_clamp():
+    # vec16 takes ê = floor((n2 − s0²) / 2^6) as one 16-bit word without clamping: exhaustive
+    # over m16 (s0 depends on m16 only) at both ends of n2's range for that m16
+    worst = 0
+    for m16 in range(1 << 14, 1 << 16):
+        z = fx.invsqrt_u16(m16)
+        s0 = min(65535, (m16 * z) >> 14)
+        for n2 in (m16 << 16, (m16 << 16) + 65535):
+            worst = max(worst, abs(n2 - s0 * s0))
+    assert worst < 2 ** 20
+
+
+# ------------------- the same routines in the simulated MSP430F1611 (round 3, engineer C)
+MEAS_WORDS = 24
+
+
+def _meas_cases():
+    rng = random.Random(20261217)
+    edge_v = [[0, 0, 0], [1, 0, 0], [0, -1, 0], [-(2 ** 31), 0, 0], [2 ** 31 - 1] * 3,
+              [-(2 ** 31)] * 3, [32767, 0, 0], [32768, 0, 0], [-32768, 5, 0], [65535, 65535, 65535],
+              [65536, -1, 0], [2 ** 17 - 1, 2 ** 17 - 1, 0], [642000, -1200, 31000], [3, -4, 12],
+              [2 ** 30, -(2 ** 30), 1], [2 ** 24 - 1, 1, -(2 ** 24)], [46341, 46341, 0]]
+    edge_yx = [(0, 0), (0, 5), (5, 0), (-5, 0), (0, -5), (7, 7), (1000, -(2 ** 28)), (-1000, -(2 ** 28)),
+               (2 ** 31 - 1, -(2 ** 31)), (-(2 ** 31), 2 ** 31 - 1), (2 ** 30, 0), (-(2 ** 30) - 5, 3)]
+    out = []
+    for i in range(260):
+        if i < len(edge_v):
+            v = edge_v[i]
+        else:
+            e = rng.randint(0, 31)
+            v = [rng.randint(-(2 ** e), 2 ** e - 1) for _ in range(3)]
+        if i < len(edge_yx):
+            y, x = edge_yx[i]
+        else:
+            e = rng.randint(0, 31)
+            y, x = rng.randint(-(2 ** e), 2 ** e - 1), rng.randint(-(2 ** e), 2 ** e - 1)
+        q = _unit_q([rng.uniform(-1, 1) for _ in range(4)])
+        if i % 5 == 4:                                       # large tilts: the exact path
+            uv = [rng.uniform(-1, 1) for _ in range(3)]
+        else:                                                # small tilts: the 16-bit path
+            uv = [rng.uniform(-0.031, 0.031), rng.uniform(-0.031, 0.031), 1.0]
+        n = math.sqrt(sum(c * c for c in uv)) or 1.0
+        up = [int(round(c / n * 2 ** 30)) for c in uv]
+        out.append((v, y, x, q, up))
+    return out
+
+
+def _meas_record(v, y, x, q, up):
+    words = []
+    for w in list(v) + [y, x] + list(q) + list(up):
+        words += [w & 0xFFFF, (w >> 16) & 0xFFFF]
+    return words
+
+
+def _meas_expected(v, y, x, q, up):
+    u, n = fx.vec3_norm16(v)
+    ud, r = fx.vec3_dir(v)
+    qt = FFI.new("int32_t[4]")
+    th = FFI.new("int16_t[3]", [0, 0, 0])
+    t = LIB.measure_tilt(q, up, qt, th)
+    small = fx.measure_tilt_small(q, up)
+    if t:                                                    # the 16-bit path: the Python model
+        assert list(qt) == small and list(th) == fx.tilt_th16(up)
+    uu, nu = fx.unit_n(v)
+    return [n, *u, r, *ud, n, fx.atan2_fast_ba(y, x), fx.asin_ba(y), int(t), *qt, *th, nu, *uu]
+
+
+def test_meas_chain_bit_exact_on_the_msp430(mcu_build):
+    """dq_vec3_norm16 / dq_vec3_dir (every shift path: tiny, bl = 16..17 rounding right,
+    saturation), dq_vec3_unit (unit_n's shift loops), dq_atan2_fast_ba, dq_asin_ba and measure_tilt (both paths) run in the simulated
+    MSP430F1611 (mspdebug) give the Python models' values (measure_tilt's exact path: the
+    host build's)."""
+    from dipahrs import mspsim
+    from msp430_support import image
+    elf = image("meas_helpers")
+    cases = _meas_cases()
+    recs = [_meas_record(*c) for c in cases]
+    per = (mspsim.bench_slot_bytes(elf) - 8) // (2 * MEAS_WORDS)
+    blocks = [mspsim.bench_block(recs[i:i + per], MEAS_WORDS) for i in range(0, len(recs), per)]
+    res = mspsim.run_bench_blocks(elf, blocks)
+    assert res.info and set(res.info) == {"meas helpers"}
+    assert len(res.records) == len(cases)
+    got = [[int.from_bytes(r[i:i + 4], "little", signed=True) for i in range(0, 92, 4)] for r in res.records]
+    bad = [(c, g, w) for c, g, w in zip(cases, got, (_meas_expected(*c) for c in cases)) if g != w]
+    assert bad == []
+    # the cases reach the rare paths: zero, tiny (bl < 16), k < 0 (bl = 16, 17), saturation,
+    # and both tilt paths
+    bls = {max(abs(c) for c in cs[0]).bit_length() for cs in cases}
+    assert {0, 1, 15, 16, 17, 32} <= bls
+    assert 2 ** 31 - 1 in [g[0] for g in got]
+    assert {0, 1} == {g[11] for g in got}

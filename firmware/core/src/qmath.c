@@ -81,33 +81,65 @@ DQ_COLD uint32_t dq_isqrt64(uint64_t x)
 int32_t dq_invsqrt_q30(int32_t x)
 {
     uint32_t i = ((uint32_t)x >> 22);
+    uint16_t sd;
     int32_t z, t;
-    int k;
     i = (i < 64u) ? 0u : ((i > 255u) ? 191u : i - 64u);
-    z = (int32_t)((uint32_t)dq_invsqrt_seed[i] << 15);
-    for (k = 0; k < 2; k++) {
-        if (k == 0) {
-            /* z = seed·2^15 (seed < 2^15): z·z rounded by 2^30 is seed² exactly, and
-             * z·h rounded by 2^30 is the Q15 product h·seed — the same values from one
-             * 16×16 and one 32×16 product instead of two 32×32 ones */
-            uint16_t sd = dq_invsqrt_seed[i];
-            t = (int32_t)dq_mul_u16(sd, sd);
-            t = dq_mul_s32_s32_q30(x, t);
-            z = dq_mul_s32_s16_q15(3 * ((int32_t)1 << 29) - 2 * t, (int16_t)sd);
-        } else {
-            t = dq_mul_s32_s32_q30(z, z);
-            t = dq_mul_s32_s32_q30(x, t);
-            z = dq_mul_s32_s32_q30(z, 3 * ((int32_t)1 << 29) - 2 * t);
-        }
-    }
-    return z;
+    sd = dq_invsqrt_seed[i];
+    /* first Newton step from z0 = seed·2^15 (seed < 2^15): z0·z0 rounded by 2^30 is seed²
+     * exactly, and z0·h rounded by 2^30 is the Q15 product h·seed — the same values from one
+     * 16×16 and one 32×16 product instead of two 32×32 ones (straight-line: no loop) */
+    t = dq_mul_s32_s32_q30(x, (int32_t)dq_mul_u16(sd, sd));
+    z = dq_mul_s32_s16_q15(3 * ((int32_t)1 << 29) - 2 * t, (int16_t)sd);
+    t = dq_mul_s32_s32_q30(x, dq_mul_s32_s32_q30(z, z));
+    return dq_mul_s32_s32_q30(z, 3 * ((int32_t)1 << 29) - 2 * t);
 }
 
-static int32_t vec_dir16(const int32_t w[3], int32_t u[3]);
+static int32_t vec16(const int32_t v[3], int32_t *u, bool want_norm);
 
-/* Unit vector of an n-component vector (n = 2, 3, 4); see dq_vec3_unit. Returns |v|; with dir
- * (n = 3) the direction-only tail instead (vec_dir16, engineer G), returning 1. */
-static int32_t unit_n(const int32_t *v, int32_t *u, unsigned n, bool dir)
+/* Shift helpers of unit_n and vec16 (round 3, engineer C): on the MSP430 one-bit steps in
+ * inline assembly (clang 14 makes helper calls of variable 32-bit shifts and of dq_bitlen32's
+ * constant ones). bitlen_w: the bit length of m (0 for 0), by a 16-bit loop on the nonzero
+ * high or low word. shl_w: x·2^n for n <= 31 (no overflow: the callers' bounds). rshr_w:
+ * floor((x + 2^(n−1)) / 2^n) for 1 <= n <= 31 and x < 2^31 (rounded half up). */
+static unsigned bitlen_w(uint32_t m)
+{
+    uint16_t x = (uint16_t)(m >> 16);
+    unsigned bl = 16u;
+    if (x == 0u) { x = (uint16_t)m; bl = 0u; }
+    if (x == 0u) return 0u;
+#if defined(__MSP430__)
+    __asm__("1:\n\tinc %0\n\tclrc\n\trrc %1\n\tjnz 1b" : "+r"(bl), "+r"(x));
+#else
+    while (x != 0u) { x >>= 1; bl++; }
+#endif
+    return bl;
+}
+
+static uint32_t shl_w(uint32_t x, unsigned n)
+{
+#if defined(__MSP430__)
+    uint16_t lo = (uint16_t)x, hi = (uint16_t)(x >> 16);
+    for (; n != 0u; n--) __asm__("rla %0\n\trlc %1" : "+r"(lo), "+r"(hi));
+    return ((uint32_t)hi << 16) | lo;
+#else
+    return x << n;
+#endif
+}
+
+static uint32_t rshr_w(uint32_t x, unsigned n)
+{
+#if defined(__MSP430__)
+    uint16_t lo = (uint16_t)x, hi = (uint16_t)(x >> 16);
+    for (n--; n != 0u; n--) __asm__("clrc\n\trrc %1\n\trrc %0" : "+r"(lo), "+r"(hi));
+    __asm__("add #1, %0\n\tadc %1\n\tclrc\n\trrc %1\n\trrc %0" : "+r"(lo), "+r"(hi));
+    return ((uint32_t)hi << 16) | lo;
+#else
+    return ((x >> (n - 1u)) + 1u) >> 1;
+#endif
+}
+
+/* Unit vector of an n-component vector (n = 2, 3, 4); see dq_vec3_unit. Returns |v|. */
+static int32_t unit_n(const int32_t *v, int32_t *u, unsigned n)
 {
     uint32_t m = 0;
     int32_t w[4], z, norm;
@@ -115,21 +147,17 @@ static int32_t unit_n(const int32_t *v, int32_t *u, unsigned n, bool dir)
     int32_t n2x;
     unsigned i, k;
     int s;
-    for (i = 0; i < n; i++) {
-        uint32_t a = dq_abs32(v[i]);
-        if (a > m) m = a;
-    }
+    for (i = 0; i < n; i++) m |= dq_abs32(v[i]);   /* bit length of the OR = of the max */
     if (m == 0u) {
         for (i = 0; i < n; i++) u[i] = 0;
         return 0;
     }
-    s = 29 - (int)dq_bitlen32(m);                 /* max |w_i| in [2^28, 2^29] */
+    s = 29 - (int)bitlen_w(m);                    /* max |w_i| in [2^28, 2^29] */
     for (i = 0; i < n; i++) {
         /* s >= 0 cannot saturate (|v_i|·2^s <= 2^29): a plain left shift, as dq_shift32 gives */
-        w[i] = (s >= 0) ? dq_u2s32((uint32_t)v[i] << (unsigned)s) : dq_shift32(v[i], s);
-        if (!dir) n2s += dq_mul_s32_s32_s64(w[i], w[i]);    /* exact, in [2^56, 2^60] */
+        w[i] = (s >= 0) ? dq_u2s32(shl_w((uint32_t)v[i], (unsigned)s)) : dq_shift32(v[i], s);
+        n2s += dq_mul_s32_s32_s64(w[i], w[i]);    /* exact, in [2^56, 2^60] */
     }
-    if (dir) return vec_dir16(w, u);
     /* n2x = n2s / 2^30 (k = 29) or n2s / 2^28 (k = 28), rounded, in [2^28, 2^30] */
     /* (n2s + 2^(k-1)) / 2^k' >= 0 and < 2^31: dq_u64_shr_to_u32 is the floor shift */
     if (n2s >= ((int64_t)1 << 58)) { n2x = (int32_t)dq_u64_shr_to_u32((uint64_t)(n2s + ((int64_t)1 << 29)), 30u); k = 29u; }
@@ -148,17 +176,18 @@ static int32_t unit_n(const int32_t *v, int32_t *u, unsigned n, bool dir)
         for (i = 0; i < n; i++) u[i] = dq_mul_s32_s32_q30(dq_u2s32((uint32_t)w[i] << 2), z);
         norm = dq_mul_s32_s32_q30(n2x, z);
     }
-    return dq_shift32(norm, -s);
+    /* norm >= 0: dq_shift32(norm, −s) (s <= 28) */
+    return (s > 0) ? (int32_t)rshr_w((uint32_t)norm, (unsigned)s) : dq_shift32(norm, -s);
 }
 
-int32_t dq_vec3_unit(const int32_t v[3], int32_t u[3]) { return unit_n(v, u, 3u, false); }
+int32_t dq_vec3_unit(const int32_t v[3], int32_t u[3]) { return unit_n(v, u, 3u); }
 
 int32_t dq_vec2_unit(int32_t x, int32_t y, int32_t *ux, int32_t *uy)
 {
     int32_t v[2], u[2], r;
     v[0] = x;
     v[1] = y;
-    r = unit_n(v, u, 2u, false);
+    r = unit_n(v, u, 2u);
     *ux = u[0];
     *uy = u[1];
     return r;
@@ -180,7 +209,7 @@ void dq_quat_normalize(const int32_t in[4], int32_t out[4])
         for (i = 0; i < 4u; i++) out[i] = dq_mul_s32_s32_q30(dq_u2s32((uint32_t)in[i] << k), z);   /* in == out is fine */
         return;
     }
-    if (unit_n(in, out, 4u, false) == 0 && out[0] == 0 && out[1] == 0 && out[2] == 0 && out[3] == 0) {
+    if (unit_n(in, out, 4u) == 0 && out[0] == 0 && out[1] == 0 && out[2] == 0 && out[3] == 0) {
         out[0] = DQ_ONE_Q30;
     }
 }
@@ -331,15 +360,18 @@ void dq_sincos_ba(int32_t a, int32_t *c_q30, int32_t *s_q30)
 
 /* ---- measurement: fast trigonometry (engineer C) ----------------------------------------- */
 
-/* floor(n·2^24 / d) for 0 <= n < d < 2^30: restoring division, 24 quotient bits (the
- * remainder stays below d, so 2·n never overflows). On the MSP430 the same loop in a few
- * instructions per bit (clang 14's 32-bit compare-and-shift code took ~85 cycles a bit). */
+/* floor(n·2^24 / d) for 0 <= 2·n < d < 2^30: restoring division, 24 quotient bits (the
+ * remainder stays below d, so 2·n never overflows); the first bit (weight 2^23) is 0 for
+ * n/d < 1/2 (atan2's t < 3/7) and its step is only the shift (round 3: 23 steps). On the
+ * MSP430 the same loop in a few instructions per bit (clang 14's 32-bit compare-and-shift
+ * code took ~85 cycles a bit). */
 static uint32_t frac24(uint32_t n, uint32_t d)
 {
 #if defined(__MSP430__)
-    uint16_t nl = (uint16_t)n, nh = (uint16_t)(n >> 16), ql = 0u, qh = 0u, cnt = 24u;
+    uint16_t nl = (uint16_t)n, nh = (uint16_t)(n >> 16), ql = 0u, qh = 0u, cnt = 23u;
     const uint16_t dl = (uint16_t)d, dh = (uint16_t)(d >> 16);
-    __asm__("1:\n\t"
+    __asm__("rla %0\n\trlc %1\n"
+            "1:\n\t"
             "rla %0\n\trlc %1\n\trla %2\n\trlc %3\n\t"
             "cmp %6, %1\n\tjlo 3f\n\tjne 2f\n\tcmp %5, %0\n\tjlo 3f\n"
             "2:\n\tsub %5, %0\n\tsubc %6, %1\n\tbis #1, %2\n"
@@ -350,7 +382,8 @@ static uint32_t frac24(uint32_t n, uint32_t d)
 #else
     uint32_t q = 0;
     unsigned i;
-    for (i = 0; i < 24u; i++) {
+    n <<= 1;                                        /* the first step: 2·n < d, bit 0 */
+    for (i = 0; i < 23u; i++) {
         n <<= 1;
         q <<= 1;
         if (n >= d) { n -= d; q |= 1u; }
@@ -378,7 +411,7 @@ static uint32_t frac24(uint32_t n, uint32_t d)
 #endif
 #endif
 
-static int32_t mul_u17(int32_t p, int16_t u)
+DQ_FORCE_INLINE int32_t mul_u17(int32_t p, int16_t u)
 {
 #if DIPAHRS_MUL_IMPL != DIPAHRS_MUL_PORTABLE
     /* MPY p_l·u, then RES ← high word, MACS p_h·u: H = high(p_l·u) + p_h·u (u >= 0: no sign
@@ -418,7 +451,19 @@ int32_t dq_atan2_fast_ba(int32_t y, int32_t x)
     num = swap ? ax : ay;
     den = swap ? ay : ax;                           /* 0 <= num <= den, den > 0 */
     while (den >= ((uint32_t)1 << 28)) { num >>= 1; den >>= 1; }     /* den < 2^28 (floor) */
-    if ((num << 2) + num > (den << 1)) {          /* 5·num > 2·den (< 2^31) */                      /* atan(n/d) = π/4 − atan((d−n)/(d+n)) */
+#if defined(__MSP430__)
+    {
+        /* 5·num as two RLA/RLC steps and an add (clang 14 calls the 32-bit multiply helper) */
+        uint16_t l, h;
+        __asm__("mov %2, %0\n\tmov %3, %1\n\trla %0\n\trlc %1\n\trla %0\n\trlc %1\n\t"
+                "add %2, %0\n\taddc %3, %1"
+                : "=&r"(l), "=&r"(h) : "r"((uint16_t)num), "r"((uint16_t)(num >> 16)));
+        t = ((uint32_t)h << 16) | l;
+    }
+#else
+    t = (num << 2) + num;
+#endif
+    if (t > (den << 1)) {          /* 5·num > 2·den (< 2^31) */                      /* atan(n/d) = π/4 − atan((d−n)/(d+n)) */
         uint32_t n2 = den - num;
         den += num;                                 /* < 2^29 */
         num = n2;
@@ -447,46 +492,9 @@ int32_t dq_atan2_fast_ba(int32_t y, int32_t x)
 
 /* ---- measurement, round 2 (engineer G) ---------------------------------------------------- */
 
-/* Direction-only tail of unit_n (engineer G): w = v block-normalised by unit_n (max|w_i| in
- * [2^28, 2^29]); w'_i = 2·w_i; n² = Σ floor(w'_i / 2^15)² (exact, [2^28, 3·2^30]), times 4 when
- * below 2^30 (e = 1, else e = 0); z = dq_invsqrt_u16(floor(n²·4^e / 2^16)) (Q15);
- * u_i = 2^e·round(w'_i·z / 2^15) from w'_i's words: 2·(w'_h·z) + floor((w'_l·z + 2^14) / 2^15).
- * All components share one z: the direction is v's to the rounding of u (~2 LSB Q30 plus v's
- * own bits for small v), the length is 1 within 2e-4 (the 16-bit n² and z; tested). The 4^e
- * and 2^e as masked additions: clang 14 otherwise folds the two cases into helper-call
- * variable shifts. */
-static int32_t vec_dir16(const int32_t w[3], int32_t u[3])
-{
-    uint32_t n2 = 0, e;
-    uint16_t z;
-    unsigned i;
-    for (i = 0; i < 3u; i++) {
-        /* floor(w'/2^15) = floor(w/2^14); w = 2^29 reads as −2^15: the same square */
-        uint16_t hw = (uint16_t)(((uint32_t)w[i] << 2) >> 16);
-        int16_t wi = (hw < 0x8000u) ? (int16_t)hw : (int16_t)((int32_t)hw - 65536);
-        n2 += (uint32_t)dq_mul_s16(wi, wi);
-    }
-    e = (n2 < ((uint32_t)1 << 30)) ? 0xFFFFFFFFu : 0u;              /* mask */
-    n2 += n2 & e;
-    n2 += n2 & e;                                                     /* [2^30, 2^32) */
-    z = dq_invsqrt_u16((uint16_t)(n2 >> 16));
-    for (i = 0; i < 3u; i++) {
-        uint32_t w2 = (uint32_t)w[i] << 1;                            /* |w'| <= 2^30 */
-        uint16_t hu = (uint16_t)(w2 >> 16), lo = (uint16_t)w2;
-        int16_t vh = (hu < 0x8000u) ? (int16_t)hu : (int16_t)((int32_t)hu - 65536);
-        uint32_t lp = dq_mul_u16(lo, z) + 16384u;                     /* < 2^31 */
-        uint32_t x;
-        lp += lp;                                                     /* floor(·/2^15) = high word */
-        x = 2u * (uint32_t)dq_mul_s16_u16(vh, z) + (lp >> 16);       /* |·| < 2^30 */
-        x += x & e;
-        u[i] = dq_u2s32(x);
-    }
-    return 1;
-}
-
-/* Direction-only unit vector (engineer G): unit_n's block normalisation, then vec_dir16. Zero
- * vector: u = 0, returns 0; else returns 1. No norm (dq_vec3_unit when |v| is needed). */
-int dq_vec3_dir(const int32_t v[3], int32_t u[3]) { return (int)unit_n(v, u, 3u, true); }
+/* Direction-only unit vector (engineer G's interface; round 3, engineer C: the 16-bit
+ * mantissas of vec16, no norm). Zero vector: u = 0, returns 0; else returns 1. */
+int dq_vec3_dir(const int32_t v[3], int32_t u[3]) { return (int)vec16(v, u, false); }
 
 /* dq_asin_ba: asin(s) as a binary angle, s in Q30 clamped to [−1, 1], with a 16-bit √(1 − s²)
  * (engineer G; the runtime dip of detect.c and the calibration's dip reference share it, so
@@ -630,3 +638,107 @@ unsigned dq_lpc16(const int32_t qp[4], const int32_t qm[4], int16_t e[9])
     return (28u - sd) | DQ_ROT16_ADD;
 }
 #endif /* !DQ_ROT_ASM */
+
+/* ---- measurement chain, round 3 (engineer C, wip/meas3) ----------------------------------- */
+
+/* round(v / 2^(n+1)) for 0 <= n <= 16 and |v| < 2^(n+16): floor((floor(v / 2^n) + 1) / 2) (half
+ * up, = dq_rshr32(v, n + 1)), clamped to ±(2^15 − 1). On the MSP430 the shift is a word move
+ * (n = 16) or n one-bit RRA/RRC steps: no helper call. */
+static int16_t mant16(int32_t v, unsigned n)
+{
+#if defined(__MSP430__)
+    uint16_t lo = (uint16_t)(uint32_t)v, hi = (uint16_t)((uint32_t)v >> 16);
+    if (n >= 16u) {
+        lo = hi;
+        __asm__("rla %0\n\tsubc %0, %0\n\tinv %0" : "+r"(hi));     /* sign of hi */
+        n -= 16u;
+    }
+    for (; n != 0u; n--) __asm__("rra %1\n\trrc %0" : "+r"(lo), "+r"(hi));
+    __asm__("add #1, %0\n\tadc %1\n\trra %1\n\trrc %0" : "+r"(lo), "+r"(hi));
+    /* h in [−2^15, 2^15]: hi is lo's sign extension except at +2^15 (hi = 0, lo = 0x8000) */
+    if (lo == 0x8000u) return (hi == 0u) ? 32767 : -32767;
+    return (int16_t)lo;
+#else
+    int32_t h = dq_asr32(dq_asr32(v, n) + 1, 1u);
+    return (int16_t)((h > 32767) ? 32767 : ((h < -32767) ? -32767 : h));
+#endif
+}
+
+/* The 16-bit unit vector / norm (see qmath.h, dq_vec3_norm16). Returns 0 for v = 0, else
+ * |v| (want_norm) or 1. */
+static int32_t vec16(const int32_t v[3], int32_t *u, bool want_norm)
+{
+    uint32_t m = 0, n2 = 0, s1;
+    uint16_t m16, z, s0;
+    int16_t h[3], e16;
+    int32_t en;
+    unsigned i, bl;
+    bool e;
+    int k;
+    /* bl = bit length of max|v_i| = that of the OR of the |v_i| (no 32-bit compares) */
+    /* v = 0 takes the tiny-vector path below: h = 0, u = 0, |v| = 0 (no separate exit) */
+    for (i = 0; i < 3u; i++) m |= dq_abs32(v[i]);
+    bl = bitlen_w(m);
+    if (bl >= 16u) {
+        for (i = 0; i < 3u; i++) h[i] = mant16(v[i], bl - 16u);
+    } else {
+        /* |v_i| < 2^15: exact left shift to max|h_i| in [2^14, 2^15) (rare: tiny vectors) */
+        for (i = 0; i < 3u; i++) h[i] = (int16_t)dq_shift32(v[i], (int)(15u - bl));
+    }
+    for (i = 0; i < 3u; i++) n2 += (uint32_t)dq_mul_s16(h[i], h[i]);    /* [2^28, 3·2^30] */
+    e = n2 < ((uint32_t)1 << 30);
+    if (e) n2 <<= 2;                                                    /* [2^30, 2^32) */
+    m16 = (uint16_t)(n2 >> 16);
+    z = dq_invsqrt_u16(m16);
+    if (u) {
+        for (i = 0; i < 3u; i++) {
+            int32_t t = dq_mul_s16_u16(h[i], z);
+#if defined(__MSP430__)
+            /* the doubling as RLA/RLC (clang 14 makes a variable-shift loop of t << e) */
+            uint16_t lo = (uint16_t)(uint32_t)t, hi = (uint16_t)((uint32_t)t >> 16);
+            if (e) __asm__("rla %0\n\trlc %1" : "+r"(lo), "+r"(hi));
+            u[i] = (int32_t)(((uint32_t)hi << 16) | lo);
+#else
+            u[i] = e ? t + t : t;                                       /* no overflow (qmath.h) */
+#endif
+        }
+    }
+    if (!want_norm) return (m != 0u) ? 1 : 0;
+    /* s0 ≈ √n2, one Newton step s1 = s0 + (n2 − s0²)/(2·s0) with 1/(2·s0) ≈ z/2^31, s1 in Q2 */
+    {
+        uint32_t p = dq_mul_u16(m16, z) >> 14;
+        s0 = (uint16_t)((p > 65535u) ? 65535u : p);
+    }
+    en = dq_u2s32(n2 - dq_mul_u16(s0, s0));
+    /* ê = floor(en / 2^6) as the high word of en·2^10: |en| < 8e5 < 2^20 for every m16 and n2
+     * (exhaustive over m16, tests/test_core_meas.py), so |ê| < 2^14 and nothing overflows */
+    {
+        const uint16_t w = (uint16_t)(((uint32_t)en << 10) >> 16);
+        e16 = (w < 0x8000u) ? (int16_t)w : (int16_t)((int32_t)w - 65536);
+    }
+    {
+        /* floor((ê·z + 2^22) / 2^23) = round(floor(ê·z / 2^16) / 2^7) (nested floors) */
+        uint16_t hu = (uint16_t)((uint32_t)dq_mul_s16_u16(e16, z) >> 16);
+        int16_t ph = (hu < 0x8000u) ? (int16_t)hu : (int16_t)((int32_t)hu - 65536);
+        s1 = ((uint32_t)s0 << 2) + (uint32_t)(int32_t)mant16(ph, 6u);
+    }
+    /* |v| = s1·2^k, k = (bl − 15) − e − 2 in [−18, 15]: rounded half up for k < 0, saturated
+     * for k > 0 (dq_shift32's values; s1 < 2^19) */
+    k = (int)bl - 17 - (e ? 1 : 0);
+#if defined(__MSP430__)
+    {
+        /* one-bit RRC / RLA-RLC steps (dq_shift32's variable shifts are helper calls) */
+        uint16_t lo = (uint16_t)s1, hi = (uint16_t)(s1 >> 16);
+        if (k < 0) return (int32_t)rshr_w(s1, (unsigned)(-k));
+        for (; k != 0; k--) {
+            if (hi >= 0x4000u) return INT32_MAX;
+            __asm__("rla %0\n\trlc %1" : "+r"(lo), "+r"(hi));
+        }
+        return (int32_t)(((uint32_t)hi << 16) | lo);
+    }
+#else
+    return dq_shift32((int32_t)s1, k);
+#endif
+}
+
+int32_t dq_vec3_norm16(const int32_t v[3], int32_t u[3]) { return vec16(v, u, true); }

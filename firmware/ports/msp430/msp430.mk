@@ -335,3 +335,10 @@ $(MCU_T)/rot.elf: $(MCU_TBENCH) $(MCU_T)/rot_kernel.o $(MCU_T)/asm_block.o $(MCU
                   $(MCU_LDDIR)/$(MCU_F1).ld $(MCU_LDDIR)/dipahrs_sections.ld
 	$(call mcu_link,$(MCU_F1),$@,$(filter %.o %.a,$^))
 mcu-test-images: $(MCU_T)/rot.elf
+# engineer C (round 3): the measurement chain's MSP430 code paths (qmath.c dq_vec3_norm16 /
+# dq_vec3_dir / dq_atan2_fast_ba / dq_asin_ba, measure.c measure_tilt) in a test image against
+# the Python models, tests/test_core_meas.py
+$(MCU_T)/meas_kernel.o: $(MCU_TSRC)/meas_kernel.c $(CORE_HDRS) firmware/core/src/internal.h $(MCU_BENCH)/bench.h
+	$(call mcu_cc,$(MCU_F1),-pedantic $(MCU_CORE_OPT_msp430f1611))
+$(eval $(call mcu_test_image,meas_helpers,$(MCU_T)/meas_kernel.o $(patsubst firmware/core/src/%.c,$(MCU_OUT)/$(MCU_F1)/core/%.o,$(CORE_SRCS)),mul))
+mcu-test-images: $(MCU_T)/meas_helpers.elf
