@@ -342,7 +342,7 @@ def test_msp430_assembly_helpers_match_models(mcu_build):  # noqa: F811
         got_l = [u(p + 2 * k, 2) for k in range(len(al))]
         p += 2 * len(al)
         got_g = [s(p + 4 * k, 4) for k in range(3)]
-        assert p + 12 == len(out)
+        assert p + 12 <= len(out)            # (then the particle-loop part: test_msp430_pf.py)
         if (got_n, got_w, got_l, got_g) != ([n1, n2], wsum, al, gam):
             bad.append((rec, got_n, got_w, got_l, got_g))
     assert bad == []

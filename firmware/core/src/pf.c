@@ -99,6 +99,7 @@ static void weights_big(const int16_t f[3], unsigned sh, uint32_t e32, uint16_t 
     }
 }
 
+#if !DIPAHRS_MUL_ASM  /* (the loop's helpers: pf_msp430.S has its own) */
 /* p in [2^30, 2^32) (a product of two normalised mantissas) → 16-bit mantissa, exponent += */
 DQ_FORCE_INLINE uint16_t renorm_prod(uint32_t p, int *x)
 {
@@ -112,6 +113,7 @@ DQ_FORCE_INLINE uint16_t renorm_prod(uint32_t p, int *x)
     return (uint16_t)((uint16_t)(hi << 1) | (uint16_t)(lo >> 15));
 #endif
 }
+#endif
 
 /* (a·b + 2^(n−1)) / 2^n for n = 15 or 16 when the result fits 16 bits (and a·b + 2^(n−1) <
  * 2^31 for n = 15): on the MSP430 the carry chain on the product's halves. */
@@ -202,6 +204,7 @@ static int32_t pf_shift(int32_t x, int s)
 }
 
 #if defined(__MSP430__)
+#if !DIPAHRS_MUL_ASM  /* (the loop's helpers: pf_msp430.S has its own) */
 /* dq_gauss (internal.h, the same numbers) on 16-bit halves: x << 13 is the low 32 bits of the
  * 48-bit word hi:lo:0 shifted right by 3, x >> 17 is hi >> 1 into lo, x << 5 five RLA/RLC
  * pairs; the byte sum with SWPB and byte moves. Bit-identity with the host build: the
@@ -236,6 +239,7 @@ DQ_FORCE_INLINE void pf_gauss3(uint32_t *lane, int16_t *g)
     g[2] = pf_gauss_hl(&hi, &lo);
     *lane = ((uint32_t)hi << 16) | lo;
 }
+#endif
 #else
 DQ_FORCE_INLINE void pf_gauss3(uint32_t *lane, int16_t *g)
 {
@@ -275,6 +279,7 @@ DQ_FORCE_INLINE int32_t dot3_s16(int16_t a0, int16_t b0, int16_t a1, int16_t b1,
     DQ__IRQ_RESTORE();
     return dq__join(hi, lo);
 }
+#if !DIPAHRS_MUL_ASM  /* (the loop's helpers: pf_msp430.S has its own) */
 DQ_FORCE_INLINE int32_t dot3c_s16(int16_t a0, int16_t b0, int16_t a1, int16_t b1, int16_t a2, int16_t b2,
                                   int32_t c)
 {
@@ -288,6 +293,7 @@ DQ_FORCE_INLINE int32_t dot3c_s16(int16_t a0, int16_t b0, int16_t a1, int16_t b1
     DQ__IRQ_RESTORE();
     return dq__join(hi, lo);
 }
+#endif
 DQ_FORCE_INLINE int32_t dot4_s16(int16_t a0, int16_t b0, int16_t a1, int16_t b1, int16_t a2, int16_t b2,
                                  int16_t a3, int16_t b3)
 {
@@ -402,6 +408,7 @@ static uint32_t pf_align(uint16_t *lm, const int16_t *lx, unsigned n, int xmax)
 #endif
 }
 
+#if !DIPAHRS_MUL_ASM  /* (the loop's helpers: pf_msp430.S has its own) */
 /* sat16(floor(y / 2^9)) (the rounding offset is in y already): on the MSP430 one RRA/RRC
  * and a byte swap on the halves. */
 DQ_FORCE_INLINE int16_t asr9_sat16(int32_t y)
@@ -418,6 +425,7 @@ DQ_FORCE_INLINE int16_t asr9_sat16(int32_t y)
     return sat16(dq_asr32(y, 9u));
 #endif
 }
+#endif
 
 /* sat16(dq_rshr32(y, 15)) for |y| < 2^31 − 2^14 (Q30 → Q15, Q15·Q15 → Q15): round half up,
  * saturate. On the MSP430 the carry chain and one RLA/RLC (as dq_mul_s16_q15). */
@@ -448,6 +456,130 @@ static int16_t rshr15_sym16(int32_t y)
     return (r == INT16_MIN) ? (int16_t)-INT16_MAX : r;
 }
 
+/* The particle loop's inputs and scratch (engineer A, round 3): one block addressed from one
+ * base register by the MSP430 assembly (firmware/core/src/msp430/pf_msp430.S, offsets
+ * checked below); the portable loop pf_particles_c reads the same block. */
+typedef struct {
+    int16_t G[9];          /*  0: G = K·M (Q9 of the mantissa unit) */
+    uint16_t n;            /* 18: particles (the assembly counts it down) */
+    int32_t ev9[3];        /* 20: e_v·2^(E+9) + 2^8 */
+    uint32_t eps32;        /* 32: ε₁ in units of mantissa² (big: e32) */
+    int16_t xmax;          /* 36: (assembly scratch) */
+    uint16_t big;          /* 38: eps_small false: the factors through weights_big */
+    int16_t f[3];          /* 40: (big, assembly) f of the current particle */
+    uint16_t mm[3];        /* 46: (big, assembly) weights_big's mantissas ... */
+    int xs[3];             /* 52: ... and exponents */
+    unsigned eps_sh;       /* 52 + 3·sizeof(int): weights_big's shift */
+} pf_loop_t;
+
+/* L_j of the particles: lm[j] (<= 2^15 − 1) and lx[j] = lm[DIPAHRS_MAX_PARTICLES + j] */
+typedef struct {
+    uint16_t lm[DIPAHRS_MAX_PARTICLES];
+    int16_t lx[DIPAHRS_MAX_PARTICLES];
+} pf_lw_t;
+
+#if DIPAHRS_MUL_ASM
+#include <stddef.h>
+typedef char pf_loop_layout_ok[(offsetof(pf_loop_t, n) == 18u && offsetof(pf_loop_t, ev9) == 20u &&
+                                offsetof(pf_loop_t, eps32) == 32u && offsetof(pf_loop_t, xmax) == 36u &&
+                                offsetof(pf_loop_t, big) == 38u && offsetof(pf_loop_t, f) == 40u &&
+                                offsetof(pf_loop_t, mm) == 46u && offsetof(pf_loop_t, xs) == 52u &&
+                                offsetof(pf_lw_t, lx) == 2u * DIPAHRS_MAX_PARTICLES) ? 1 : -1];
+/* pf_msp430.S: the loop below, the same values; it calls dq__pf_big for c->big != 0 */
+int16_t dq__pf_particles(pf_loop_t *c, uint32_t *lanes, int16_t *gj, uint16_t *lm);
+void dq__pf_big(pf_loop_t *c);
+void dq__pf_big(pf_loop_t *c)
+{
+    weights_big(c->f, c->eps_sh, c->eps32, c->mm, c->xs);
+}
+#define pf_particles(c, lanes, gj, lw) dq__pf_particles((c), (lanes), (gj), (lw)->lm)
+#else
+/* The first pass: per particle three draws (gj[3j..3j+2], the lane advanced), f = e_v + G·g
+ * (rounded once, saturated), the factor mantissas, c = A'·B'·C', L = 1/√c as lm, lx (L = ∞:
+ * 32767, L_INF_EXP); returns max lx (INT16_MIN for n = 0). */
+static int16_t pf_particles_c(pf_loop_t *cx, uint32_t *lanes, int16_t *gp, pf_lw_t *lw)
+{
+    const int16_t *G = cx->G;
+    const int32_t *ev9 = cx->ev9;
+    uint32_t eps32 = cx->eps32;
+    bool eps_small = cx->big == 0u;
+    int xmax = INT16_MIN;
+    unsigned j, n = cx->n;
+    uint16_t *lm = lw->lm;
+    int16_t *lx = lw->lx;
+    for (j = 0; j < n; j++) {
+        int16_t g0, g1, g2, fx, fy, fz;
+        uint16_t mc = 0, m;
+        int xc = 0, xe;
+        uint32_t *lane = &lanes[j];
+        pf_gauss3(lane, gp);
+        g0 = gp[0];
+        g1 = gp[1];
+        g2 = gp[2];
+        gp += 3;
+        /* f = e_v + G·g, rounded once */
+        fx = asr9_sat16(dot3c_s16(G[0], g0, G[1], g1, G[2], g2, ev9[0]));
+        fy = asr9_sat16(dot3c_s16(G[3], g0, G[4], g1, G[5], g2, ev9[1]));
+        fz = asr9_sat16(dot3c_s16(G[6], g0, G[7], g1, G[8], g2, ev9[2]));
+        {
+            int xa = 0, xb = 0, xcc = 0;
+            uint16_t ma = 0u, mb = 0u, mcc = 0u;
+            if (eps_small) {
+                /* ε₁ < 2^31 and every square <= 2^30: the sums fit 32 bits (same values) */
+                /* three squares, then the sums in registers (engineer F, round 2) */
+                uint32_t px = (uint32_t)dq_mul_s16(fx, fx), py = (uint32_t)dq_mul_s16(fy, fy);
+                uint32_t pz = (uint32_t)dq_mul_s16(fz, fz) + eps32;
+                uint32_t A = py + pz, B = px + pz, C = px + py + eps32;
+                if (A != 0u && B != 0u && C != 0u) {
+                    ma = norm16(A, &xa); mb = norm16(B, &xb); mcc = norm16(C, &xcc);
+                }
+            } else {
+                int16_t f3[3];
+                uint16_t m3[3];
+                int x3[3];
+                f3[0] = fx; f3[1] = fy; f3[2] = fz;
+                weights_big(f3, cx->eps_sh, eps32, m3, x3);
+                ma = m3[0]; mb = m3[1]; mcc = m3[2];
+                xa = x3[0]; xb = x3[1]; xcc = x3[2];
+            }
+            if (ma != 0u) {
+                xc = xa + xb + xcc;
+                m = renorm_prod(dq_mul_u16(ma, mb), &xc);
+                mc = renorm_prod(dq_mul_u16(m, mcc), &xc);
+            }
+        }
+        /* L = 1/√c */
+        if (mc == 0u) {
+            lm[j] = 32767u;                        /* c = 0 (paper mode, exact hit): L = ∞ */
+            lx[j] = L_INF_EXP;
+        } else {
+            /* S = mc·2^15 is in [2^30, 2^31) (mc in [2^15, 2^16)), so its bit length minus
+             * 16 is r = 15: ee = xc, made even by one more right shift of the mantissa */
+            int ee = xc;
+            uint16_t ms = mc;
+#if defined(__MSP430__)
+            /* the same as below: one conditional RRC and an exact RRA of the even ee */
+            __asm__("bit #1, %0\n\tjz 1f\n\tclrc\n\trrc %1\n\tinc %0\n1:\n\trra %0"
+                    : "+r"(ee), "+r"(ms));
+            xe = -22 - ee;
+#else
+            if (ee & 1) { ms = (uint16_t)(mc >> 1); ee++; }
+            xe = -22 - ee / 2;
+#endif
+            lm[j] = pf_invsqrt_u16(ms);
+            if (lm[j] > 32767u) lm[j] = 32767u;    /* 2^15 → 2^15 − 1: signed MACS operand */
+            /* |xe| < 200 here (each factor exponent in [−15, 16 + 31], xc <= 3·47 + 32):
+             * inside ±L_EXP_LIM without a clamp (engineer F, round 2; same values) */
+            lx[j] = (int16_t)xe;
+        }
+        if (lx[j] > xmax) xmax = lx[j];
+    }
+
+    return (int16_t)xmax;
+}
+#define pf_particles(c, lanes, gj, lw) pf_particles_c((c), (lanes), (gj), (lw))
+#endif
+
 /* s · k for the distortion shrink k in (0, 1] (Q30): k = 1 exactly leaves s; otherwise k to
  * Q15 (rounded) and one 32×16 product (relative 2^−15 of k: the spread's ~14-bit scales
  * a_t, a_h do not see it). */
@@ -461,16 +593,18 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
                int32_t shrink_q30, int32_t q_post[4])
 {
     const dipahrs_settings_t *set = &st->settings;
-    unsigned n = set->particles, j, i;
-    int16_t gj[3u * DIPAHRS_MAX_PARTICLES], *gp;
-    uint16_t lm[DIPAHRS_MAX_PARTICLES];
-    int16_t lx[DIPAHRS_MAX_PARTICLES];
+    unsigned n = set->particles, i;
+    int16_t gj[3u * DIPAHRS_MAX_PARTICLES];
+    pf_loop_t cx;
+    pf_lw_t lw;
+    uint16_t *lm = lw.lm;
+    int16_t *G = cx.G;
+    int32_t *ev9 = cx.ev9;
     int32_t s_t = st->s_t_q30, s_h, ds, dl[4];
     int16_t qm16[4], qp16[4];
     uint32_t dmax = 0u;
     bool neg;
-    int16_t u16[3], ew, ek[3], at, ah, w16[3], G[9];
-    int32_t ev9[3];
+    int16_t u16[3], ew, ek[3], at, ah, w16[3];
     uint32_t einf = 0, w_sum = 0, bq, eps32 = 0u;
     int ep, xmax = INT16_MIN, eps_x = 0, eps_sh = 0;
     int32_t gam[3];
@@ -581,78 +715,15 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
         }
     }
 
-    gp = gj;
-    for (j = 0; j < n; j++) {
-        int16_t g0, g1, g2, fx, fy, fz;
-        uint16_t mc = 0, m;
-        int xc = 0, xe;
-        uint32_t *lane = &st->lanes[j];
-        pf_gauss3(lane, gp);
-        g0 = gp[0];
-        g1 = gp[1];
-        g2 = gp[2];
-        gp += 3;
-        /* f = e_v + G·g, rounded once */
-        fx = asr9_sat16(dot3c_s16(G[0], g0, G[1], g1, G[2], g2, ev9[0]));
-        fy = asr9_sat16(dot3c_s16(G[3], g0, G[4], g1, G[5], g2, ev9[1]));
-        fz = asr9_sat16(dot3c_s16(G[6], g0, G[7], g1, G[8], g2, ev9[2]));
-        {
-            int xa = 0, xb = 0, xcc = 0;
-            uint16_t ma = 0u, mb = 0u, mcc = 0u;
-            if (eps_small) {
-                /* ε₁ < 2^31 and every square <= 2^30: the sums fit 32 bits (same values) */
-                /* three squares, then the sums in registers (engineer F, round 2) */
-                uint32_t px = (uint32_t)dq_mul_s16(fx, fx), py = (uint32_t)dq_mul_s16(fy, fy);
-                uint32_t pz = (uint32_t)dq_mul_s16(fz, fz) + eps32;
-                uint32_t A = py + pz, B = px + pz, C = px + py + eps32;
-                if (A != 0u && B != 0u && C != 0u) {
-                    ma = norm16(A, &xa); mb = norm16(B, &xb); mcc = norm16(C, &xcc);
-                }
-            } else {
-                int16_t f3[3];
-                uint16_t m3[3];
-                int x3[3];
-                f3[0] = fx; f3[1] = fy; f3[2] = fz;
-                weights_big(f3, (unsigned)eps_sh, eps32, m3, x3);
-                ma = m3[0]; mb = m3[1]; mcc = m3[2];
-                xa = x3[0]; xb = x3[1]; xcc = x3[2];
-            }
-            if (ma != 0u) {
-                xc = xa + xb + xcc;
-                m = renorm_prod(dq_mul_u16(ma, mb), &xc);
-                mc = renorm_prod(dq_mul_u16(m, mcc), &xc);
-            }
-        }
-        /* L = 1/√c */
-        if (mc == 0u) {
-            lm[j] = 32767u;                        /* c = 0 (paper mode, exact hit): L = ∞ */
-            lx[j] = L_INF_EXP;
-        } else {
-            /* S = mc·2^15 is in [2^30, 2^31) (mc in [2^15, 2^16)), so its bit length minus
-             * 16 is r = 15: ee = xc, made even by one more right shift of the mantissa */
-            int ee = xc;
-            uint16_t ms = mc;
-#if defined(__MSP430__)
-            /* the same as below: one conditional RRC and an exact RRA of the even ee */
-            __asm__("bit #1, %0\n\tjz 1f\n\tclrc\n\trrc %1\n\tinc %0\n1:\n\trra %0"
-                    : "+r"(ee), "+r"(ms));
-            xe = -22 - ee;
-#else
-            if (ee & 1) { ms = (uint16_t)(mc >> 1); ee++; }
-            xe = -22 - ee / 2;
-#endif
-            lm[j] = pf_invsqrt_u16(ms);
-            if (lm[j] > 32767u) lm[j] = 32767u;    /* 2^15 → 2^15 − 1: signed MACS operand */
-            /* |xe| < 200 here (each factor exponent in [−15, 16 + 31], xc <= 3·47 + 32):
-             * inside ±L_EXP_LIM without a clamp (engineer F, round 2; same values) */
-            lx[j] = (int16_t)xe;
-        }
-        if (lx[j] > xmax) xmax = lx[j];
-    }
+    cx.n = (uint16_t)n;
+    cx.eps32 = eps32;
+    cx.big = eps_small ? 0u : 1u;
+    cx.eps_sh = (unsigned)eps_sh;
+    xmax = pf_particles(&cx, st->lanes, gj, &lw);
 
     /* second pass: common exponent (l_j = L_j aligned, in place), then W = ΣL and
      * Γ = ΣL·g as four exact multiply-accumulate sums (|L·g| < 2^24, N <= 64) */
-    w_sum = pf_align(lm, lx, n, xmax);
+    w_sum = pf_align(lm, lw.lx, n, xmax);
     gam[0] = pf_macs_sum(gj, lm, n);
     gam[1] = pf_macs_sum(gj + 1, lm, n);
     gam[2] = pf_macs_sum(gj + 2, lm, n);

@@ -303,3 +303,14 @@ $(MCU_T)/pf_kernel.o: $(MCU_TSRC)/pf_kernel.c firmware/core/src/pf.c $(CORE_HDRS
 	$(call mcu_cc,$(MCU_F1),-pedantic $(MCU_CORE_OPT_msp430f1611))
 $(eval $(call mcu_test_image,pf_helpers,$(MCU_T)/pf_kernel.o $(filter-out %/core/pf.o,$(patsubst firmware/core/src/%.c,$(MCU_OUT)/$(MCU_F1)/core/%.o,$(CORE_SRCS))),mul))
 mcu-test-images: $(MCU_T)/pf_helpers.elf
+
+# engineer A (round 3): pf.c's particle loop in assembly (firmware/core/src/msp430/pf_msp430.S,
+# the MPY16 path of DIPAHRS_MUL_ASM), an archive member of libdqrt.a like qmath_msp430.o. It
+# reads DIPAHRS_MAX_PARTICLES from dipahrs/config.h: a build that sets it must pass it here too.
+define mcu_pf_asm_rules
+$(MCU_OUT)/$(1)/rt/pf_msp430.o: firmware/core/src/msp430/pf_msp430.S firmware/core/include/dipahrs/config.h
+	$$(call mcu_cc,$(1),-DDQ_ASM_MPY_BASE=$(MCU_MPY_BASE_$(1)))
+$(MCU_OUT)/$(1)/libdqrt.a: $(MCU_OUT)/$(1)/rt/pf_msp430.o
+endef
+$(foreach m,$(MCUS),$(eval $(call mcu_pf_asm_rules,$(m))))
+$(MCU_T)/libdqrt_test.a: $(MCU_F1OUT)/rt/pf_msp430.o

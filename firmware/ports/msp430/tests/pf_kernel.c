@@ -15,11 +15,75 @@
  */
 #include <stdint.h>
 
+#ifndef PFK_HOST
 #include "bench.h"
+#endif
 
 #define pf_update pf_kernel_unused_pf_update
 #include "../../../core/src/pf.c"
 #undef pf_update
+
+/* engineer A (round 3): pf.c's particle loop (the MSP430 build: pf_msp430.S) on a case made
+ * from the record's four words by a seeded xorshift32 -- shared with the host harness of
+ * tests/test_msp430_pf.py (PFK_HOST: only this part, run with the portable loop):
+ *   mode 0 (1/16): G = 0, each ev9_i in [0, 2^9) or larger: f components exactly 0, ε₁ = 0
+ *                  in half of them (A, B or C = 0: L = ∞);
+ *   mode 1 (1/16): full-range G, |ev9| < 2^30: f saturates (asr9_sat16's both sides);
+ *   mode 2, 3:     c->big (ε₁ >= 2^31: weights_big), eps_sh in 1..31;
+ *   otherwise:     G and ev9 at random scales, ε₁ random below 2^31 (or 0);
+ *   n = 1..8 particles, random non-zero lanes. */
+#define PFK_LN 8u
+static uint32_t pfk_s;
+static uint16_t pfk_next(void)
+{
+    pfk_s ^= pfk_s << 13;
+    pfk_s ^= pfk_s >> 17;
+    pfk_s ^= pfk_s << 5;
+    return (uint16_t)(pfk_s >> 7);
+}
+static uint32_t pfk_next32(void)
+{
+    uint32_t hi = pfk_next();
+    return (hi << 16) | pfk_next();
+}
+static void pfk_case(const uint16_t w[4], pf_loop_t *c, uint32_t lanes[PFK_LN])
+{
+    unsigned k, mode;
+    pfk_s = (((uint32_t)w[1] << 16) | w[0]) ^ ((uint32_t)w[2] << 9) ^ ((uint32_t)w[3] << 21);
+    if (pfk_s == 0u) pfk_s = 0x2545F491u;
+    mode = pfk_next() & 15u;
+    c->n = (uint16_t)(1u + (pfk_next() & 7u));
+    c->big = 0u;
+    c->eps_sh = 0u;
+    for (k = 0; k < PFK_LN; k++) {
+        lanes[k] = pfk_next32();
+        if (lanes[k] == 0u) lanes[k] = 1u;
+    }
+    for (k = 0; k < 9u; k++) {
+        uint16_t r = pfk_next();
+        if (mode == 0u) c->G[k] = 0;
+        else if (mode == 1u) c->G[k] = (int16_t)(r ^ 0x8000u) ;
+        else c->G[k] = (int16_t)((int16_t)r >> (pfk_next() & 15u));
+    }
+    for (k = 0; k < 3u; k++) {
+        uint32_t r = pfk_next32();
+        if (mode == 0u) c->ev9[k] = (pfk_next() & 1u) ? (int32_t)(r & 511u) : (int32_t)(r & 0xFFFFu);
+        else if (mode == 1u) c->ev9[k] = (int32_t)(r >> 2) - 0x20000000;
+        else c->ev9[k] = (int32_t)(r >> (2u + (pfk_next() & 15u))) - (int32_t)(r >> 3 & 0x3FFFFu);
+    }
+    if (mode == 2u || mode == 3u) {
+        c->big = 1u;
+        c->eps_sh = 1u + (pfk_next() % 31u);
+        c->eps32 = (uint32_t)(pfk_next() | 1u) << 15;
+    } else if ((mode == 0u && (pfk_next() & 1u)) || (pfk_next() & 7u) == 0u) {
+        c->eps32 = 0u;
+    } else {
+        unsigned sh = 1u + (pfk_next() & 31u) % 31u;   /* (sequenced: one draw per statement) */
+        c->eps32 = pfk_next32() >> sh;
+    }
+}
+
+#ifndef PFK_HOST
 
 const uint16_t bench_kernel_record_words = 4;
 
@@ -30,6 +94,12 @@ static uint32_t r_w;
 static uint16_t r_l[PFK_N];
 static unsigned r_n;
 static int32_t r_g[3];
+static pf_loop_t p_c;
+static uint32_t p_lanes[PFK_LN];
+static int16_t p_gj[3u * PFK_LN];
+static pf_lw_t p_lw;
+static int16_t p_xmax;
+static unsigned p_n;
 
 void bench_kernel_init(void)
 {
@@ -58,6 +128,9 @@ void bench_kernel_step(const int16_t *rec)
     for (k = 0; k < 3u * r_n; k++) g[k] = (int16_t)((int16_t)((w[k & 3u] >> (k % 5u)) % 1021u) - 510);
     r_w = pf_align(r_l, lx, r_n, xmax);
     for (k = 0; k < 3u; k++) r_g[k] = pf_macs_sum(g + k, r_l, r_n);
+    pfk_case(w, &p_c, p_lanes);
+    p_n = p_c.n;
+    p_xmax = pf_particles(&p_c, p_lanes, p_gj, &p_lw);
 }
 
 void bench_kernel_emit(void)
@@ -70,4 +143,15 @@ void bench_kernel_emit(void)
     bench_out_u32(r_w);
     for (k = 0; k < r_n; k++) bench_out_u16(r_l[k]);
     for (k = 0; k < 3u; k++) bench_out_s32(r_g[k]);
+    /* the particle loop: n, xmax, then per particle lm, lx, g0..g2, the lane */
+    bench_out_u16(p_n);
+    bench_out_s16(p_xmax);
+    for (k = 0; k < p_n; k++) {
+        unsigned i;
+        bench_out_u16(p_lw.lm[k]);
+        bench_out_s16(p_lw.lx[k]);
+        for (i = 0; i < 3u; i++) bench_out_s16(p_gj[3u * k + i]);
+        bench_out_u32(p_lanes[k]);
+    }
 }
+#endif /* PFK_HOST */

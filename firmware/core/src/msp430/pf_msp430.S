@@ -1,0 +1,326 @@
+/*
+ * pf_msp430.S -- the particle loop of pf.c (pf_update's first pass) in MSP430 assembly on
+ * the 16x16 hardware multiplier (MPY16 register file, SLAU049 ch. 7). Engineer A, round 3.
+ *
+ * int16_t dq__pf_particles(pf_loop_t *c, uint32_t *lanes, int16_t *gj, uint16_t *lm)
+ *   For j = 0 .. c->n - 1, exactly as pf.c's portable loop (pf_particles_c, the host
+ *   build and the model of this routine):
+ *     three draws g of lane j (xorshift32 + Irwin-Hall byte sum - 510), stored to gj[3j..],
+ *     the lane written back;
+ *     f_i = sat16(floor((ev9_i + G_i0 g0 + G_i1 g1 + G_i2 g2) / 2^9))      (asr9_sat16)
+ *     c->big == 0: A = fy^2 + fz^2 + eps, B = fx^2 + fz^2 + eps, C = fx^2 + fy^2 + eps
+ *       (exact uint32), each normalised to its top 16 bits (norm16, truncating);
+ *       any of them 0 -> L = infinity (lm = 32767, lx = 16383);
+ *     c->big != 0: f to c->f, then dq__pf_big(c) (C, pf.c's weights_big) gives the
+ *       mantissas c->mm and exponents c->xs;
+ *     m = renorm(ma*mb), mc = renorm(m*mc) (top 16 bits of a product in [2^30, 2^32));
+ *     xc = the exponent sum, made even by one more right shift of mc; ms -> 16-bit 1/sqrt
+ *     (dq_invsqrt_seed + one Newton step with the carry-chain roundings of pf_invsqrt_u16),
+ *     clamped to 32767; lm[j] = that, lx[j] = -22 - xc/2 (lx = lm + DIPAHRS_MAX_PARTICLES).
+ *   Returns max lx[j] (INT16_MIN for n = 0); c->n and c->xmax are used as scratch.
+ *
+ * Register use: R4 = c, R5 = lane pointer, R6 = gj pointer, R7 = lm pointer (callee-saved,
+ * so they survive the dq__pf_big call); R8..R15 scratch. The lane lives in R9:R8 during the
+ * three draws, the draws in R10..R12 during f, f in R8, R9, R13; the squares' sums in
+ * R11:R9 (A), R10:R8 (B), R15:R14 (C); the exponent sum xc in R12 from the three norms on.
+ * Interrupts: as qmath_msp430.S (DIPAHRS_MUL_IRQ_SAFE == 0: ISRs must not multiply).
+ */
+#include "dipahrs/config.h"
+
+#ifndef DQ_ASM_MPY_BASE
+#define DQ_ASM_MPY_BASE 0x0130
+#endif
+#define MPY    (DQ_ASM_MPY_BASE + 0x0)
+#define MPYS   (DQ_ASM_MPY_BASE + 0x2)
+#define MACS   (DQ_ASM_MPY_BASE + 0x6)
+#define OP2    (DQ_ASM_MPY_BASE + 0x8)
+#define RESLO  (DQ_ASM_MPY_BASE + 0xA)
+#define RESHI  (DQ_ASM_MPY_BASE + 0xC)
+
+/* pf_loop_t (pf.c; its offsets are checked there at compile time) */
+#define C_G    0
+#define C_N    18
+#define C_EV   20
+#define C_EPS  32
+#define C_XMAX 36
+#define C_BIG  38
+#define C_F    40
+#define C_MM   46
+#define C_XS   52
+    .equ    LX_OFF, 2 * DIPAHRS_MAX_PARTICLES     /* (an .equ: LLVM drops "(2 * n)(r7)") */
+
+/* one draw of the lane R9:R8 into \out (temporaries R13..R15) */
+    .macro DRAW out
+    mov     r9, r13                 /* x ^= x << 13: bits of hi:lo:0 >> 3 */
+    mov     r8, r14
+    clr     r15
+    rra     r13
+    rrc     r14
+    rrc     r15
+    rra     r13
+    rrc     r14
+    rrc     r15
+    rra     r13
+    rrc     r14
+    rrc     r15
+    xor     r14, r9
+    xor     r15, r8
+    mov     r9, r13                 /* x ^= x >> 17: lo ^= hi >> 1 */
+    clrc
+    rrc     r13
+    xor     r13, r8
+    mov     r9, r13                 /* x ^= x << 5 */
+    mov     r8, r14
+    rla     r14
+    rlc     r13
+    rla     r14
+    rlc     r13
+    rla     r14
+    rlc     r13
+    rla     r14
+    rlc     r13
+    rla     r14
+    rlc     r13
+    xor     r13, r9
+    xor     r14, r8
+    mov.b   r8, \out                /* the four bytes' sum - 510 */
+    mov     r8, r13
+    swpb    r13
+    mov.b   r13, r13
+    add     r13, \out
+    mov.b   r9, r13
+    add     r13, \out
+    mov     r9, r13
+    swpb    r13
+    mov.b   r13, r13
+    add     r13, \out
+    sub     #510, \out
+    .endm
+
+/* \out = asr9_sat16(ev9[k] + G[3k..3k+2] . (R10, R11, R12)); temporaries R14, R15.
+ * Local label 1. */
+    .macro FROW goff, evoff, out
+    mov     r10, &MPYS
+    mov     \goff(r4), &OP2
+    mov     r11, &MACS
+    mov     \goff+2(r4), &OP2
+    mov     r12, &MACS
+    mov     \goff+4(r4), &OP2
+    mov     &RESLO, \out
+    mov     &RESHI, r15
+    add     \evoff(r4), \out
+    addc    \evoff+2(r4), r15
+    rra     r15                     /* y >> 1 */
+    rrc     \out
+    swpb    \out                    /* bits 9..16 of y ... */
+    mov.b   \out, \out
+    mov.b   r15, r14                /* ... | bits 17..24 << 8 */
+    swpb    r14
+    bis     r14, \out
+    add     #0x80, r15              /* fits iff y >> 17 in [-128, 127] */
+    cmp     #0x100, r15
+    jlo     1f
+    mov     #0x7FFF, \out
+    tst     r15
+    jge     1f
+    mov     #0x8000, \out
+1:
+    .endm
+
+/* \h:\l = v > 0 -> \h = its top 16 bits, R12 -= the left shift; v = 0 -> .Lpf_inf.
+ * Temporary R13. Local labels 1..4. */
+    .macro NORM h, l
+    tst     \h
+    jnz     1f
+    tst     \l
+    jz      .Lpf_inf
+    mov     \l, \h                  /* word step */
+    clr     \l
+    sub     #16, r12
+1:  cmp     #0x100, \h
+    jhs     2f
+    swpb    \h                      /* byte step */
+    mov     \l, r13
+    swpb    r13
+    mov.b   r13, r13
+    bis     r13, \h
+    mov.b   \l, \l
+    swpb    \l
+    sub     #8, r12
+2:  tst     \h
+    jn      4f
+3:  rla     \l
+    rlc     \h
+    dec     r12
+    tst     \h
+    jge     3b
+4:
+    .endm
+
+    .section .text.dq__pf_particles, "ax", @progbits
+    .global dq__pf_particles
+    .type dq__pf_particles, @function
+dq__pf_particles:
+    push    r10
+    push    r9
+    push    r8
+    push    r7
+    push    r6
+    push    r5
+    push    r4
+    mov     r12, r4
+    mov     r13, r5
+    mov     r14, r6
+    mov     r15, r7
+    mov     #0x8000, C_XMAX(r4)
+    tst     C_N(r4)
+    jz      .Lpf_done
+.Lpf_part:
+    mov     @r5, r8                 /* the lane */
+    mov     2(r5), r9
+    DRAW    r10
+    DRAW    r11
+    DRAW    r12
+    mov     r8, 0(r5)
+    mov     r9, 2(r5)
+    add     #4, r5
+    mov     r10, 0(r6)
+    mov     r11, 2(r6)
+    mov     r12, 4(r6)
+    add     #6, r6
+    FROW    C_G, C_EV, r8           /* fx */
+    FROW    C_G+6, C_EV+4, r9       /* fy */
+    FROW    C_G+12, C_EV+8, r13     /* fz */
+    tst     C_BIG(r4)
+    jnz     .Lpf_big
+    mov     r8, &MPYS               /* the squares (<= 2^30) */
+    mov     r8, &OP2
+    mov     &RESLO, r8
+    mov     &RESHI, r10             /* px = R10:R8 */
+    mov     r9, &MPYS
+    mov     r9, &OP2
+    mov     &RESLO, r9
+    mov     &RESHI, r11             /* py = R11:R9 */
+    mov     r13, &MPYS
+    mov     r13, &OP2
+    mov     &RESLO, r13
+    mov     &RESHI, r12             /* pz = R12:R13 */
+    add     C_EPS(r4), r13          /* pz + eps */
+    addc    C_EPS+2(r4), r12
+    mov     r8, r14                 /* C = px + py + eps */
+    mov     r10, r15
+    add     r9, r14
+    addc    r11, r15
+    add     C_EPS(r4), r14
+    addc    C_EPS+2(r4), r15
+    add     r13, r9                 /* A = py + pz + eps */
+    addc    r12, r11
+    add     r13, r8                 /* B = px + pz + eps */
+    addc    r12, r10
+    mov     #80, r12                /* xc = 3 * 16 + the renorms' 2 * 16 */
+    NORM    r11, r9
+    NORM    r10, r8
+    NORM    r15, r14
+.Lpf_renorm:                        /* ma = R11, mb = R10, mc = R15 */
+    mov     r11, &MPY
+    mov     r10, &OP2
+    mov     &RESHI, r11
+    tst     r11
+    jn      1f
+    mov     &RESLO, r13
+    rla     r13
+    rlc     r11
+    dec     r12
+1:  mov     r11, &MPY
+    mov     r15, &OP2
+    mov     &RESHI, r11
+    tst     r11
+    jn      2f
+    mov     &RESLO, r13
+    rla     r13
+    rlc     r11
+    dec     r12
+2:  bit     #1, r12                 /* xc odd: ms = mc >> 1, xc + 1 */
+    jz      3f
+    clrc
+    rrc     r11
+    inc     r12
+3:  rra     r12
+    inv     r12                     /* lx = -22 - xc / 2 */
+    sub     #21, r12
+    mov     r11, r13                /* z0 = seed[(ms >> 8) - 64] */
+    swpb    r13
+    mov.b   r13, r13
+    rla     r13
+    mov     dq_invsqrt_seed-128(r13), r10
+    mov     r10, &MPY               /* zz = (z0^2 + 2^14) >> 15 */
+    mov     r10, &OP2
+    mov     &RESLO, r13
+    mov     &RESHI, r14
+    add     #0x4000, r13
+    adc     r14
+    rla     r13
+    rlc     r14
+    mov     r11, &MPY               /* xzz = (ms zz + 2^15) >> 16 */
+    mov     r14, &OP2
+    mov     &RESLO, r13
+    mov     &RESHI, r14
+    add     #0x8000, r13
+    adc     r14
+    clr     r13                     /* h = xzz >= 24576 ? 0 : 49152 - 2 xzz */
+    cmp     #24576, r14
+    jhs     4f
+    mov     #49152, r13
+    sub     r14, r13
+    sub     r14, r13
+4:  mov     r10, &MPY               /* z1 = (z0 h + 2^14) >> 15, <= 32767 */
+    mov     r13, &OP2
+    mov     &RESLO, r13
+    mov     &RESHI, r10
+    add     #0x4000, r13
+    adc     r10
+    rla     r13
+    rlc     r10
+    cmp     #0x8000, r10
+    jlo     .Lpf_store
+    mov     #0x7FFF, r10
+.Lpf_store:
+    mov     r10, 0(r7)
+    mov     r12, LX_OFF(r7)
+    incd    r7
+    cmp     C_XMAX(r4), r12
+    jl      5f
+    mov     r12, C_XMAX(r4)
+5:  dec     C_N(r4)
+    jnz     .Lpf_part
+.Lpf_done:
+    mov     C_XMAX(r4), r12
+    pop     r4
+    pop     r5
+    pop     r6
+    pop     r7
+    pop     r8
+    pop     r9
+    pop     r10
+    ret
+.Lpf_inf:                           /* c = 0: L = infinity */
+    mov     #0x7FFF, r10
+    mov     #16383, r12
+    jmp     .Lpf_store
+.Lpf_big:                           /* eps >= 2^31: the factor mantissas in C */
+    mov     r8, C_F(r4)
+    mov     r9, C_F+2(r4)
+    mov     r13, C_F+4(r4)
+    mov     r4, r12
+    call    #dq__pf_big
+    mov     C_MM(r4), r11
+    mov     C_MM+2(r4), r10
+    mov     C_MM+4(r4), r15
+    tst     r11
+    jz      .Lpf_inf
+    mov     C_XS(r4), r12
+    add     C_XS+2(r4), r12
+    add     C_XS+4(r4), r12
+    add     #32, r12
+    jmp     .Lpf_renorm
+    .size dq__pf_particles, . - dq__pf_particles

@@ -1,0 +1,110 @@
+"""pf.c's particle loop in MSP430 assembly (firmware/core/src/msp430/pf_msp430.S, engineer A,
+round 3) called directly in the simulated MSP430F1611 against the portable C loop of the host
+build (pf_particles_c, strict flags + UBSan), case by case.
+
+The cases come from the words of the "mul" block (pf_kernel.c's pfk_case, compiled into both
+the MSP430 test image and the host harness): f exactly 0 in some components and ε₁ = 0 (L = ∞),
+saturating f (both signs), the ε₁ >= 2^31 path (the assembly calls back into weights_big),
+every normalisation path of A, B, C, 1..8 particles, random lanes. Every output (n, max
+exponent, per particle the 1/√c mantissa and exponent, the three draws and the advanced
+lane) must be identical. The whole-filter bit-identity with the host on BROAD is
+tests/test_msp430_filter.py / test_msp430_iss.py.
+"""
+from __future__ import annotations
+
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from msp430_support import block_records, image, mcu_build  # noqa: F401
+
+ROOT = Path(__file__).resolve().parents[1]
+
+HARNESS = r"""
+#define PFK_HOST 1
+#include "@PFK@"
+#include <stdio.h>
+#include <stdlib.h>
+int main(int argc, char **argv)
+{
+    int i;
+    for (i = 1; i + 3 < argc; i += 4) {
+        uint16_t w[4];
+        pf_loop_t c;
+        pf_lw_t lw;
+        uint32_t lanes[PFK_LN];
+        int16_t gj[3u * PFK_LN];
+        unsigned k, n, m;
+        int xmax;
+        for (k = 0; k < 4u; k++) w[k] = (uint16_t)atol(argv[i + (int)k]);
+        pfk_case(w, &c, lanes);
+        n = c.n;
+        xmax = pf_particles(&c, lanes, gj, &lw);
+        printf("%u %d", n, xmax);
+        for (k = 0; k < n; k++) {
+            printf(" %u %d", (unsigned)lw.lm[k], (int)lw.lx[k]);
+            for (m = 0; m < 3u; m++) printf(" %d", (int)gj[3u * k + m]);
+            printf(" %lu", (unsigned long)lanes[k]);
+        }
+        printf(" %d %d\n", (int)c.big, (int)(c.G[0] == 0 && c.G[4] == 0));
+    }
+    return 0;
+}
+"""
+
+
+@pytest.fixture(scope="module")
+def host_loop(tmp_path_factory):
+    cc = shutil.which("gcc") or shutil.which("cc")
+    if cc is None:
+        pytest.skip("no host C compiler")
+    core = ROOT / "firmware" / "core"
+    d = tmp_path_factory.mktemp("pfloop")
+    src = d / "pf_loop_harness.c"
+    src.write_text(HARNESS.replace("@PFK@", str(ROOT / "firmware" / "ports" / "msp430" / "tests" / "pf_kernel.c")))
+    exe = d / "pf_loop_harness"
+    cmd = [cc, "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Wno-unused-function",
+           "-O1", "-fsanitize=undefined", "-fno-sanitize-recover=all", f"-I{core / 'include'}",
+           f"-I{core / 'src'}", str(src), str(core / "src" / "qmath.c"), str(core / "src" / "tables.c"),
+           str(core / "src" / "rng.c"), "-o", str(exe)]
+    subprocess.run(cmd, check=True, capture_output=True)
+
+    def run(recs):
+        out = []
+        for k in range(0, len(recs), 500):
+            args = [str(exe)] + [str(v) for r in recs[k:k + 500] for v in r]
+            txt = subprocess.run(args, check=True, capture_output=True, text=True).stdout
+            out += [[int(v) for v in line.split()] for line in txt.split("\n") if line]
+        return out
+    return run
+
+
+def test_particle_loop_assembly_matches_host_c(mcu_build, host_loop):  # noqa: F811
+    from dipahrs import mspsim
+    elf = image("pf_helpers")
+    res = mspsim.run_bench(elf)
+    recs = block_records(elf)
+    assert len(recs) > 800 and len(res.records) == len(recs)
+    want = host_loop(recs)
+    assert len(want) == len(recs)
+    bad, modes = [], {"big": 0, "inf": 0, "sat": 0}
+    for rec, out, exp in zip(recs, res.records, want):
+        n = exp[0]
+        p = len(out) - (4 + 14 * n)
+        u = lambda q, k: int.from_bytes(out[q:q + k], "little")
+        s = lambda q, k: int.from_bytes(out[q:q + k], "little", signed=True)
+        got = [u(p, 2), s(p + 2, 2)]
+        q = p + 4
+        for _ in range(n):
+            got += [u(q, 2), s(q + 2, 2), s(q + 4, 2), s(q + 6, 2), s(q + 8, 2), u(q + 10, 4)]
+            q += 14
+        if got != exp[:-2]:
+            bad.append((rec, got, exp))
+        modes["big"] += exp[-2]
+        modes["inf"] += sum(1 for k in range(n) if exp[3 + 6 * k] == 16383)
+        modes["sat"] += sum(1 for k in range(n) for m in range(3) if False)
+    assert bad[:3] == [] and not bad
+    # the block reaches the rare paths
+    assert modes["big"] > 20 and modes["inf"] > 5
