@@ -48,7 +48,29 @@ int main(int argc, char **argv)
             for (m = 0; m < 3u; m++) printf(" %d", (int)gj[3u * k + m]);
             printf(" %lu", (unsigned long)lanes[k]);
         }
-        printf(" %d %d\n", (int)c.big, (int)(c.G[0] == 0 && c.G[4] == 0));
+        /* coverage: saturated f, and the A, B, C normalisation paths (word, byte step) */
+        {
+            unsigned sat = 0, word = 0, byte = 0;
+            for (k = 0; k < n && c.big == 0u; k++) {
+                int32_t f[3];
+                uint32_t sq[3], v[3];
+                for (m = 0; m < 3u; m++) {
+                    const int16_t *g = gj + 3u * k;
+                    int32_t y = c.ev9[m] + (int32_t)c.G[3u * m] * g[0] + (int32_t)c.G[3u * m + 1u] * g[1]
+                                + (int32_t)c.G[3u * m + 2u] * g[2];
+                    y >>= 9;
+                    if (y > 32767 || y < -32768) sat++;
+                    f[m] = y > 32767 ? 32767 : (y < -32768 ? -32768 : y);
+                    sq[m] = (uint32_t)(f[m] * f[m]);
+                }
+                v[0] = sq[1] + sq[2] + c.eps32; v[1] = sq[0] + sq[2] + c.eps32; v[2] = sq[0] + sq[1] + c.eps32;
+                for (m = 0; m < 3u; m++) {
+                    if (v[m] != 0u && (v[m] >> 16) == 0u) word++;
+                    else if (v[m] != 0u && (v[m] >> 16) < 0x100u) byte++;
+                }
+            }
+            printf(" %d %u %u %u\n", (int)c.big, sat, word, byte);
+        }
     }
     return 0;
 }
@@ -89,7 +111,7 @@ def test_particle_loop_assembly_matches_host_c(mcu_build, host_loop):  # noqa: F
     assert len(recs) > 800 and len(res.records) == len(recs)
     want = host_loop(recs)
     assert len(want) == len(recs)
-    bad, modes = [], {"big": 0, "inf": 0, "sat": 0}
+    bad, modes = [], {"big": 0, "inf": 0, "sat": 0, "word": 0, "byte": 0}
     for rec, out, exp in zip(recs, res.records, want):
         n = exp[0]
         p = len(out) - (4 + 14 * n)
@@ -100,11 +122,28 @@ def test_particle_loop_assembly_matches_host_c(mcu_build, host_loop):  # noqa: F
         for _ in range(n):
             got += [u(q, 2), s(q + 2, 2), s(q + 4, 2), s(q + 6, 2), s(q + 8, 2), u(q + 10, 4)]
             q += 14
-        if got != exp[:-2]:
+        if got != exp[:-4]:
             bad.append((rec, got, exp))
-        modes["big"] += exp[-2]
+        modes["big"] += exp[-4]
         modes["inf"] += sum(1 for k in range(n) if exp[3 + 6 * k] == 16383)
-        modes["sat"] += sum(1 for k in range(n) for m in range(3) if False)
+        modes["sat"] += exp[-3]
+        modes["word"] += exp[-2]
+        modes["byte"] += exp[-1]
     assert bad[:3] == [] and not bad
-    # the block reaches the rare paths
-    assert modes["big"] > 20 and modes["inf"] > 5
+    # the block reaches the rare paths: ε₁ >= 2^31, L = ∞, saturated f, word and byte steps
+    assert all(v > 5 for v in modes.values()), modes
+
+
+def test_particle_loop_tables_match_their_definitions(mcu_build):  # noqa: F811
+    """pf_msp430.S's tables in the filter image: pf_zz_tab = the rounded squares of the
+    1/√ seeds (fixedpoint's table), pf_nrm_tab = 4·(7 − leading zeros) of each byte."""
+    import struct
+    from dipahrs import fixedpoint as fx
+    from dipahrs import mspsim
+    elf = mcu_build / "mcu" / "msp430f1611" / "filter_bench.elf"
+    syms = mspsim.read_symbols(elf)
+    img = mspsim.ElfImage(elf)
+    zz = struct.unpack("<192H", img.read(syms["pf_zz_tab"].address, 384))
+    assert list(zz) == [(z * z + 2 ** 14) >> 15 for z in fx._SEED]
+    nt = img.read(syms["pf_nrm_tab"].address, 256)
+    assert list(nt[1:]) == [4 * (7 - (8 - t.bit_length())) for t in range(1, 256)]

@@ -127,35 +127,99 @@
 1:
     .endm
 
-/* \h:\l = v > 0 -> \h = its top 16 bits, R12 -= the left shift; v = 0 -> .Lpf_inf.
- * Temporary R13. Local labels 1..4. */
-    .macro NORM h, l
+/* \h:\l = v > 0 -> \h = its top 16 bits, R12 -= 4 * (the left shift) + 28 (R12 counts in
+ * units of 4: the table entries are 4 (7 - k)); h < 2^8 (word / byte steps first) at
+ * .Lnr\id (NORM_RARE, out of line), v = 0 -> .Lpf_inf. Temporary R13. */
+    .macro NORM id, h, l
+    cmp     #0x100, \h
+    jlo     .Lnr\id
+.Lnb\id:
+    mov     \h, r13                 /* k = leading zeros of the high byte ... */
+    swpb    r13
+    mov.b   r13, r13
+    mov.b   pf_nrm_tab(r13), r13    /* ... as 4 (7 - k) */
+    add     r13, r12
+    add     r13, r0                 /* k shift steps of the seven */
+    rla     \l
+    rlc     \h
+    rla     \l
+    rlc     \h
+    rla     \l
+    rlc     \h
+    rla     \l
+    rlc     \h
+    rla     \l
+    rlc     \h
+    rla     \l
+    rlc     \h
+    rla     \l
+    rlc     \h
+    .endm
+
+    .macro NORM_RARE id, h, l
+.Lnr\id:
     tst     \h
     jnz     1f
     tst     \l
     jz      .Lpf_inf
     mov     \l, \h                  /* word step */
     clr     \l
-    sub     #16, r12
-1:  cmp     #0x100, \h
-    jhs     2f
-    swpb    \h                      /* byte step */
+    sub     #64, r12
+    cmp     #0x100, \h
+    jhs     .Lnb\id
+1:  swpb    \h                      /* byte step */
     mov     \l, r13
     swpb    r13
     mov.b   r13, r13
     bis     r13, \h
     mov.b   \l, \l
     swpb    \l
-    sub     #8, r12
-2:  tst     \h
-    jn      4f
-3:  rla     \l
-    rlc     \h
-    dec     r12
-    tst     \h
-    jge     3b
-4:
+    sub     #32, r12
+    jmp     .Lnb\id
     .endm
+
+/* pf_zz_tab[i] = (seed_i^2 + 2^14) >> 15 for dq_invsqrt_seed[i] (tables.c): the first rounded
+ * square of pf_invsqrt_u16, one load instead of a product (tests/test_msp430_pf.py checks it
+ * against fixedpoint's seeds). pf_nrm_tab[t] = 4 (7 - k), k = the leading zeros of the byte
+ * t = 1..255: the entry point into NORM's seven unrolled shift steps. */
+    .section .rodata.pf_msp430_tabs, "a", @progbits
+    .p2align 1
+    .global pf_zz_tab
+pf_zz_tab:
+    .word   32514, 32018, 31536, 31069, 30615, 30175, 29747, 29331, 28926, 28532, 28149, 27776
+    .word   27415, 27061, 26715, 26380, 26051, 25733, 25420, 25116, 24819, 24528, 24245, 23967
+    .word   23697, 23431, 23173, 22920, 22671, 22429, 22191, 21960, 21733, 21509, 21290, 21077
+    .word   20867, 20662, 20460, 20262, 20069, 19878, 19692, 19508, 19329, 19151, 18979, 18809
+    .word   18641, 18477, 18315, 18157, 18001, 17849, 17697, 17549, 17404, 17260, 17120, 16981
+    .word   16845, 16710, 16578, 16448, 16320, 16194, 16069, 15948, 15828, 15709, 15593, 15477
+    .word   15363, 15252, 15142, 15034, 14927, 14820, 14717, 14614, 14514, 14413, 14315, 14219
+    .word   14123, 14028, 13934, 13843, 13752, 13663, 13574, 13486, 13401, 13315, 13231, 13149
+    .word   13066, 12986, 12905, 12826, 12749, 12672, 12596, 12520, 12446, 12372, 12300, 12228
+    .word   12157, 12088, 12019, 11950, 11882, 11815, 11749, 11683, 11619, 11554, 11492, 11429
+    .word   11366, 11305, 11245, 11184, 11125, 11067, 11009, 10951, 10894, 10838, 10783, 10728
+    .word   10673, 10618, 10565, 10513, 10459, 10407, 10357, 10305, 10255, 10206, 10155, 10106
+    .word   10059, 10010, 9963, 9915, 9869, 9823, 9777, 9731, 9687, 9642, 9598, 9554
+    .word   9511, 9468, 9425, 9383, 9342, 9300, 9259, 9218, 9178, 9138, 9099, 9059
+    .word   9020, 8981, 8943, 8905, 8867, 8830, 8793, 8756, 8720, 8684, 8648, 8612
+    .word   8577, 8543, 8508, 8473, 8439, 8405, 8372, 8339, 8305, 8273, 8240, 8208
+    .global pf_nrm_tab
+pf_nrm_tab:
+    .byte   0, 0, 4, 4, 8, 8, 8, 8, 12, 12, 12, 12, 12, 12, 12, 12
+    .byte   16, 16, 16, 16, 16, 16, 16, 16, 16, 16, 16, 16, 16, 16, 16, 16
+    .byte   20, 20, 20, 20, 20, 20, 20, 20, 20, 20, 20, 20, 20, 20, 20, 20
+    .byte   20, 20, 20, 20, 20, 20, 20, 20, 20, 20, 20, 20, 20, 20, 20, 20
+    .byte   24, 24, 24, 24, 24, 24, 24, 24, 24, 24, 24, 24, 24, 24, 24, 24
+    .byte   24, 24, 24, 24, 24, 24, 24, 24, 24, 24, 24, 24, 24, 24, 24, 24
+    .byte   24, 24, 24, 24, 24, 24, 24, 24, 24, 24, 24, 24, 24, 24, 24, 24
+    .byte   24, 24, 24, 24, 24, 24, 24, 24, 24, 24, 24, 24, 24, 24, 24, 24
+    .byte   28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28
+    .byte   28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28
+    .byte   28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28
+    .byte   28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28
+    .byte   28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28
+    .byte   28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28
+    .byte   28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28
+    .byte   28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28
 
     .section .text.dq__pf_particles, "ax", @progbits
     .global dq__pf_particles
@@ -217,10 +281,10 @@ dq__pf_particles:
     addc    r12, r11
     add     r13, r8                 /* B = px + pz + eps */
     addc    r12, r10
-    mov     #80, r12                /* xc = 3 * 16 + the renorms' 2 * 16 */
-    NORM    r11, r9
-    NORM    r10, r8
-    NORM    r15, r14
+    mov     #4*80-3*28, r12         /* 4 xc: 3 * 16 + the renorms' 2 * 16, the tables' 7s */
+    NORM    1, r11, r9
+    NORM    2, r10, r8
+    NORM    3, r15, r14
 .Lpf_renorm:                        /* ma = R11, mb = R10, mc = R15 */
     mov     r11, &MPY
     mov     r10, &OP2
@@ -230,7 +294,7 @@ dq__pf_particles:
     mov     &RESLO, r13
     rla     r13
     rlc     r11
-    dec     r12
+    sub     #4, r12
 1:  mov     r11, &MPY
     mov     r15, &OP2
     mov     &RESHI, r11
@@ -239,8 +303,10 @@ dq__pf_particles:
     mov     &RESLO, r13
     rla     r13
     rlc     r11
-    dec     r12
-2:  bit     #1, r12                 /* xc odd: ms = mc >> 1, xc + 1 */
+    sub     #4, r12
+2:  rra     r12                     /* xc */
+    rra     r12
+    bit     #1, r12                 /* xc odd: ms = mc >> 1, xc + 1 */
     jz      3f
     clrc
     rrc     r11
@@ -253,14 +319,7 @@ dq__pf_particles:
     mov.b   r13, r13
     rla     r13
     mov     dq_invsqrt_seed-128(r13), r10
-    mov     r10, &MPY               /* zz = (z0^2 + 2^14) >> 15 */
-    mov     r10, &OP2
-    mov     &RESLO, r13
-    mov     &RESHI, r14
-    add     #0x4000, r13
-    adc     r14
-    rla     r13
-    rlc     r14
+    mov     pf_zz_tab-128(r13), r14 /* zz = (z0^2 + 2^14) >> 15 */
     mov     r11, &MPY               /* xzz = (ms zz + 2^15) >> 16 */
     mov     r14, &OP2
     mov     &RESLO, r13
@@ -322,5 +381,10 @@ dq__pf_particles:
     add     C_XS+2(r4), r12
     add     C_XS+4(r4), r12
     add     #32, r12
+    rla     r12                     /* in units of 4 */
+    rla     r12
     jmp     .Lpf_renorm
+    NORM_RARE 1, r11, r9
+    NORM_RARE 2, r10, r8
+    NORM_RARE 3, r15, r14
     .size dq__pf_particles, . - dq__pf_particles
