@@ -321,8 +321,8 @@ def _pf_kernel_expected(rec):
 
 
 def test_msp430_assembly_helpers_match_models(mcu_build):  # noqa: F811
-    """The MSP430 assembly of norm16, pf_align and pf_macs_sum (pf_kernel.c in the simulated
-    F1611, MPY16) = the Python models, record by record of the mul block (random + edge words)."""
+    """The MSP430 assembly of norm16 and of the second pass (W, Γ: dq__pf_sums since round 3)
+    (pf_kernel.c in the simulated F1611, MPY16) = the Python models, record by record of the mul block (random + edge words)."""
     from dipahrs import mspsim
     from msp430_support import block_records, image
     elf = image("pf_helpers")
@@ -338,13 +338,12 @@ def test_msp430_assembly_helpers_match_models(mcu_build):  # noqa: F811
         got_n = [(u(0, 2), s(2, 2)), (u(4, 2), s(6, 2))]
         p = 8
         got_w = u(p, 4)
-        p += 4
-        got_l = [u(p + 2 * k, 2) for k in range(len(al))]
-        p += 2 * len(al)
+        got_cnt = u(p + 4, 2)                # (engineer A, round 3: the fused pass keeps lm)
+        p += 6
         got_g = [s(p + 4 * k, 4) for k in range(3)]
         assert p + 12 <= len(out)            # (then the particle-loop part: test_msp430_pf.py)
-        if (got_n, got_w, got_l, got_g) != ([n1, n2], wsum, al, gam):
-            bad.append((rec, got_n, got_w, got_l, got_g))
+        if (got_n, got_w, got_cnt, got_g) != ([n1, n2], wsum, len(al), gam):
+            bad.append((rec, got_n, got_w, got_cnt, got_g))
     assert bad == []
     # the block exercises every norm16 step and every alignment case
     norm_x = {_pf_kernel_expected(r)[0][1][1] for r in recs}

@@ -340,6 +340,7 @@ static void qconjmul16(const int16_t a[4], const int16_t b[4], int32_t out[4], b
     out[3] = dot4_s16(a[0], b[3], n3, b[0], n1, b[2], a[2], b[1]);
 }
 
+#if !DIPAHRS_MUL_ASM  /* (the second pass: pf_msp430.S's dq__pf_sums) */
 /* Σ_j g[3j]·l[j] for j < n, exact (|g| <= 510, l <= 2^15 − 1, n <= 64: < 2^31): one
  * MPYS/MACS chain on the MSP430 multiplier. */
 static int32_t pf_macs_sum(const int16_t *g, const uint16_t *l, unsigned n)
@@ -409,6 +410,8 @@ static uint32_t pf_align(uint16_t *lm, const int16_t *lx, unsigned n, int xmax)
 }
 
 #if !DIPAHRS_MUL_ASM  /* (the loop's helpers: pf_msp430.S has its own) */
+#endif
+
 /* sat16(floor(y / 2^9)) (the rounding offset is in y already): on the MSP430 one RRA/RRC
  * and a byte swap on the halves. */
 DQ_FORCE_INLINE int16_t asr9_sat16(int32_t y)
@@ -487,6 +490,8 @@ typedef char pf_loop_layout_ok[(offsetof(pf_loop_t, n) == 18u && offsetof(pf_loo
                                 offsetof(pf_lw_t, lx) == 2u * DIPAHRS_MAX_PARTICLES) ? 1 : -1];
 /* pf_msp430.S: the loop below, the same values; it calls dq__pf_big for c->big != 0 */
 int16_t dq__pf_particles(pf_loop_t *c, uint32_t *lanes, int16_t *gj, uint16_t *lm);
+/* pf_msp430.S: pf_align (without writing lm) + the three pf_macs_sum: W, gam[0..2] */
+uint32_t dq__pf_sums(const uint16_t *lm, const int16_t *gj, unsigned n, int xmax, int32_t gam[3]);
 void dq__pf_big(pf_loop_t *c);
 void dq__pf_big(pf_loop_t *c)
 {
@@ -703,7 +708,8 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
     if (st->eps_m != 0u) {
         eps_x = st->eps_x + 2 * ep;
         if (eps_x >= 0 && eps_x < 16) {
-            eps32 = (uint32_t)st->eps_m << (unsigned)eps_x;           /* < 2^31 */
+            /* < 2^31; the shift as a product by pf_pow2[16 − k] = 2^k (no 32-bit shift helper) */
+            eps32 = (eps_x == 0) ? st->eps_m : dq_mul_u16(st->eps_m, pf_pow2[16 - eps_x]);
         } else if (eps_x < 0) {
             eps32 = (eps_x > -16) ? (uint32_t)(st->eps_m >> (unsigned)(-eps_x)) : 0u;
         } else {
@@ -723,10 +729,14 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
 
     /* second pass: common exponent (l_j = L_j aligned, in place), then W = ΣL and
      * Γ = ΣL·g as four exact multiply-accumulate sums (|L·g| < 2^24, N <= 64) */
+#if DIPAHRS_MUL_ASM
+    w_sum = dq__pf_sums(lm, gj, n, xmax, gam);         /* the same in one loop */
+#else
     w_sum = pf_align(lm, lw.lx, n, xmax);
     gam[0] = pf_macs_sum(gj, lm, n);
     gam[1] = pf_macs_sum(gj + 1, lm, n);
     gam[2] = pf_macs_sum(gj + 2, lm, n);
+#endif
 
     {
         /* W in [2^14, 2^21) (the largest weight alone is > 2^14) = mw·2^xw, mw in [2^15, 2^16);

@@ -388,3 +388,91 @@ dq__pf_particles:
     NORM_RARE 2, r10, r8
     NORM_RARE 3, r15, r14
     .size dq__pf_particles, . - dq__pf_particles
+
+/*
+ * uint32_t dq__pf_sums(const uint16_t *lm, const int16_t *gj, unsigned n, int xmax,
+ *                      int32_t gam[3])
+ *   The second pass in one loop over the particles (pf.c's pf_align + three pf_macs_sum):
+ *   l_j = floor(lm[j] / 2^(xmax - lx[j])) (0 for a difference >= 16; lx = lm +
+ *   DIPAHRS_MAX_PARTICLES; lm is not written), returns W = sum l_j (exact), and
+ *   gam[i] = sum l_j gj[3j + i] (exact int32 sums of 16x16 products, |l g| < 2^24, n <= 64).
+ *   R12 = lm, R13 = gj, R14 = n, R15 = xmax, gam at 2(SP) on entry. Accumulators:
+ *   Γ0 R5:R4, Γ1 R7:R6, Γ2 R9:R8, W R11:R10; n and xmax on the stack.
+ */
+    .section .rodata.pf_msp430_p2, "a", @progbits
+    .p2align 1
+pf_p2_tab:                          /* 2^(16 - k), k = 1..15: (l 2^(16-k)) >> 16 = l >> k */
+    .word   0, 32768, 16384, 8192, 4096, 2048, 1024, 512, 256, 128, 64, 32, 16, 8, 4, 2
+
+    .section .text.dq__pf_sums, "ax", @progbits
+    .global dq__pf_sums
+    .type dq__pf_sums, @function
+dq__pf_sums:
+    push    r10
+    push    r9
+    push    r8
+    push    r7
+    push    r6
+    push    r5
+    push    r4
+    push    r15                     /* 2(r1): xmax */
+    push    r14                     /* 0(r1): n */
+    clr     r4
+    clr     r5
+    clr     r6
+    clr     r7
+    clr     r8
+    clr     r9
+    clr     r10
+    clr     r11
+    tst     r14
+    jz      .Ls_done
+.Ls_next:
+    mov     2(r1), r15              /* d = xmax - lx[j] */
+    sub     LX_OFF(r12), r15
+    mov     @r12+, r14              /* l */
+    tst     r15
+    jz      2f
+    cmp     #16, r15
+    jlo     1f
+    clr     r14
+    jmp     3f
+1:  mov     r14, &MPY               /* l >> d on the multiplier */
+    rla     r15
+    mov     pf_p2_tab(r15), &OP2
+    mov     &RESHI, r14
+2:  add     r14, r10                /* W */
+    adc     r11
+    mov     r14, &MPYS              /* the three products l g_i (l < 2^15) */
+    mov     @r13, &OP2
+    add     &RESLO, r4
+    addc    &RESHI, r5
+    mov     2(r13), &OP2
+    add     &RESLO, r6
+    addc    &RESHI, r7
+    mov     4(r13), &OP2
+    add     &RESLO, r8
+    addc    &RESHI, r9
+3:  add     #6, r13
+    dec     0(r1)
+    jnz     .Ls_next
+.Ls_done:
+    mov     20(r1), r15             /* gam (9 words pushed + the return address) */
+    mov     r4, 0(r15)
+    mov     r5, 2(r15)
+    mov     r6, 4(r15)
+    mov     r7, 6(r15)
+    mov     r8, 8(r15)
+    mov     r9, 10(r15)
+    mov     r10, r12
+    mov     r11, r13
+    add     #4, r1
+    pop     r4
+    pop     r5
+    pop     r6
+    pop     r7
+    pop     r8
+    pop     r9
+    pop     r10
+    ret
+    .size dq__pf_sums, . - dq__pf_sums

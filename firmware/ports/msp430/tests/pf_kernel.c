@@ -1,15 +1,15 @@
 /*
  * pf_kernel.c -- bench kernel for pf.c's MSP430 assembly helpers (engineer F, round 2):
- * norm16 (branchy inline assembly), pf_align (the second pass's alignment + W) and
- * pf_macs_sum (the Γ loop), run in the simulated MSP430F1611 against Python models
+ * norm16 (branchy inline assembly) and the second pass (W and the Γ sums: since round 3
+ * pf_msp430.S's fused dq__pf_sums), run in the simulated MSP430F1611 against Python models
  * (tests/test_core_pf.py). pf.c is included (its helpers are static); its pf_update is
  * renamed so that the core's own copy links unchanged.
  *
  * Record (4 words w0..w3, the "mul" block): emits, in order,
  *   u16 m, s16 x   norm16(v1), v1 = (w1:w0) | 1
  *   u16 m, s16 x   norm16(v2), v2 = ((w1:w0) >> (w2 & 31)) | 1
- *   u32 W, n × u16 aligned l    pf_align of n = (w3 & 7) + 1 weights (below)
- *   3 × s32        pf_macs_sum(g + k, l, n), k = 0, 1, 2
+ *   u32 W, u16 n   W = Σ aligned l of n = (w3 & 7) + 1 weights (below)
+ *   3 × s32        Γ_k = Σ aligned l · g[3j + k], k = 0, 1, 2
  * with l_k = (w[k & 3] ^ 0x9E37·k) & 0x7FFF, x_k = (w[(k + 1) & 3] >> (k & 7)) & 31,
  * xmax = max x_k, g_i = (w[i & 3] >> (i % 5)) % 1021 − 510 (|g| <= 510).
  */
@@ -126,8 +126,20 @@ void bench_kernel_step(const int16_t *rec)
         if (lx[k] > xmax) xmax = lx[k];
     }
     for (k = 0; k < 3u * r_n; k++) g[k] = (int16_t)((int16_t)((w[k & 3u] >> (k % 5u)) % 1021u) - 510);
+#if DIPAHRS_MUL_ASM
+    {
+        /* engineer A (round 3): the fused second pass (dq__pf_sums, lm not written) */
+        pf_lw_t lw;
+        for (k = 0; k < r_n; k++) {
+            lw.lm[k] = r_l[k];
+            lw.lx[k] = lx[k];
+        }
+        r_w = dq__pf_sums(lw.lm, g, r_n, xmax, r_g);
+    }
+#else
     r_w = pf_align(r_l, lx, r_n, xmax);
     for (k = 0; k < 3u; k++) r_g[k] = pf_macs_sum(g + k, r_l, r_n);
+#endif
     pfk_case(w, &p_c, p_lanes);
     p_n = p_c.n;
     p_xmax = pf_particles(&p_c, p_lanes, p_gj, &p_lw);
@@ -141,7 +153,7 @@ void bench_kernel_emit(void)
         bench_out_s16(r_x[k]);
     }
     bench_out_u32(r_w);
-    for (k = 0; k < r_n; k++) bench_out_u16(r_l[k]);
+    bench_out_u16((uint16_t)r_n);
     for (k = 0; k < 3u; k++) bench_out_s32(r_g[k]);
     /* the particle loop: n, xmax, then per particle lm, lx, g0..g2, the lane */
     bench_out_u16(p_n);
