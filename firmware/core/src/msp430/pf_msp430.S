@@ -117,9 +117,40 @@
     mov.b   r15, r14                /* ... | bits 17..24 << 8 */
     swpb    r14
     bis     r14, \out
-    add     #0x80, r15              /* fits iff y >> 17 in [-128, 127] */
-    cmp     #0x100, r15
-    jlo     1f
+    swpb    r14                     /* fits iff y >> 17 = bits 17..24 sign-extended */
+    sxt     r14
+    cmp     r14, r15
+    jeq     1f
+    mov     #0x7FFF, \out
+    tst     r15
+    jge     1f
+    mov     #0x8000, \out
+1:
+    .endm
+
+/* the same for row 0 (G at offset 0: the first G entry as @R4) */
+    .macro FROW0 evoff, out
+    mov     r10, &MPYS
+    mov     @r4, &OP2
+    mov     r11, &MACS
+    mov     2(r4), &OP2
+    mov     r12, &MACS
+    mov     4(r4), &OP2
+    mov     &RESLO, \out
+    mov     &RESHI, r15
+    add     \evoff(r4), \out
+    addc    \evoff+2(r4), r15
+    rra     r15                     /* y >> 1 */
+    rrc     \out
+    swpb    \out                    /* bits 9..16 of y ... */
+    mov.b   \out, \out
+    mov.b   r15, r14                /* ... | bits 17..24 << 8 */
+    swpb    r14
+    bis     r14, \out
+    swpb    r14                     /* fits iff y >> 17 = bits 17..24 sign-extended */
+    sxt     r14
+    cmp     r14, r15
+    jeq     1f
     mov     #0x7FFF, \out
     tst     r15
     jge     1f
@@ -240,19 +271,18 @@ dq__pf_particles:
     tst     C_N(r4)
     jz      .Lpf_done
 .Lpf_part:
-    mov     @r5, r8                 /* the lane */
-    mov     2(r5), r9
+    mov     @r5+, r8                /* the lane */
+    mov     @r5+, r9
     DRAW    r10
     DRAW    r11
     DRAW    r12
-    mov     r8, 0(r5)
-    mov     r9, 2(r5)
-    add     #4, r5
+    mov     r8, -4(r5)
+    mov     r9, -2(r5)
     mov     r10, 0(r6)
     mov     r11, 2(r6)
     mov     r12, 4(r6)
     add     #6, r6
-    FROW    C_G, C_EV, r8           /* fx */
+    FROW0   C_EV, r8                /* fx */
     FROW    C_G+6, C_EV+4, r9       /* fy */
     FROW    C_G+12, C_EV+8, r13     /* fz */
     tst     C_BIG(r4)
@@ -324,7 +354,7 @@ dq__pf_particles:
     mov     r14, &OP2
     mov     &RESLO, r13
     mov     &RESHI, r14
-    add     #0x8000, r13
+    rla     r13                     /* + bit 15 of the low word: the 2^15 rounding */
     adc     r14
     clr     r13                     /* h = xzz >= 24576 ? 0 : 49152 - 2 xzz */
     cmp     #24576, r14
@@ -336,10 +366,10 @@ dq__pf_particles:
     mov     r13, &OP2
     mov     &RESLO, r13
     mov     &RESHI, r10
-    add     #0x4000, r13
-    adc     r10
-    rla     r13
+    rla     r13                     /* bits 15..30 ... */
     rlc     r10
+    rla     r13                     /* ... + bit 14: the 2^14 rounding (z1 < 2^16) */
+    adc     r10
     cmp     #0x8000, r10
     jlo     .Lpf_store
     mov     #0x7FFF, r10
