@@ -114,7 +114,7 @@ def test_particle_loop_assembly_matches_host_c(mcu_build, host_loop):  # noqa: F
     bad, modes = [], {"big": 0, "inf": 0, "sat": 0, "word": 0, "byte": 0}
     for rec, out, exp in zip(recs, res.records, want):
         n = exp[0]
-        p = len(out) - (4 + 14 * n)
+        p = len(out) - (4 + 14 * n) - 16        # (the last 16 bytes: qconjmul16, below)
         u = lambda q, k: int.from_bytes(out[q:q + k], "little")
         s = lambda q, k: int.from_bytes(out[q:q + k], "little", signed=True)
         got = [u(p, 2), s(p + 2, 2)]
@@ -147,3 +147,30 @@ def test_particle_loop_tables_match_their_definitions(mcu_build):  # noqa: F811
     assert list(zz) == [(z * z + 2 ** 14) >> 15 for z in fx._SEED]
     nt = img.read(syms["pf_nrm_tab"].address, 256)
     assert list(nt[1:]) == [4 * (7 - (8 - t.bit_length())) for t in range(1, 256)]
+
+
+def _qconj_model(w):
+    wrap = lambda v: (v + 2 ** 31) % 2 ** 32 - 2 ** 31
+    sg = lambda v: v - 65536 if v >= 32768 else v
+    a = [max(-32767, sg(v)) for v in w]
+    b = [sg(w[(k + 1) & 3] ^ ((0x3C5A * k) & 0xFFFF)) for k in range(4)]
+    out = [wrap(sum(a[i] * b[i] for i in range(4))) if w[3] & 1 else 0x5A5A5A5A,
+           wrap(a[0] * b[1] - a[1] * b[0] - a[2] * b[3] + a[3] * b[2]),
+           wrap(a[0] * b[2] - a[2] * b[0] - a[3] * b[1] + a[1] * b[3]),
+           wrap(a[0] * b[3] - a[3] * b[0] - a[1] * b[2] + a[2] * b[1])]
+    return out
+
+
+def test_qconjmul16_assembly_matches_model(mcu_build):  # noqa: F811
+    """dq__pf_qconjmul16 (a* ⊗ b, four MPYS/MACS chains; out[0] only when asked) = the
+    integer model, on the block's words (full-range, ±(2^15 − 1), the edge words)."""
+    from dipahrs import mspsim
+    elf = image("pf_helpers")
+    res = mspsim.run_bench(elf)
+    recs = block_records(elf)
+    assert len(res.records) == len(recs)
+    got = [[int.from_bytes(out[-16 + 4 * k:-12 + 4 * k or None], "little", signed=True) for k in range(4)]
+           for out in res.records]
+    want = [_qconj_model(r) for r in recs]
+    assert [g for g, w in zip(got, want) if g != w] == []
+    assert sum(1 for r in recs if r[3] & 1) > 100 and sum(1 for r in recs if not r[3] & 1) > 100

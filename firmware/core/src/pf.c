@@ -294,6 +294,7 @@ DQ_FORCE_INLINE int32_t dot3c_s16(int16_t a0, int16_t b0, int16_t a1, int16_t b1
     return dq__join(hi, lo);
 }
 #endif
+#if !DIPAHRS_MUL_ASM  /* (qconjmul16: pf_msp430.S) */
 DQ_FORCE_INLINE int32_t dot4_s16(int16_t a0, int16_t b0, int16_t a1, int16_t b1, int16_t a2, int16_t b2,
                                  int16_t a3, int16_t b3)
 {
@@ -307,6 +308,7 @@ DQ_FORCE_INLINE int32_t dot4_s16(int16_t a0, int16_t b0, int16_t a1, int16_t b1,
     DQ__IRQ_RESTORE();
     return dq__join(hi, lo);
 }
+#endif
 #else
 DQ_FORCE_INLINE int32_t dot2_s16(int16_t a0, int16_t b0, int16_t a1, int16_t b1)
 {
@@ -331,6 +333,11 @@ DQ_FORCE_INLINE int32_t dot4_s16(int16_t a0, int16_t b0, int16_t a1, int16_t b1,
  * copy for e_w/e_v, σ·(q̃* ⊗ Δ)_v and the posterior's q⁻ ⊗ (0, v)):
  *   w = a·b,  v = a_w b_v − b_w a_v − a_v × b_v.
  * |a_i| <= 2^15 − 1 (negated); every partial sum <= |a|·|b| < 2^31 by the callers. */
+#if DIPAHRS_MUL_ASM
+/* pf_msp430.S: the same sums on the MPY16 (out[0] untouched for want_w false) */
+void dq__pf_qconjmul16(const int16_t a[4], const int16_t b[4], int32_t out[4], unsigned want_w);
+#define qconjmul16(a, b, out, want_w) dq__pf_qconjmul16((a), (b), (out), (want_w) ? 1u : 0u)
+#else
 static void qconjmul16(const int16_t a[4], const int16_t b[4], int32_t out[4], bool want_w)
 {
     int16_t n1 = (int16_t)-a[1], n2 = (int16_t)-a[2], n3 = (int16_t)-a[3];
@@ -339,6 +346,7 @@ static void qconjmul16(const int16_t a[4], const int16_t b[4], int32_t out[4], b
     out[2] = dot4_s16(a[0], b[2], n2, b[0], n3, b[1], a[1], b[3]);
     out[3] = dot4_s16(a[0], b[3], n3, b[0], n1, b[2], a[2], b[1]);
 }
+#endif
 
 #if !DIPAHRS_MUL_ASM  /* (the second pass: pf_msp430.S's dq__pf_sums) */
 /* Σ_j g[3j]·l[j] for j < n, exact (|g| <= 510, l <= 2^15 − 1, n <= 64: < 2^31): one

@@ -506,3 +506,90 @@ dq__pf_sums:
     pop     r10
     ret
     .size dq__pf_sums, . - dq__pf_sums
+
+/*
+ * void dq__pf_qconjmul16(const int16_t a[4], const int16_t b[4], int32_t out[4],
+ *                        unsigned want_w)
+ *   out = a* (x) b of int16 quaternions as exact int32 sums of four 16x16 products (pf.c's
+ *   qconjmul16): out[0] = a.b (only if want_w != 0; else out[0] is not written),
+ *   out[1] = a0 b1 - a1 b0 - a2 b3 + a3 b2, out[2] = a0 b2 - a2 b0 - a3 b1 + a1 b3,
+ *   out[3] = a0 b3 - a3 b0 - a1 b2 + a2 b1 (|a_i| <= 2^15 - 1: the negations are exact;
+ *   the sums are taken modulo 2^32 by MPYS/MACS, exact when they fit, as the callers
+ *   guarantee). a in R8..R11, b in R4..R7, -a1, -a2, -a3 in R12, R13, R15.
+ */
+    .section .text.dq__pf_qconjmul16, "ax", @progbits
+    .global dq__pf_qconjmul16
+    .type dq__pf_qconjmul16, @function
+dq__pf_qconjmul16:
+    push    r10
+    push    r9
+    push    r8
+    push    r7
+    push    r6
+    push    r5
+    push    r4
+    mov     @r12+, r8
+    mov     @r12+, r9
+    mov     @r12+, r10
+    mov     @r12, r11
+    mov     @r13+, r4
+    mov     @r13+, r5
+    mov     @r13+, r6
+    mov     @r13, r7
+    tst     r15
+    jz      1f
+    mov     r8, &MPYS               /* w = a . b */
+    mov     r4, &OP2
+    mov     r9, &MACS
+    mov     r5, &OP2
+    mov     r10, &MACS
+    mov     r6, &OP2
+    mov     r11, &MACS
+    mov     r7, &OP2
+    mov     &RESLO, 0(r14)
+    mov     &RESHI, 2(r14)
+1:  clr     r12                     /* -a1, -a2, -a3 */
+    sub     r9, r12
+    clr     r13
+    sub     r10, r13
+    clr     r15
+    sub     r11, r15
+    mov     r8, &MPYS               /* x = a0 b1 - a1 b0 - a2 b3 + a3 b2 */
+    mov     r5, &OP2
+    mov     r12, &MACS
+    mov     r4, &OP2
+    mov     r13, &MACS
+    mov     r7, &OP2
+    mov     r11, &MACS
+    mov     r6, &OP2
+    mov     &RESLO, 4(r14)
+    mov     &RESHI, 6(r14)
+    mov     r8, &MPYS               /* y = a0 b2 - a2 b0 - a3 b1 + a1 b3 */
+    mov     r6, &OP2
+    mov     r13, &MACS
+    mov     r4, &OP2
+    mov     r15, &MACS
+    mov     r5, &OP2
+    mov     r9, &MACS
+    mov     r7, &OP2
+    mov     &RESLO, 8(r14)
+    mov     &RESHI, 10(r14)
+    mov     r8, &MPYS               /* z = a0 b3 - a3 b0 - a1 b2 + a2 b1 */
+    mov     r7, &OP2
+    mov     r15, &MACS
+    mov     r4, &OP2
+    mov     r12, &MACS
+    mov     r6, &OP2
+    mov     r10, &MACS
+    mov     r5, &OP2
+    mov     &RESLO, 12(r14)
+    mov     &RESHI, 14(r14)
+    pop     r4
+    pop     r5
+    pop     r6
+    pop     r7
+    pop     r8
+    pop     r9
+    pop     r10
+    ret
+    .size dq__pf_qconjmul16, . - dq__pf_qconjmul16

@@ -100,6 +100,7 @@ static int16_t p_gj[3u * PFK_LN];
 static pf_lw_t p_lw;
 static int16_t p_xmax;
 static unsigned p_n;
+static int32_t q_out[4];
 
 void bench_kernel_init(void)
 {
@@ -143,6 +144,18 @@ void bench_kernel_step(const int16_t *rec)
     pfk_case(w, &p_c, p_lanes);
     p_n = p_c.n;
     p_xmax = pf_particles(&p_c, p_lanes, p_gj, &p_lw);
+    {
+        /* qconjmul16 (pf_msp430.S) of a = the words (−2^15 → −2^15 + 1), b = a rotated and
+         * mixed; want_w from w3's bit 0 (out[0] = 0x5A5A5A5A marks "not written") */
+        int16_t a[4], b[4];
+        for (k = 0; k < 4u; k++) {
+            a[k] = (int16_t)w[k];
+            if (a[k] == INT16_MIN) a[k] = INT16_MIN + 1;
+            b[k] = (int16_t)(w[(k + 1u) & 3u] ^ (uint16_t)(0x3C5Au * k));
+        }
+        q_out[0] = 0x5A5A5A5A;
+        qconjmul16(a, b, q_out, (w[3] & 1u) != 0u);
+    }
 }
 
 void bench_kernel_emit(void)
@@ -165,5 +178,6 @@ void bench_kernel_emit(void)
         for (i = 0; i < 3u; i++) bench_out_s16(p_gj[3u * k + i]);
         bench_out_u32(p_lanes[k]);
     }
+    for (k = 0; k < 4u; k++) bench_out_s32(q_out[k]);   /* then qconjmul16's four sums */
 }
 #endif /* PFK_HOST */
