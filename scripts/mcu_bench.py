@@ -104,6 +104,13 @@ HISTORY = [
     ("wip/meas2: the 16-bit T straight from 'up' (tilt_th16, six 16x16 products)", 77351),
     ("wip/meas2: flash fit (R(q_tilt) kept for the field, dq_vec3_dir inside unit_n)", 77643),
     ("merged: round 2 (wip/asm + wip/pf2 + wip/meas2; rows above measured on their own branches from 83,073)", 70385),
+    # ---- wip/pf3 (engineer A, round 3; quick bench: 200 updates, 16 particles, clean updates;
+    # from main's 70,403 mspdebug / 66,057 SLAU049) ------------------------------------------
+    ("wip/pf3: the particle loop as one MPY16 assembly routine (pf_msp430.S; SLAU049 63,260)", 67489),
+    ("wip/pf3: loop norm16 by a 256-byte leading-zero table + computed jump, 1/sqrt seed squares tabulated (SLAU049 61,885)", 65448),
+    ("wip/pf3: eps1 shift as a 16x16 product; second pass (alignment, W, three Γ sums) one assembly loop (SLAU049 61,674)", 65105),
+    ("wip/pf3: loop micro-steps (SXT saturation test, @R4 / @R5+ operands, carry roundings) (SLAU049 61,546)", 64961),
+    ("wip/pf3: qconjmul16 in MPY16 assembly (SLAU049 61,289)", 64704),
 ]
 
 
