@@ -496,7 +496,12 @@ typedef char pf_loop_layout_ok[(offsetof(pf_loop_t, n) == 18u && offsetof(pf_loo
                                 offsetof(pf_loop_t, big) == 38u && offsetof(pf_loop_t, f) == 40u &&
                                 offsetof(pf_loop_t, mm) == 46u && offsetof(pf_loop_t, xs) == 52u &&
                                 offsetof(pf_lw_t, lx) == 2u * DIPAHRS_MAX_PARTICLES) ? 1 : -1];
-/* pf_msp430.S: the loop below, the same values; it calls dq__pf_big for c->big != 0 */
+/* pf_msp430.S: the loop below, the same values; it calls dq__pf_big for c->big != 0. The
+ * names carry DIPAHRS_MAX_PARTICLES (lx = lm + that in the assembly): a mismatch fails to link. */
+#define PF_CAT(a, b) a##b
+#define PF_XCAT(a, b) PF_CAT(a, b)
+#define dq__pf_particles PF_XCAT(dq__pf_particles_m, DIPAHRS_MAX_PARTICLES)
+#define dq__pf_sums PF_XCAT(dq__pf_sums_m, DIPAHRS_MAX_PARTICLES)
 int16_t dq__pf_particles(pf_loop_t *c, uint32_t *lanes, int16_t *gj, uint16_t *lm);
 /* pf_msp430.S: pf_align (without writing lm) + the three pf_macs_sum: W, gam[0..2] */
 uint32_t dq__pf_sums(const uint16_t *lm, const int16_t *gj, unsigned n, int xmax, int32_t gam[3]);

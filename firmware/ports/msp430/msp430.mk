@@ -306,7 +306,7 @@ mcu-test-images: $(MCU_T)/pf_helpers.elf
 
 # engineer A (round 3): pf.c's particle loop in assembly (firmware/core/src/msp430/pf_msp430.S,
 # the MPY16 path of DIPAHRS_MUL_ASM), an archive member of libdqrt.a like qmath_msp430.o. It
-# reads DIPAHRS_MAX_PARTICLES from dipahrs/config.h: a build that sets it must pass it here too.
+# reads DIPAHRS_MAX_PARTICLES from dipahrs/config.h (its entry names carry it: a C/assembly mismatch fails to link).
 define mcu_pf_asm_rules
 $(MCU_OUT)/$(1)/rt/pf_msp430.o: firmware/core/src/msp430/pf_msp430.S firmware/core/include/dipahrs/config.h
 	$$(call mcu_cc,$(1),-DDQ_ASM_MPY_BASE=$(MCU_MPY_BASE_$(1)))

@@ -27,6 +27,14 @@
  */
 #include "dipahrs/config.h"
 
+/* the two routines that address lx = lm + DIPAHRS_MAX_PARTICLES carry the capacity in their
+ * names (dq__pf_particles_m32 etc.; pf.c calls the same names): an image whose C and assembly
+ * were built with different capacities does not link */
+#define PF_CAT(a, b) a##b
+#define PF_XCAT(a, b) PF_CAT(a, b)
+#define dq__pf_particles PF_XCAT(dq__pf_particles_m, DIPAHRS_MAX_PARTICLES)
+#define dq__pf_sums PF_XCAT(dq__pf_sums_m, DIPAHRS_MAX_PARTICLES)
+
 #ifndef DQ_ASM_MPY_BASE
 #define DQ_ASM_MPY_BASE 0x0130
 #endif
