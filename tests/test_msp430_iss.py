@@ -72,7 +72,8 @@ def test_filter_bench_matches_mspdebug_and_host(mcu_build, broad_dir):  # noqa: 
     assert (true < dbg).all() and (true > 0.7 * dbg).all()
     # the flat profile accounts for the updates: the particle filter is its largest item
     names = [n for n, _ in got.profile]
-    assert "pf_update" in names[:3]
+    # (wip/pf3: on the MPY16 build the particle loop is pf_msp430.S's dq__pf_particles_m<N>)
+    assert any(n == "pf_update" or n.startswith("dq__pf_particles") for n in names[:3])
     assert sum(c for _, c in got.profile) >= true.sum()
 
 

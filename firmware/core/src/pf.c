@@ -417,9 +417,9 @@ static uint32_t pf_align(uint16_t *lm, const int16_t *lx, unsigned n, int xmax)
 #endif
 }
 
-#if !DIPAHRS_MUL_ASM  /* (the loop's helpers: pf_msp430.S has its own) */
 #endif
 
+#if !DIPAHRS_MUL_ASM  /* (the loop's helpers: pf_msp430.S has its own) */
 /* sat16(floor(y / 2^9)) (the rounding offset is in y already): on the MSP430 one RRA/RRC
  * and a byte swap on the halves. */
 DQ_FORCE_INLINE int16_t asr9_sat16(int32_t y)
