@@ -117,6 +117,13 @@ HISTORY = [
     ("wip/meas3: atan2's division skips its always-zero first quotient bit; Horner product inline (same values; SLAU049 62,919)", 66981),
     ("wip/meas3: unit_n's bit length and shifts as one-bit loops (shared with vec16; same values; SLAU049 62,803)", 66830),
     ("wip/meas3: quat_rot_z_mul's a^2/2, a^4/24 roundings inline (no dq_shift32 calls; same values; SLAU049 62,644)", 66665),
+    # ---- wip/pf3 (engineer A, round 3; quick bench: 200 updates, 16 particles, clean updates;
+    # from main's 70,403 mspdebug / 66,057 SLAU049) ------------------------------------------
+    ("wip/pf3: the particle loop as one MPY16 assembly routine (pf_msp430.S; SLAU049 63,260)", 67489),
+    ("wip/pf3: loop norm16 by a 256-byte leading-zero table + computed jump, 1/sqrt seed squares tabulated (SLAU049 61,885)", 65448),
+    ("wip/pf3: eps1 shift as a 16x16 product; second pass (alignment, W, three Γ sums) one assembly loop (SLAU049 61,674)", 65105),
+    ("wip/pf3: loop micro-steps (SXT saturation test, @R4 / @R5+ operands, carry roundings) (SLAU049 61,546)", 64961),
+    ("wip/pf3: qconjmul16 in MPY16 assembly (SLAU049 61,289)", 64704),
 ]
 
 

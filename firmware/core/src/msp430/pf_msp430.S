@@ -1,0 +1,603 @@
+/*
+ * pf_msp430.S -- the particle loop of pf.c (pf_update's first pass) in MSP430 assembly on
+ * the 16x16 hardware multiplier (MPY16 register file, SLAU049 ch. 7). Engineer A, round 3.
+ *
+ * int16_t dq__pf_particles(pf_loop_t *c, uint32_t *lanes, int16_t *gj, uint16_t *lm)
+ *   For j = 0 .. c->n - 1, exactly as pf.c's portable loop (pf_particles_c, the host
+ *   build and the model of this routine):
+ *     three draws g of lane j (xorshift32 + Irwin-Hall byte sum - 510), stored to gj[3j..],
+ *     the lane written back;
+ *     f_i = sat16(floor((ev9_i + G_i0 g0 + G_i1 g1 + G_i2 g2) / 2^9))      (asr9_sat16)
+ *     c->big == 0: A = fy^2 + fz^2 + eps, B = fx^2 + fz^2 + eps, C = fx^2 + fy^2 + eps
+ *       (exact uint32), each normalised to its top 16 bits (norm16, truncating);
+ *       any of them 0 -> L = infinity (lm = 32767, lx = 16383);
+ *     c->big != 0: f to c->f, then dq__pf_big(c) (C, pf.c's weights_big) gives the
+ *       mantissas c->mm and exponents c->xs;
+ *     m = renorm(ma*mb), mc = renorm(m*mc) (top 16 bits of a product in [2^30, 2^32));
+ *     xc = the exponent sum, made even by one more right shift of mc; ms -> 16-bit 1/sqrt
+ *     (dq_invsqrt_seed + one Newton step with the carry-chain roundings of pf_invsqrt_u16),
+ *     clamped to 32767; lm[j] = that, lx[j] = -22 - xc/2 (lx = lm + DIPAHRS_MAX_PARTICLES).
+ *   Returns max lx[j] (INT16_MIN for n = 0); c->n and c->xmax are used as scratch.
+ *
+ * Register use: R4 = c, R5 = lane pointer, R6 = gj pointer, R7 = lm pointer (callee-saved,
+ * so they survive the dq__pf_big call); R8..R15 scratch. The lane lives in R9:R8 during the
+ * three draws, the draws in R10..R12 during f, f in R8, R9, R13; the squares' sums in
+ * R11:R9 (A), R10:R8 (B), R15:R14 (C); the exponent sum xc in R12 from the three norms on.
+ * Interrupts: as qmath_msp430.S (DIPAHRS_MUL_IRQ_SAFE == 0: ISRs must not multiply).
+ */
+#include "dipahrs/config.h"
+
+/* the two routines that address lx = lm + DIPAHRS_MAX_PARTICLES carry the capacity in their
+ * names (dq__pf_particles_m32 etc.; pf.c calls the same names): an image whose C and assembly
+ * were built with different capacities does not link */
+#define PF_CAT(a, b) a##b
+#define PF_XCAT(a, b) PF_CAT(a, b)
+#define dq__pf_particles PF_XCAT(dq__pf_particles_m, DIPAHRS_MAX_PARTICLES)
+#define dq__pf_sums PF_XCAT(dq__pf_sums_m, DIPAHRS_MAX_PARTICLES)
+
+#ifndef DQ_ASM_MPY_BASE
+#define DQ_ASM_MPY_BASE 0x0130
+#endif
+#define MPY    (DQ_ASM_MPY_BASE + 0x0)
+#define MPYS   (DQ_ASM_MPY_BASE + 0x2)
+#define MACS   (DQ_ASM_MPY_BASE + 0x6)
+#define OP2    (DQ_ASM_MPY_BASE + 0x8)
+#define RESLO  (DQ_ASM_MPY_BASE + 0xA)
+#define RESHI  (DQ_ASM_MPY_BASE + 0xC)
+
+/* pf_loop_t (pf.c; its offsets are checked there at compile time) */
+#define C_G    0
+#define C_N    18
+#define C_EV   20
+#define C_EPS  32
+#define C_XMAX 36
+#define C_BIG  38
+#define C_F    40
+#define C_MM   46
+#define C_XS   52
+    .equ    LX_OFF, 2 * DIPAHRS_MAX_PARTICLES     /* (an .equ: LLVM drops "(2 * n)(r7)") */
+
+/* one draw of the lane R9:R8 into \out (temporaries R13..R15) */
+    .macro DRAW out
+    mov     r9, r13                 /* x ^= x << 13: bits of hi:lo:0 >> 3 */
+    mov     r8, r14
+    clr     r15
+    rra     r13
+    rrc     r14
+    rrc     r15
+    rra     r13
+    rrc     r14
+    rrc     r15
+    rra     r13
+    rrc     r14
+    rrc     r15
+    xor     r14, r9
+    xor     r15, r8
+    mov     r9, r13                 /* x ^= x >> 17: lo ^= hi >> 1 */
+    clrc
+    rrc     r13
+    xor     r13, r8
+    mov     r9, r13                 /* x ^= x << 5 */
+    mov     r8, r14
+    rla     r14
+    rlc     r13
+    rla     r14
+    rlc     r13
+    rla     r14
+    rlc     r13
+    rla     r14
+    rlc     r13
+    rla     r14
+    rlc     r13
+    xor     r13, r9
+    xor     r14, r8
+    mov.b   r8, \out                /* the four bytes' sum - 510 */
+    mov     r8, r13
+    swpb    r13
+    mov.b   r13, r13
+    add     r13, \out
+    mov.b   r9, r13
+    add     r13, \out
+    mov     r9, r13
+    swpb    r13
+    mov.b   r13, r13
+    add     r13, \out
+    sub     #510, \out
+    .endm
+
+/* \out = asr9_sat16(ev9[k] + G[3k..3k+2] . (R10, R11, R12)); temporaries R14, R15.
+ * Local label 1. */
+    .macro FROW goff, evoff, out
+    mov     r10, &MPYS
+    mov     \goff(r4), &OP2
+    mov     r11, &MACS
+    mov     \goff+2(r4), &OP2
+    mov     r12, &MACS
+    mov     \goff+4(r4), &OP2
+    mov     &RESLO, \out
+    mov     &RESHI, r15
+    add     \evoff(r4), \out
+    addc    \evoff+2(r4), r15
+    rra     r15                     /* y >> 1 */
+    rrc     \out
+    swpb    \out                    /* bits 9..16 of y ... */
+    mov.b   \out, \out
+    mov.b   r15, r14                /* ... | bits 17..24 << 8 */
+    swpb    r14
+    bis     r14, \out
+    swpb    r14                     /* fits iff y >> 17 = bits 17..24 sign-extended */
+    sxt     r14
+    cmp     r14, r15
+    jeq     1f
+    mov     #0x7FFF, \out
+    tst     r15
+    jge     1f
+    mov     #0x8000, \out
+1:
+    .endm
+
+/* the same for row 0 (G at offset 0: the first G entry as @R4) */
+    .macro FROW0 evoff, out
+    mov     r10, &MPYS
+    mov     @r4, &OP2
+    mov     r11, &MACS
+    mov     2(r4), &OP2
+    mov     r12, &MACS
+    mov     4(r4), &OP2
+    mov     &RESLO, \out
+    mov     &RESHI, r15
+    add     \evoff(r4), \out
+    addc    \evoff+2(r4), r15
+    rra     r15                     /* y >> 1 */
+    rrc     \out
+    swpb    \out                    /* bits 9..16 of y ... */
+    mov.b   \out, \out
+    mov.b   r15, r14                /* ... | bits 17..24 << 8 */
+    swpb    r14
+    bis     r14, \out
+    swpb    r14                     /* fits iff y >> 17 = bits 17..24 sign-extended */
+    sxt     r14
+    cmp     r14, r15
+    jeq     1f
+    mov     #0x7FFF, \out
+    tst     r15
+    jge     1f
+    mov     #0x8000, \out
+1:
+    .endm
+
+/* \h:\l = v > 0 -> \h = its top 16 bits, R12 -= 4 * (the left shift) + 28 (R12 counts in
+ * units of 4: the table entries are 4 (7 - k)); h < 2^8 (word / byte steps first) at
+ * .Lnr\id (NORM_RARE, out of line), v = 0 -> .Lpf_inf. Temporary R13. */
+    .macro NORM id, h, l
+    cmp     #0x100, \h
+    jlo     .Lnr\id
+.Lnb\id:
+    mov     \h, r13                 /* k = leading zeros of the high byte ... */
+    swpb    r13
+    mov.b   r13, r13
+    mov.b   pf_nrm_tab(r13), r13    /* ... as 4 (7 - k) */
+    add     r13, r12
+    add     r13, r0                 /* k shift steps of the seven */
+    rla     \l
+    rlc     \h
+    rla     \l
+    rlc     \h
+    rla     \l
+    rlc     \h
+    rla     \l
+    rlc     \h
+    rla     \l
+    rlc     \h
+    rla     \l
+    rlc     \h
+    rla     \l
+    rlc     \h
+    .endm
+
+    .macro NORM_RARE id, h, l
+.Lnr\id:
+    tst     \h
+    jnz     1f
+    tst     \l
+    jz      .Lpf_inf
+    mov     \l, \h                  /* word step */
+    clr     \l
+    sub     #64, r12
+    cmp     #0x100, \h
+    jhs     .Lnb\id
+1:  swpb    \h                      /* byte step */
+    mov     \l, r13
+    swpb    r13
+    mov.b   r13, r13
+    bis     r13, \h
+    mov.b   \l, \l
+    swpb    \l
+    sub     #32, r12
+    jmp     .Lnb\id
+    .endm
+
+/* pf_zz_tab[i] = (seed_i^2 + 2^14) >> 15 for dq_invsqrt_seed[i] (tables.c): the first rounded
+ * square of pf_invsqrt_u16, one load instead of a product (tests/test_msp430_pf.py checks it
+ * against fixedpoint's seeds). pf_nrm_tab[t] = 4 (7 - k), k = the leading zeros of the byte
+ * t = 1..255: the entry point into NORM's seven unrolled shift steps. */
+    .section .rodata.pf_msp430_tabs, "a", @progbits
+    .p2align 1
+    .global pf_zz_tab
+pf_zz_tab:
+    .word   32514, 32018, 31536, 31069, 30615, 30175, 29747, 29331, 28926, 28532, 28149, 27776
+    .word   27415, 27061, 26715, 26380, 26051, 25733, 25420, 25116, 24819, 24528, 24245, 23967
+    .word   23697, 23431, 23173, 22920, 22671, 22429, 22191, 21960, 21733, 21509, 21290, 21077
+    .word   20867, 20662, 20460, 20262, 20069, 19878, 19692, 19508, 19329, 19151, 18979, 18809
+    .word   18641, 18477, 18315, 18157, 18001, 17849, 17697, 17549, 17404, 17260, 17120, 16981
+    .word   16845, 16710, 16578, 16448, 16320, 16194, 16069, 15948, 15828, 15709, 15593, 15477
+    .word   15363, 15252, 15142, 15034, 14927, 14820, 14717, 14614, 14514, 14413, 14315, 14219
+    .word   14123, 14028, 13934, 13843, 13752, 13663, 13574, 13486, 13401, 13315, 13231, 13149
+    .word   13066, 12986, 12905, 12826, 12749, 12672, 12596, 12520, 12446, 12372, 12300, 12228
+    .word   12157, 12088, 12019, 11950, 11882, 11815, 11749, 11683, 11619, 11554, 11492, 11429
+    .word   11366, 11305, 11245, 11184, 11125, 11067, 11009, 10951, 10894, 10838, 10783, 10728
+    .word   10673, 10618, 10565, 10513, 10459, 10407, 10357, 10305, 10255, 10206, 10155, 10106
+    .word   10059, 10010, 9963, 9915, 9869, 9823, 9777, 9731, 9687, 9642, 9598, 9554
+    .word   9511, 9468, 9425, 9383, 9342, 9300, 9259, 9218, 9178, 9138, 9099, 9059
+    .word   9020, 8981, 8943, 8905, 8867, 8830, 8793, 8756, 8720, 8684, 8648, 8612
+    .word   8577, 8543, 8508, 8473, 8439, 8405, 8372, 8339, 8305, 8273, 8240, 8208
+    .global pf_nrm_tab
+pf_nrm_tab:
+    .byte   0, 0, 4, 4, 8, 8, 8, 8, 12, 12, 12, 12, 12, 12, 12, 12
+    .byte   16, 16, 16, 16, 16, 16, 16, 16, 16, 16, 16, 16, 16, 16, 16, 16
+    .byte   20, 20, 20, 20, 20, 20, 20, 20, 20, 20, 20, 20, 20, 20, 20, 20
+    .byte   20, 20, 20, 20, 20, 20, 20, 20, 20, 20, 20, 20, 20, 20, 20, 20
+    .byte   24, 24, 24, 24, 24, 24, 24, 24, 24, 24, 24, 24, 24, 24, 24, 24
+    .byte   24, 24, 24, 24, 24, 24, 24, 24, 24, 24, 24, 24, 24, 24, 24, 24
+    .byte   24, 24, 24, 24, 24, 24, 24, 24, 24, 24, 24, 24, 24, 24, 24, 24
+    .byte   24, 24, 24, 24, 24, 24, 24, 24, 24, 24, 24, 24, 24, 24, 24, 24
+    .byte   28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28
+    .byte   28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28
+    .byte   28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28
+    .byte   28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28
+    .byte   28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28
+    .byte   28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28
+    .byte   28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28
+    .byte   28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28, 28
+
+    .section .text.dq__pf_particles, "ax", @progbits
+    .global dq__pf_particles
+    .type dq__pf_particles, @function
+dq__pf_particles:
+    push    r10
+    push    r9
+    push    r8
+    push    r7
+    push    r6
+    push    r5
+    push    r4
+    mov     r12, r4
+    mov     r13, r5
+    mov     r14, r6
+    mov     r15, r7
+    mov     #0x8000, C_XMAX(r4)
+    tst     C_N(r4)
+    jz      .Lpf_done
+.Lpf_part:
+    mov     @r5+, r8                /* the lane */
+    mov     @r5+, r9
+    DRAW    r10
+    DRAW    r11
+    DRAW    r12
+    mov     r8, -4(r5)
+    mov     r9, -2(r5)
+    mov     r10, 0(r6)
+    mov     r11, 2(r6)
+    mov     r12, 4(r6)
+    add     #6, r6
+    FROW0   C_EV, r8                /* fx */
+    FROW    C_G+6, C_EV+4, r9       /* fy */
+    FROW    C_G+12, C_EV+8, r13     /* fz */
+    tst     C_BIG(r4)
+    jnz     .Lpf_big
+    mov     r8, &MPYS               /* the squares (<= 2^30) */
+    mov     r8, &OP2
+    mov     &RESLO, r8
+    mov     &RESHI, r10             /* px = R10:R8 */
+    mov     r9, &MPYS
+    mov     r9, &OP2
+    mov     &RESLO, r9
+    mov     &RESHI, r11             /* py = R11:R9 */
+    mov     r13, &MPYS
+    mov     r13, &OP2
+    mov     &RESLO, r13
+    mov     &RESHI, r12             /* pz = R12:R13 */
+    add     C_EPS(r4), r13          /* pz + eps */
+    addc    C_EPS+2(r4), r12
+    mov     r8, r14                 /* C = px + py + eps */
+    mov     r10, r15
+    add     r9, r14
+    addc    r11, r15
+    add     C_EPS(r4), r14
+    addc    C_EPS+2(r4), r15
+    add     r13, r9                 /* A = py + pz + eps */
+    addc    r12, r11
+    add     r13, r8                 /* B = px + pz + eps */
+    addc    r12, r10
+    mov     #4*80-3*28, r12         /* 4 xc: 3 * 16 + the renorms' 2 * 16, the tables' 7s */
+    NORM    1, r11, r9
+    NORM    2, r10, r8
+    NORM    3, r15, r14
+.Lpf_renorm:                        /* ma = R11, mb = R10, mc = R15 */
+    mov     r11, &MPY
+    mov     r10, &OP2
+    mov     &RESHI, r11
+    tst     r11
+    jn      1f
+    mov     &RESLO, r13
+    rla     r13
+    rlc     r11
+    sub     #4, r12
+1:  mov     r11, &MPY
+    mov     r15, &OP2
+    mov     &RESHI, r11
+    tst     r11
+    jn      2f
+    mov     &RESLO, r13
+    rla     r13
+    rlc     r11
+    sub     #4, r12
+2:  rra     r12                     /* xc */
+    rra     r12
+    bit     #1, r12                 /* xc odd: ms = mc >> 1, xc + 1 */
+    jz      3f
+    clrc
+    rrc     r11
+    inc     r12
+3:  rra     r12
+    inv     r12                     /* lx = -22 - xc / 2 */
+    sub     #21, r12
+    mov     r11, r13                /* z0 = seed[(ms >> 8) - 64] */
+    swpb    r13
+    mov.b   r13, r13
+    rla     r13
+    mov     dq_invsqrt_seed-128(r13), r10
+    mov     pf_zz_tab-128(r13), r14 /* zz = (z0^2 + 2^14) >> 15 */
+    mov     r11, &MPY               /* xzz = (ms zz + 2^15) >> 16 */
+    mov     r14, &OP2
+    mov     &RESLO, r13
+    mov     &RESHI, r14
+    rla     r13                     /* + bit 15 of the low word: the 2^15 rounding */
+    adc     r14
+    clr     r13                     /* h = xzz >= 24576 ? 0 : 49152 - 2 xzz */
+    cmp     #24576, r14
+    jhs     4f
+    mov     #49152, r13
+    sub     r14, r13
+    sub     r14, r13
+4:  mov     r10, &MPY               /* z1 = (z0 h + 2^14) >> 15, <= 32767 */
+    mov     r13, &OP2
+    mov     &RESLO, r13
+    mov     &RESHI, r10
+    rla     r13                     /* bits 15..30 ... */
+    rlc     r10
+    rla     r13                     /* ... + bit 14: the 2^14 rounding (z1 < 2^16) */
+    adc     r10
+    cmp     #0x8000, r10
+    jlo     .Lpf_store
+    mov     #0x7FFF, r10
+.Lpf_store:
+    mov     r10, 0(r7)
+    mov     r12, LX_OFF(r7)
+    incd    r7
+    cmp     C_XMAX(r4), r12
+    jl      5f
+    mov     r12, C_XMAX(r4)
+5:  dec     C_N(r4)
+    jnz     .Lpf_part
+.Lpf_done:
+    mov     C_XMAX(r4), r12
+    pop     r4
+    pop     r5
+    pop     r6
+    pop     r7
+    pop     r8
+    pop     r9
+    pop     r10
+    ret
+.Lpf_inf:                           /* c = 0: L = infinity */
+    mov     #0x7FFF, r10
+    mov     #16383, r12
+    jmp     .Lpf_store
+.Lpf_big:                           /* eps >= 2^31: the factor mantissas in C */
+    mov     r8, C_F(r4)
+    mov     r9, C_F+2(r4)
+    mov     r13, C_F+4(r4)
+    mov     r4, r12
+    call    #dq__pf_big
+    mov     C_MM(r4), r11
+    mov     C_MM+2(r4), r10
+    mov     C_MM+4(r4), r15
+    tst     r11
+    jz      .Lpf_inf
+    mov     C_XS(r4), r12
+    add     C_XS+2(r4), r12
+    add     C_XS+4(r4), r12
+    add     #32, r12
+    rla     r12                     /* in units of 4 */
+    rla     r12
+    jmp     .Lpf_renorm
+    NORM_RARE 1, r11, r9
+    NORM_RARE 2, r10, r8
+    NORM_RARE 3, r15, r14
+    .size dq__pf_particles, . - dq__pf_particles
+
+/*
+ * uint32_t dq__pf_sums(const uint16_t *lm, const int16_t *gj, unsigned n, int xmax,
+ *                      int32_t gam[3])
+ *   The second pass in one loop over the particles (pf.c's pf_align + three pf_macs_sum):
+ *   l_j = floor(lm[j] / 2^(xmax - lx[j])) (0 for a difference >= 16; lx = lm +
+ *   DIPAHRS_MAX_PARTICLES; lm is not written), returns W = sum l_j (exact), and
+ *   gam[i] = sum l_j gj[3j + i] (exact int32 sums of 16x16 products, |l g| < 2^24, n <= 64).
+ *   R12 = lm, R13 = gj, R14 = n, R15 = xmax, gam at 2(SP) on entry. Accumulators:
+ *   Γ0 R5:R4, Γ1 R7:R6, Γ2 R9:R8, W R11:R10; n and xmax on the stack.
+ */
+    .section .rodata.pf_msp430_p2, "a", @progbits
+    .p2align 1
+pf_p2_tab:                          /* 2^(16 - k), k = 1..15: (l 2^(16-k)) >> 16 = l >> k */
+    .word   0, 32768, 16384, 8192, 4096, 2048, 1024, 512, 256, 128, 64, 32, 16, 8, 4, 2
+
+    .section .text.dq__pf_sums, "ax", @progbits
+    .global dq__pf_sums
+    .type dq__pf_sums, @function
+dq__pf_sums:
+    push    r10
+    push    r9
+    push    r8
+    push    r7
+    push    r6
+    push    r5
+    push    r4
+    push    r15                     /* 2(r1): xmax */
+    push    r14                     /* 0(r1): n */
+    clr     r4
+    clr     r5
+    clr     r6
+    clr     r7
+    clr     r8
+    clr     r9
+    clr     r10
+    clr     r11
+    tst     r14
+    jz      .Ls_done
+.Ls_next:
+    mov     2(r1), r15              /* d = xmax - lx[j] */
+    sub     LX_OFF(r12), r15
+    mov     @r12+, r14              /* l */
+    tst     r15
+    jz      2f
+    cmp     #16, r15
+    jlo     1f
+    clr     r14
+    jmp     3f
+1:  mov     r14, &MPY               /* l >> d on the multiplier */
+    rla     r15
+    mov     pf_p2_tab(r15), &OP2
+    mov     &RESHI, r14
+2:  add     r14, r10                /* W */
+    adc     r11
+    mov     r14, &MPYS              /* the three products l g_i (l < 2^15) */
+    mov     @r13, &OP2
+    add     &RESLO, r4
+    addc    &RESHI, r5
+    mov     2(r13), &OP2
+    add     &RESLO, r6
+    addc    &RESHI, r7
+    mov     4(r13), &OP2
+    add     &RESLO, r8
+    addc    &RESHI, r9
+3:  add     #6, r13
+    dec     0(r1)
+    jnz     .Ls_next
+.Ls_done:
+    mov     20(r1), r15             /* gam (9 words pushed + the return address) */
+    mov     r4, 0(r15)
+    mov     r5, 2(r15)
+    mov     r6, 4(r15)
+    mov     r7, 6(r15)
+    mov     r8, 8(r15)
+    mov     r9, 10(r15)
+    mov     r10, r12
+    mov     r11, r13
+    add     #4, r1
+    pop     r4
+    pop     r5
+    pop     r6
+    pop     r7
+    pop     r8
+    pop     r9
+    pop     r10
+    ret
+    .size dq__pf_sums, . - dq__pf_sums
+
+/*
+ * void dq__pf_qconjmul16(const int16_t a[4], const int16_t b[4], int32_t out[4],
+ *                        unsigned want_w)
+ *   out = a* (x) b of int16 quaternions as exact int32 sums of four 16x16 products (pf.c's
+ *   qconjmul16): out[0] = a.b (only if want_w != 0; else out[0] is not written),
+ *   out[1] = a0 b1 - a1 b0 - a2 b3 + a3 b2, out[2] = a0 b2 - a2 b0 - a3 b1 + a1 b3,
+ *   out[3] = a0 b3 - a3 b0 - a1 b2 + a2 b1 (|a_i| <= 2^15 - 1: the negations are exact;
+ *   the sums are taken modulo 2^32 by MPYS/MACS, exact when they fit, as the callers
+ *   guarantee). a in R8..R11, b in R4..R7, -a1, -a2, -a3 in R12, R13, R15.
+ */
+    .section .text.dq__pf_qconjmul16, "ax", @progbits
+    .global dq__pf_qconjmul16
+    .type dq__pf_qconjmul16, @function
+dq__pf_qconjmul16:
+    push    r10
+    push    r9
+    push    r8
+    push    r7
+    push    r6
+    push    r5
+    push    r4
+    mov     @r12+, r8
+    mov     @r12+, r9
+    mov     @r12+, r10
+    mov     @r12, r11
+    mov     @r13+, r4
+    mov     @r13+, r5
+    mov     @r13+, r6
+    mov     @r13, r7
+    tst     r15
+    jz      1f
+    mov     r8, &MPYS               /* w = a . b */
+    mov     r4, &OP2
+    mov     r9, &MACS
+    mov     r5, &OP2
+    mov     r10, &MACS
+    mov     r6, &OP2
+    mov     r11, &MACS
+    mov     r7, &OP2
+    mov     &RESLO, 0(r14)
+    mov     &RESHI, 2(r14)
+1:  clr     r12                     /* -a1, -a2, -a3 */
+    sub     r9, r12
+    clr     r13
+    sub     r10, r13
+    clr     r15
+    sub     r11, r15
+    mov     r8, &MPYS               /* x = a0 b1 - a1 b0 - a2 b3 + a3 b2 */
+    mov     r5, &OP2
+    mov     r12, &MACS
+    mov     r4, &OP2
+    mov     r13, &MACS
+    mov     r7, &OP2
+    mov     r11, &MACS
+    mov     r6, &OP2
+    mov     &RESLO, 4(r14)
+    mov     &RESHI, 6(r14)
+    mov     r8, &MPYS               /* y = a0 b2 - a2 b0 - a3 b1 + a1 b3 */
+    mov     r6, &OP2
+    mov     r13, &MACS
+    mov     r4, &OP2
+    mov     r15, &MACS
+    mov     r5, &OP2
+    mov     r9, &MACS
+    mov     r7, &OP2
+    mov     &RESLO, 8(r14)
+    mov     &RESHI, 10(r14)
+    mov     r8, &MPYS               /* z = a0 b3 - a3 b0 - a1 b2 + a2 b1 */
+    mov     r7, &OP2
+    mov     r15, &MACS
+    mov     r4, &OP2
+    mov     r12, &MACS
+    mov     r6, &OP2
+    mov     r10, &MACS
+    mov     r5, &OP2
+    mov     &RESLO, 12(r14)
+    mov     &RESHI, 14(r14)
+    pop     r4
+    pop     r5
+    pop     r6
+    pop     r7
+    pop     r8
+    pop     r9
+    pop     r10
+    ret
+    .size dq__pf_qconjmul16, . - dq__pf_qconjmul16

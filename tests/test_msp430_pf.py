@@ -1,0 +1,176 @@
+"""pf.c's particle loop in MSP430 assembly (firmware/core/src/msp430/pf_msp430.S, engineer A,
+round 3) called directly in the simulated MSP430F1611 against the portable C loop of the host
+build (pf_particles_c, strict flags + UBSan), case by case.
+
+The cases come from the words of the "mul" block (pf_kernel.c's pfk_case, compiled into both
+the MSP430 test image and the host harness): f exactly 0 in some components and ε₁ = 0 (L = ∞),
+saturating f (both signs), the ε₁ >= 2^31 path (the assembly calls back into weights_big),
+every normalisation path of A, B, C, 1..8 particles, random lanes. Every output (n, max
+exponent, per particle the 1/√c mantissa and exponent, the three draws and the advanced
+lane) must be identical. The whole-filter bit-identity with the host on BROAD is
+tests/test_msp430_filter.py / test_msp430_iss.py.
+"""
+from __future__ import annotations
+
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from msp430_support import block_records, image, mcu_build  # noqa: F401
+
+ROOT = Path(__file__).resolve().parents[1]
+
+HARNESS = r"""
+#define PFK_HOST 1
+#include "@PFK@"
+#include <stdio.h>
+#include <stdlib.h>
+int main(int argc, char **argv)
+{
+    int i;
+    for (i = 1; i + 3 < argc; i += 4) {
+        uint16_t w[4];
+        pf_loop_t c;
+        pf_lw_t lw;
+        uint32_t lanes[PFK_LN];
+        int16_t gj[3u * PFK_LN];
+        unsigned k, n, m;
+        int xmax;
+        for (k = 0; k < 4u; k++) w[k] = (uint16_t)atol(argv[i + (int)k]);
+        pfk_case(w, &c, lanes);
+        n = c.n;
+        xmax = pf_particles(&c, lanes, gj, &lw);
+        printf("%u %d", n, xmax);
+        for (k = 0; k < n; k++) {
+            printf(" %u %d", (unsigned)lw.lm[k], (int)lw.lx[k]);
+            for (m = 0; m < 3u; m++) printf(" %d", (int)gj[3u * k + m]);
+            printf(" %lu", (unsigned long)lanes[k]);
+        }
+        /* coverage: saturated f, and the A, B, C normalisation paths (word, byte step) */
+        {
+            unsigned sat = 0, word = 0, byte = 0;
+            for (k = 0; k < n && c.big == 0u; k++) {
+                int32_t f[3];
+                uint32_t sq[3], v[3];
+                for (m = 0; m < 3u; m++) {
+                    const int16_t *g = gj + 3u * k;
+                    int32_t y = c.ev9[m] + (int32_t)c.G[3u * m] * g[0] + (int32_t)c.G[3u * m + 1u] * g[1]
+                                + (int32_t)c.G[3u * m + 2u] * g[2];
+                    y >>= 9;
+                    if (y > 32767 || y < -32768) sat++;
+                    f[m] = y > 32767 ? 32767 : (y < -32768 ? -32768 : y);
+                    sq[m] = (uint32_t)(f[m] * f[m]);
+                }
+                v[0] = sq[1] + sq[2] + c.eps32; v[1] = sq[0] + sq[2] + c.eps32; v[2] = sq[0] + sq[1] + c.eps32;
+                for (m = 0; m < 3u; m++) {
+                    if (v[m] != 0u && (v[m] >> 16) == 0u) word++;
+                    else if (v[m] != 0u && (v[m] >> 16) < 0x100u) byte++;
+                }
+            }
+            printf(" %d %u %u %u\n", (int)c.big, sat, word, byte);
+        }
+    }
+    return 0;
+}
+"""
+
+
+@pytest.fixture(scope="module")
+def host_loop(tmp_path_factory):
+    cc = shutil.which("gcc") or shutil.which("cc")
+    if cc is None:
+        pytest.skip("no host C compiler")
+    core = ROOT / "firmware" / "core"
+    d = tmp_path_factory.mktemp("pfloop")
+    src = d / "pf_loop_harness.c"
+    src.write_text(HARNESS.replace("@PFK@", str(ROOT / "firmware" / "ports" / "msp430" / "tests" / "pf_kernel.c")))
+    exe = d / "pf_loop_harness"
+    cmd = [cc, "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Wno-unused-function",
+           "-O1", "-fsanitize=undefined", "-fno-sanitize-recover=all", f"-I{core / 'include'}",
+           f"-I{core / 'src'}", str(src), str(core / "src" / "qmath.c"), str(core / "src" / "tables.c"),
+           str(core / "src" / "rng.c"), "-o", str(exe)]
+    subprocess.run(cmd, check=True, capture_output=True)
+
+    def run(recs):
+        out = []
+        for k in range(0, len(recs), 500):
+            args = [str(exe)] + [str(v) for r in recs[k:k + 500] for v in r]
+            txt = subprocess.run(args, check=True, capture_output=True, text=True).stdout
+            out += [[int(v) for v in line.split()] for line in txt.split("\n") if line]
+        return out
+    return run
+
+
+def test_particle_loop_assembly_matches_host_c(mcu_build, host_loop):  # noqa: F811
+    from dipahrs import mspsim
+    elf = image("pf_helpers")
+    res = mspsim.run_bench(elf)
+    recs = block_records(elf)
+    assert len(recs) > 800 and len(res.records) == len(recs)
+    want = host_loop(recs)
+    assert len(want) == len(recs)
+    bad, modes = [], {"big": 0, "inf": 0, "sat": 0, "word": 0, "byte": 0}
+    for rec, out, exp in zip(recs, res.records, want):
+        n = exp[0]
+        p = len(out) - (4 + 14 * n) - 16        # (the last 16 bytes: qconjmul16, below)
+        u = lambda q, k: int.from_bytes(out[q:q + k], "little")
+        s = lambda q, k: int.from_bytes(out[q:q + k], "little", signed=True)
+        got = [u(p, 2), s(p + 2, 2)]
+        q = p + 4
+        for _ in range(n):
+            got += [u(q, 2), s(q + 2, 2), s(q + 4, 2), s(q + 6, 2), s(q + 8, 2), u(q + 10, 4)]
+            q += 14
+        if got != exp[:-4]:
+            bad.append((rec, got, exp))
+        modes["big"] += exp[-4]
+        modes["inf"] += sum(1 for k in range(n) if exp[3 + 6 * k] == 16383)
+        modes["sat"] += exp[-3]
+        modes["word"] += exp[-2]
+        modes["byte"] += exp[-1]
+    assert bad[:3] == [] and not bad
+    # the block reaches the rare paths: ε₁ >= 2^31, L = ∞, saturated f, word and byte steps
+    assert all(v > 5 for v in modes.values()), modes
+
+
+def test_particle_loop_tables_match_their_definitions(mcu_build):  # noqa: F811
+    """pf_msp430.S's tables in the filter image: pf_zz_tab = the rounded squares of the
+    1/√ seeds (fixedpoint's table), pf_nrm_tab = 4·(7 − leading zeros) of each byte."""
+    import struct
+    from dipahrs import fixedpoint as fx
+    from dipahrs import mspsim
+    elf = mcu_build / "mcu" / "msp430f1611" / "filter_bench.elf"
+    syms = mspsim.read_symbols(elf)
+    img = mspsim.ElfImage(elf)
+    zz = struct.unpack("<192H", img.read(syms["pf_zz_tab"].address, 384))
+    assert list(zz) == [(z * z + 2 ** 14) >> 15 for z in fx._SEED]
+    nt = img.read(syms["pf_nrm_tab"].address, 256)
+    assert list(nt[1:]) == [4 * (7 - (8 - t.bit_length())) for t in range(1, 256)]
+
+
+def _qconj_model(w):
+    wrap = lambda v: (v + 2 ** 31) % 2 ** 32 - 2 ** 31
+    sg = lambda v: v - 65536 if v >= 32768 else v
+    a = [max(-32767, sg(v)) for v in w]
+    b = [sg(w[(k + 1) & 3] ^ ((0x3C5A * k) & 0xFFFF)) for k in range(4)]
+    out = [wrap(sum(a[i] * b[i] for i in range(4))) if w[3] & 1 else 0x5A5A5A5A,
+           wrap(a[0] * b[1] - a[1] * b[0] - a[2] * b[3] + a[3] * b[2]),
+           wrap(a[0] * b[2] - a[2] * b[0] - a[3] * b[1] + a[1] * b[3]),
+           wrap(a[0] * b[3] - a[3] * b[0] - a[1] * b[2] + a[2] * b[1])]
+    return out
+
+
+def test_qconjmul16_assembly_matches_model(mcu_build):  # noqa: F811
+    """dq__pf_qconjmul16 (a* ⊗ b, four MPYS/MACS chains; out[0] only when asked) = the
+    integer model, on the block's words (full-range, ±(2^15 − 1), the edge words)."""
+    from dipahrs import mspsim
+    elf = image("pf_helpers")
+    res = mspsim.run_bench(elf)
+    recs = block_records(elf)
+    assert len(res.records) == len(recs)
+    got = [[int.from_bytes(out[-16 + 4 * k:-12 + 4 * k or None], "little", signed=True) for k in range(4)]
+           for out in res.records]
+    want = [_qconj_model(r) for r in recs]
+    assert [g for g, w in zip(got, want) if g != w] == []
+    assert sum(1 for r in recs if r[3] & 1) > 100 and sum(1 for r in recs if not r[3] & 1) > 100
