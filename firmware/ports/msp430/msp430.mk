@@ -251,9 +251,11 @@ mcu-clean:
 CORE_SRCS   := $(wildcard firmware/core/src/*.c)
 CORE_HDRS   := $(wildcard firmware/core/include/dipahrs/*.h firmware/core/src/*.h)
 MCU_FILTER_RESERVE ?= 2048
-# the F5437A image runs in dipahrs.msp430iss (mspdebug has no model of it)
+# the F5437A image runs in dipahrs.msp430iss (mspdebug has no model of it); its slot is 1 KB:
+# its low 41 KB of flash (below 64 KB, what the 16-bit build can address) also hold the portable
+# particle loop, which the F1611 has in assembly
 MCU_FILTER_RESERVE_msp430f1611 ?= $(MCU_FILTER_RESERVE)
-MCU_FILTER_RESERVE_msp430f5437a ?= $(MCU_FILTER_RESERVE)
+MCU_FILTER_RESERVE_msp430f5437a ?= 1024
 # -fno-inline: the header's static inline primitives inlined everywhere make 74 KB of code
 # (measured), out of line 40 KB. The F5437A's MPY32 path is bigger: -Oz there.
 MCU_CORE_OPT ?= $(MSP430_OPT) -fno-inline
