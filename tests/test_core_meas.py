@@ -395,7 +395,7 @@ def test_norm16_newton_residual_fits_without_clamp():
 
 
 # ------------------- the same routines in the simulated MSP430F1611 (round 3, engineer C)
-MEAS_WORDS = 24
+MEAS_WORDS = 28
 
 
 def _meas_cases():
@@ -425,18 +425,50 @@ def _meas_cases():
             uv = [rng.uniform(-0.031, 0.031), rng.uniform(-0.031, 0.031), 1.0]
         n = math.sqrt(sum(c * c for c in uv)) or 1.0
         up = [int(round(c / n * 2 ** 30)) for c in uv]
-        out.append((v, y, x, q, up))
+        out.append((v, y, x, q, up, _yx2_cases[i]))
     return out
 
 
-def _meas_record(v, y, x, q, up):
+def _yx2():
+    """Round 4 (engineer C2): the second (y2, x2) pair of each record -- dq_atan2_fast_ba's
+    assembly (msp430/meas_msp430.S) at its folds, halvings (den >= 2^28) and the π/4 rotation
+    boundary 5·num = 2·den (±1), and y2 as quat_rot_z_mul's angle (heading steps |a| < 2^24:
+    the series; any int32: the halvings and doublings)."""
+    rng = random.Random(20261218)
+    m = -(2 ** 31)
+    edge = [(0, 0), (m, m), (m, 0), (0, m), (2 ** 31 - 1, 2 ** 31 - 1), (-1, -1), (2 ** 28, 2 ** 28 - 1),
+            (2 ** 28 - 1, 2 ** 28), (2, 5), (-2, 5), (5, 2), (2, -5), (-5, -2), (200000, 500000),
+            (200001, 500000), (199999, 500000), (2 * 2 ** 28, 5 * 2 ** 28), (2 * 2 ** 28 + 3, 5 * 2 ** 28),
+            (m, 2 ** 31 - 1), (1, 2 ** 31 - 1), (2 ** 31 - 1, 1), (3, 0), (0, -3)]
+    out = list(edge)
+    while len(out) < 260:
+        kind = len(out) % 3
+        if kind == 0:                                        # heading steps
+            y, x = rng.randint(-(2 ** 24), 2 ** 24), rng.randint(-(2 ** 31), 2 ** 31 - 1)
+        elif kind == 1:                                      # the rotation boundary
+            den = rng.randint(5, 2 ** rng.randint(3, 31) - 1)
+            num = min(den, max(0, (2 * den) // 5 + rng.randint(-1, 1)))
+            a, b = (num, den) if rng.random() < 0.5 else (den, num)
+            y, x = a * rng.choice([1, -1]), b * rng.choice([1, -1])
+        else:
+            e = rng.randint(0, 31)
+            y, x = rng.randint(-(2 ** e), 2 ** e - 1), rng.randint(-(2 ** e), 2 ** e - 1)
+        y, x = max(m, min(2 ** 31 - 1, y)), max(m, min(2 ** 31 - 1, x))
+        out.append((y, x))
+    return out
+
+
+_yx2_cases = _yx2()
+
+
+def _meas_record(v, y, x, q, up, yx2):
     words = []
-    for w in list(v) + [y, x] + list(q) + list(up):
+    for w in list(v) + [y, x] + list(q) + list(up) + list(yx2):
         words += [w & 0xFFFF, (w >> 16) & 0xFFFF]
     return words
 
 
-def _meas_expected(v, y, x, q, up):
+def _meas_expected(v, y, x, q, up, yx2):
     u, n = fx.vec3_norm16(v)
     ud, r = fx.vec3_dir(v)
     qt = FFI.new("int32_t[4]")
@@ -446,7 +478,8 @@ def _meas_expected(v, y, x, q, up):
     if t:                                                    # the 16-bit path: the Python model
         assert list(qt) == small and list(th) == fx.tilt_th16(up)
     uu, nu = fx.unit_n(v)
-    return [n, *u, r, *ud, n, fx.atan2_fast_ba(y, x), fx.asin_ba(y), int(t), *qt, *th, nu, *uu]
+    return [n, *u, r, *ud, n, fx.atan2_fast_ba(y, x), fx.asin_ba(y), int(t), *qt, *th, nu, *uu,
+            fx.atan2_fast_ba(*yx2), *fx.quat_rot_z_mul(yx2[0], q)]
 
 
 def test_meas_chain_bit_exact_on_the_msp430(mcu_build):
@@ -464,7 +497,7 @@ def test_meas_chain_bit_exact_on_the_msp430(mcu_build):
     res = mspsim.run_bench_blocks(elf, blocks)
     assert res.info and set(res.info) == {"meas helpers"}
     assert len(res.records) == len(cases)
-    got = [[int.from_bytes(r[i:i + 4], "little", signed=True) for i in range(0, 92, 4)] for r in res.records]
+    got = [[int.from_bytes(r[i:i + 4], "little", signed=True) for i in range(0, 112, 4)] for r in res.records]
     bad = [(c, g, w) for c, g, w in zip(cases, got, (_meas_expected(*c) for c in cases)) if g != w]
     assert bad == []
     # the cases reach the rare paths: zero, tiny (bl < 16), k < 0 (bl = 16, 17), saturation,
@@ -473,3 +506,11 @@ def test_meas_chain_bit_exact_on_the_msp430(mcu_build):
     assert {0, 1, 15, 16, 17, 32} <= bls
     assert 2 ** 31 - 1 in [g[0] for g in got]
     assert {0, 1} == {g[11] for g in got}
+    # round 4: both sides of the rotation boundary, the halvings, both quat_rot_z_mul paths
+    yx = [c[5] for c in cases]
+    lo = [min(abs(a), abs(b)) for a, b in yx]
+    hi = [max(abs(a), abs(b)) for a, b in yx]
+    assert any(h >= 2 ** 28 for h in hi) and any(0 < h < 2 ** 28 for h in hi)
+    assert any(5 * a > 2 * b for a, b in zip(lo, hi)) and any(0 < 5 * a <= 2 * b for a, b in zip(lo, hi))
+    assert any(5 * a == 2 * b for a, b in zip(lo, hi) if a)
+    assert any(abs(a) < 2 ** 24 for a, _ in yx) and any(abs(a) >= 2 ** 28 for a, _ in yx)

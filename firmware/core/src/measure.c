@@ -45,11 +45,22 @@ void quat_rot_z_mul(int32_t angle_ba, const int32_t q[4], int32_t out[4])
         s = 2 * s2;
     }
     /* w, x take −s·q_{3−i}, y, z +s·q_{3−i}; out must not alias q (no caller does: written
-     * in place, no copy) */
+     * in place, no copy). MSP430 F1611 (DQ_MEAS_ASM, round 4): the eight products and sums in
+     * dq__msp430_rotz4, the same values. */
+#if DQ_MEAS_ASM
+    {
+        int32_t cs[2];
+        cs[0] = c;
+        cs[1] = s;
+        (void)i;
+        dq__msp430_rotz4(cs, q, out);
+    }
+#else
     for (i = 0; i < 4u; i++) {
         int32_t t = dq_mul_s32_s32_q30(s, q[3u - i]);
         out[i] = dq_mul_s32_s32_q30(c, q[i]) + ((i < 2u) ? -t : t);
     }
+#endif
 }
 
 

@@ -360,6 +360,9 @@ void dq_sincos_ba(int32_t a, int32_t *c_q30, int32_t *s_q30)
 
 /* ---- measurement: fast trigonometry (engineer C) ----------------------------------------- */
 
+/* (round 4, engineer C2: with DQ_MEAS_ASM the whole of dq_atan2_fast_ba below -- frac24,
+ * mul_u17 and the products included -- is msp430/meas_msp430.S, the same values) */
+#if !DQ_MEAS_ASM
 /* floor(n·2^24 / d) for 0 <= 2·n < d < 2^30: restoring division, 24 quotient bits (the
  * remainder stays below d, so 2·n never overflows); the first bit (weight 2^23) is 0 for
  * n/d < 1/2 (atan2's t < 3/7) and its step is only the shift (round 3: 23 steps). On the
@@ -489,6 +492,7 @@ int32_t dq_atan2_fast_ba(int32_t y, int32_t x)
     if (y < 0) th = 0u - th;
     return dq_u2s32(th);
 }
+#endif /* !DQ_MEAS_ASM */
 
 /* ---- measurement, round 2 (engineer G) ---------------------------------------------------- */
 

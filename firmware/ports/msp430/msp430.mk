@@ -354,3 +354,13 @@ $(MCU_OUT)/$(1)/libdqrt.a: $(MCU_OUT)/$(1)/rt/pf_msp430.o
 endef
 $(foreach m,$(MCUS),$(eval $(call mcu_pf_asm_rules,$(m))))
 $(MCU_T)/libdqrt_test.a: $(MCU_F1OUT)/rt/pf_msp430.o
+# engineer C2 (round 4, wip/meas4): the heading arithmetic (qmath.c's dq_atan2_fast_ba, the
+# products of measure.c's quat_rot_z_mul) in firmware/core/src/msp430/meas_msp430.S, the
+# DQ_MEAS_ASM path (F1611), an archive member of libdqrt.a and of the test library
+define mcu_meas4_rules
+$(MCU_OUT)/$(1)/rt/meas_msp430.o: firmware/core/src/msp430/meas_msp430.S
+	$$(call mcu_cc,$(1),-DDQ_ASM_MPY_BASE=$(MCU_MPY_BASE_$(1)))
+$(MCU_OUT)/$(1)/libdqrt.a: $(MCU_OUT)/$(1)/rt/meas_msp430.o
+endef
+$(foreach m,$(MCUS),$(eval $(call mcu_meas4_rules,$(m))))
+$(MCU_T)/libdqrt_test.a: $(MCU_F1OUT)/rt/meas_msp430.o

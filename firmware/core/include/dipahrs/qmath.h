@@ -408,4 +408,18 @@ unsigned dq__msp430_lpc16(const int32_t qp[4], const int32_t qm[4], int16_t e[9]
  * acceleration norm (quasistatic and rest tests) and the field's strength and dip. */
 int32_t dq_vec3_norm16(const int32_t v[3], int32_t u[3]);
 
+/* ---- heading arithmetic, round 4 (engineer C2, wip/meas4) -------------------------------- */
+
+/* DQ_MEAS_ASM: on the F1611 build (mul.h's DIPAHRS_MUL_ASM: MPY16 at 0x0130, clang, not
+ * IRQ-safe) dq_atan2_fast_ba is the assembly of msp430/meas_msp430.S (the same values as
+ * qmath.c's portable C, which the host and the F5437A build) and quat_rot_z_mul's eight Q30
+ * products are dq__msp430_rotz4: out[i] = R(cs[0]·q[i]) ∓ R(cs[1]·q[3−i]) (− for i < 2,
+ * R = dq_mul_s32_s32_q30: round half up, saturated), the same values as its C loop. */
+#if DIPAHRS_MUL_ASM
+#define DQ_MEAS_ASM 1
+void dq__msp430_rotz4(const int32_t cs[2], const int32_t q[4], int32_t out[4]);
+#else
+#define DQ_MEAS_ASM 0
+#endif
+
 #endif /* DIPAHRS_QMATH_H */

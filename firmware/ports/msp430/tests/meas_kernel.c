@@ -13,15 +13,18 @@
  *   dq_atan2_fast_ba(y, x), dq_asin_ba(y)
  *   t, q_tilt[4], th[3]   t = measure_tilt(q, up, q_tilt, th)
  *   n, u[3]          n = dq_vec3_unit(v, u) (unit_n's shift helpers)
+ * Round 4 (engineer C2): the record's words 24..27 are a second pair y2, x2; emits then
+ *   dq_atan2_fast_ba(y2, x2), out[4]   quat_rot_z_mul(y2, q, out)
+ * (the F1611 build runs msp430/meas_msp430.S's dq_atan2_fast_ba and dq__msp430_rotz4).
  */
 #include <stdint.h>
 
 #include "bench.h"
 #include "../../../core/src/internal.h"
 
-const uint16_t bench_kernel_record_words = 24;
+const uint16_t bench_kernel_record_words = 28;
 
-static int32_t r_out[23];
+static int32_t r_out[28];
 
 void bench_kernel_init(void)
 {
@@ -54,10 +57,13 @@ void bench_kernel_step(const int16_t *rec)
     for (i = 0; i < 3u; i++) r_out[16u + i] = th[i];
     r_out[19] = dq_vec3_unit(v, u);
     for (i = 0; i < 3u; i++) r_out[20u + i] = u[i];
+    r_out[23] = dq_atan2_fast_ba(s32_of(rec + 24), s32_of(rec + 26));
+    quat_rot_z_mul(s32_of(rec + 24), q, qt);
+    for (i = 0; i < 4u; i++) r_out[24u + i] = qt[i];
 }
 
 void bench_kernel_emit(void)
 {
     unsigned i;
-    for (i = 0; i < 23u; i++) bench_out_s32(r_out[i]);
+    for (i = 0; i < 28u; i++) bench_out_s32(r_out[i]);
 }

@@ -1,0 +1,386 @@
+/*
+ * meas_msp430.S -- the heading arithmetic of the measurement step in MSP430 assembly on the
+ * 16x16 hardware multiplier (engineer C2, round 4): qmath.c's dq_atan2_fast_ba (the whole
+ * routine: fold, halvings, the pi/4 rotation, frac24's 23-bit division, the Horner steps,
+ * the Q30 and Q31 products, the unfold) and the 4-component tail of measure.c's
+ * quat_rot_z_mul (eight Q30 products). Bit-identical to the portable C beside them (the
+ * host build): the same exact integer results, checked against the Python models in the
+ * simulated F1611 (tests/test_core_meas.py, meas_kernel.c) and by the whole-filter
+ * MSP430-vs-host bit-exact tests.
+ *
+ * Selected by qmath.h's DQ_MEAS_ASM (= mul.h's DIPAHRS_MUL_ASM: MPY16 at 0x0130, clang,
+ * not IRQ-safe: these routines do not disable interrupts -- ISRs must not multiply).
+ * Calling convention (clang 14): args R12..R15, result R12:R13, R11..R15 caller-saved,
+ * R4..R10 callee-saved (pushed here).
+ */
+
+#ifndef DQ_ASM_MPY_BASE
+#define DQ_ASM_MPY_BASE 0x0130
+#endif
+#define MPY    (DQ_ASM_MPY_BASE + 0x0)
+#define MPYS   (DQ_ASM_MPY_BASE + 0x2)
+#define MAC    (DQ_ASM_MPY_BASE + 0x4)
+#define MACS   (DQ_ASM_MPY_BASE + 0x6)
+#define OP2    (DQ_ASM_MPY_BASE + 0x8)
+#define RESLO  (DQ_ASM_MPY_BASE + 0xA)
+#define RESHI  (DQ_ASM_MPY_BASE + 0xC)
+#define SUMEXT (DQ_ASM_MPY_BASE + 0xE)
+
+/* atan2's polynomial (qmath.c ATF_A0..A3, Q30) and 2/pi (qconst.h DQ_TWO_OVER_PI_Q31) */
+#define ATF_A0 (-357906014)
+#define ATF_A1 214386406
+#define ATF_A2 (-147829618)
+#define ATF_A3 82962426
+#define TWO_OVER_PI_L 0xC1B7        /* 1367130551 = 0x517CC1B7 */
+#define TWO_OVER_PI_H 0x517C
+
+/*
+ * p <- mul_u17(p, u) [+ a]: floor((p*u + 2^14 + 2^16) / 2^17) (qmath.c's mul_u17: Q30 x Q17
+ * (0 <= u < 2^15) -> Q30, = dq_asr32(dq_mul_s32_s16_q15(p, u) + 2, 2)), p = R13:R12 signed,
+ * u = R7. H = hi(pl*u) + ph*u (MPY, then MACS on RES = hi: exact, |H| < 2^28), l = lo(pl*u):
+ * Y = (H + 1)*2^16 + (l + 2^14) and the result is floor(H' / 2), H' = H + 1 + carry.
+ */
+    .macro MUL_U17
+    mov     r12, &MPY
+    mov     r7, &OP2
+    mov     &RESLO, r14
+    mov     &RESHI, &RESLO
+    mov     #0, &RESHI
+    mov     r13, &MACS
+    mov     r7, &OP2
+    mov     &RESLO, r12
+    mov     &RESHI, r13
+    add     #0x4000, r14
+    addc    #1, r12
+    adc     r13
+    rra     r13
+    rrc     r12
+    .endm
+
+/*
+ * int32_t dq_atan2_fast_ba(int32_t y, int32_t x)   y = R13:R12, x = R15:R14
+ *   the binary angle of qmath.c's portable C (see there): R10 = flags (1 rot, 2 swap,
+ *   4 x < 0, 8 y < 0), R13:R12 = num (then the remainder, then p), R15:R14 = den,
+ *   R9:R8 = the quotient t (Q24), R7 = u (Q17).
+ */
+    .section .text.dq_atan2_fast_ba, "ax", @progbits
+    .global dq_atan2_fast_ba
+    .type dq_atan2_fast_ba, @function
+dq_atan2_fast_ba:
+    push    r10
+    push    r9
+    push    r8
+    push    r7
+    clr     r10
+    tst     r13                     /* ay = |y| (uint32: 2^31 for INT32_MIN) */
+    jge     1f
+    bis     #8, r10
+    inv     r12
+    inv     r13
+    inc     r12
+    adc     r13
+1:  tst     r15                     /* ax = |x| */
+    jge     2f
+    bis     #4, r10
+    inv     r14
+    inv     r15
+    inc     r14
+    adc     r15
+2:  cmp     r15, r13                /* swap = ay > ax (unsigned) */
+    jlo     4f
+    jne     3f
+    cmp     r14, r12
+    jlo     4f
+    jeq     4f
+3:  bis     #2, r10                 /* num = ax, den = ay */
+    mov     r12, r8
+    mov     r14, r12
+    mov     r8, r14
+    mov     r13, r8
+    mov     r15, r13
+    mov     r8, r15
+4:  tst     r15                     /* den = 0 (then num = 0): 0 */
+    jnz     6f
+    tst     r14
+    jnz     6f
+    clr     r12
+    clr     r13
+    jmp     .Latan_ret
+5:  clrc                            /* num >>= 1, den >>= 1 while den >= 2^28 */
+    rrc     r13
+    rrc     r12
+    clrc
+    rrc     r15
+    rrc     r14
+6:  cmp     #0x1000, r15
+    jhs     5b
+    mov     r12, r8                 /* t = 5 num (< 2^31) */
+    mov     r13, r9
+    rla     r8
+    rlc     r9
+    rla     r8
+    rlc     r9
+    add     r12, r8
+    addc    r13, r9
+    mov     r14, r11                /* 2 den - t: no borrow (C) iff t <= 2 den */
+    mov     r15, r7
+    rla     r11
+    rlc     r7
+    sub     r8, r11
+    subc    r9, r7
+    jc      7f
+    bis     #1, r10                 /* pi/4 rotation: num = den - num, den += num */
+    mov     r14, r8
+    mov     r15, r9
+    sub     r12, r8
+    subc    r13, r9
+    add     r12, r14
+    addc    r13, r15
+    mov     r8, r12
+    mov     r9, r13
+    /* frac24: floor(num*2^24 / den), 2 num < den < 2^29, as a non-restoring division (the
+     * same quotient bits as the C's restoring one): the remainder r (R13:R12, in [-den, den))
+     * starts at 2 num (bit 23 = 0); per bit r <- 2r - den (r >= 0) or 2r + den (r < 0), the
+     * bit = (r >= 0) = the carry of that subtraction / addition. The quotient R9:R8 starts
+     * with a sentinel at bit 9: it leaves R9 into C after the 23 bits. */
+7:  rla     r12
+    rlc     r13
+    mov     #0x0200, r8
+    clr     r9
+.Ldsub:
+    rla     r12
+    rlc     r13
+    sub     r14, r12
+    subc    r15, r13
+    rlc     r8
+    rlc     r9
+    jc      .Ldone
+    tst     r13
+    jge     .Ldsub
+.Ldadd:
+    rla     r12
+    rlc     r13
+    add     r14, r12
+    addc    r15, r13
+    rlc     r8
+    rlc     r9
+    jc      .Ldone
+    tst     r13
+    jge     .Ldsub
+    jmp     .Ldadd
+.Ldone:
+    /* u = floor(t17^2 / 2^17), t17 = t >> 7 = bits 8..23 of 2t (2t < 2^24) */
+    mov     r8, r11
+    mov     r9, r7
+    rla     r11
+    rlc     r7
+    swpb    r11
+    mov.b   r11, r11
+    swpb    r7
+    bis     r7, r11
+    mov     r11, &MPY
+    mov     r11, &OP2
+    mov     &RESHI, r7
+    clrc
+    rrc     r7
+    /* Horner: p = A3, p <- mul_u17(p, u) + A2, + A1, + A0, then p <- mul_u17(p, u) */
+    mov     #(ATF_A3 & 0xFFFF), r12
+    mov     #((ATF_A3 >> 16) & 0xFFFF), r13
+    MUL_U17
+    add     #(ATF_A2 & 0xFFFF), r12
+    addc    #((ATF_A2 >> 16) & 0xFFFF), r13
+    MUL_U17
+    add     #(ATF_A1 & 0xFFFF), r12
+    addc    #((ATF_A1 >> 16) & 0xFFFF), r13
+    MUL_U17
+    add     #(ATF_A0 & 0xFFFF), r12
+    addc    #((ATF_A0 >> 16) & 0xFFFF), r13
+    MUL_U17
+    /* r30 = t30 + dq_mul_s32_s32_q30(t30, p), t30 = t << 6 (< 2^29) */
+    mov     r12, r14
+    mov     r13, r15
+    rla     r8
+    rlc     r9
+    rla     r8
+    rlc     r9
+    rla     r8
+    rlc     r9
+    rla     r8
+    rlc     r9
+    rla     r8
+    rlc     r9
+    rla     r8
+    rlc     r9
+    mov     r8, r12
+    mov     r9, r13
+    call    #dq__msp430_mul_q30     /* R11..R15 only */
+    add     r8, r12
+    addc    r9, r13
+    /* th = dq_mul_s32_s32_q31(r30, 2/pi): both operands in [0, 2^31): the unsigned product,
+     * floor((p + 2^30) / 2^31) = bits 31..62 of p + 2^30 (lo(al*bl) cannot carry into them) */
+    mov     r12, &MPY
+    mov     #TWO_OVER_PI_L, &OP2
+    mov     &RESHI, &RESLO
+    mov     #0, &RESHI
+    mov     r12, &MAC
+    mov     #TWO_OVER_PI_H, &OP2
+    mov     r13, &MAC
+    mov     #TWO_OVER_PI_L, &OP2
+    mov     &RESLO, r14
+    mov     &RESHI, &RESLO
+    mov     &SUMEXT, &RESHI
+    mov     r13, &MAC
+    mov     #TWO_OVER_PI_H, &OP2
+    mov     &RESLO, r12
+    mov     &RESHI, r13
+    add     #0x4000, r14
+    adc     r12
+    adc     r13
+    rla     r14
+    rlc     r12
+    rlc     r13
+    /* unfold: rot th = 2^29 - th, swap 2^30 - th, x < 0 2^31 - th, y < 0 -th (mod 2^32) */
+    bit     #1, r10
+    jz      8f
+    inv     r12
+    inv     r13
+    inc     r12
+    adc     r13
+    add     #0x2000, r13
+8:  bit     #2, r10
+    jz      9f
+    inv     r12
+    inv     r13
+    inc     r12
+    adc     r13
+    add     #0x4000, r13
+9:  bit     #4, r10
+    jz      10f
+    inv     r12
+    inv     r13
+    inc     r12
+    adc     r13
+    add     #0x8000, r13
+10: bit     #8, r10
+    jz      .Latan_ret
+    inv     r12
+    inv     r13
+    inc     r12
+    adc     r13
+.Latan_ret:
+    pop     r7
+    pop     r8
+    pop     r9
+    pop     r10
+    ret
+    .size dq_atan2_fast_ba, . - dq_atan2_fast_ba
+
+/*
+ * r = floor((a*b + 2^29) / 2^30) saturated (dq__msp430_mul_q30's sequence, in registers):
+ * a = ah:al (kept), b = bh:bl (overwritten by the result when rl, rh are bl, bh), w = a
+ * scratch register; the result in rh:rl.
+ */
+    .macro MULQ30 al, ah, bl, bh, w, rl, rh
+    mov     \al, &MPY
+    mov     \bl, &OP2
+    mov     &RESHI, &RESLO
+    mov     #0, &RESHI
+    mov     \al, &MAC
+    mov     \bh, &OP2
+    mov     \ah, &MAC
+    mov     \bl, &OP2
+    mov     &RESLO, \w
+    mov     &RESHI, &RESLO
+    mov     &SUMEXT, &RESHI
+    tst     \ah
+    jge     1f
+    sub     \bl, &RESLO
+    subc    \bh, &RESHI
+1:  tst     \bh
+    jge     2f
+    sub     \al, &RESLO
+    subc    \ah, &RESHI
+2:  mov     \ah, &MAC
+    mov     \bh, &OP2
+    mov     &RESLO, \rl
+    mov     &RESHI, \rh
+    add     #0x2000, \w
+    adc     \rl
+    adc     \rh
+    cmp     #0x2000, \rh
+    jge     3f
+    cmp     #0xE000, \rh
+    jl      4f
+    rla     \w
+    rlc     \rl
+    rlc     \rh
+    rla     \w
+    rlc     \rl
+    rlc     \rh
+    jmp     5f
+3:  mov     #-1, \rl
+    mov     #0x7FFF, \rh
+    jmp     5f
+4:  clr     \rl
+    mov     #0x8000, \rh
+5:
+    .endm
+
+/*
+ * void dq__msp430_rotz4(const int32_t cs[2], const int32_t q[4], int32_t out[4])
+ *   out[i] = R(c*q[i]) - R(s*q[3-i]) (i = 0, 1), + (i = 2, 3), R = dq_mul_s32_s32_q30
+ *   (measure.c's quat_rot_z_mul tail; out must not alias q). R5:R4 = c, R7:R6 = s,
+ *   R8 -> q[i], R9 -> q[3-i], R10 -> out[i]; i >= 2 iff R8 > R9.
+ */
+    .section .text.dq__msp430_rotz4, "ax", @progbits
+    .global dq__msp430_rotz4
+    .type dq__msp430_rotz4, @function
+dq__msp430_rotz4:
+    push    r10
+    push    r9
+    push    r8
+    push    r7
+    push    r6
+    push    r5
+    push    r4
+    mov     @r12+, r4
+    mov     @r12+, r5
+    mov     @r12+, r6
+    mov     @r12, r7
+    mov     r13, r8
+    mov     r13, r9
+    add     #12, r9
+    mov     r14, r10
+.Lrz_next:
+    mov     @r8+, r14
+    mov     @r8+, r15
+    MULQ30  r4, r5, r14, r15, r11, r12, r13
+    mov     @r9, r14
+    mov     2(r9), r15
+    MULQ30  r6, r7, r14, r15, r11, r14, r15
+    cmp     r8, r9                  /* R9 = q + 12 - 4i, R8 = q + 4i + 4: i < 2 iff R9 >= R8 */
+    jlo     .Lrz_add
+    sub     r14, r12
+    subc    r15, r13
+    jmp     .Lrz_store
+.Lrz_add:
+    add     r14, r12
+    addc    r15, r13
+.Lrz_store:
+    mov     r12, 0(r10)
+    mov     r13, 2(r10)
+    add     #4, r10
+    sub     #4, r9
+    mov     r8, r11                 /* R8 - R9 = 8i - 4: 20 after i = 3 */
+    sub     r9, r11
+    cmp     #20, r11
+    jne     .Lrz_next
+    pop     r4
+    pop     r5
+    pop     r6
+    pop     r7
+    pop     r8
+    pop     r9
+    pop     r10
+    ret
+    .size dq__msp430_rotz4, . - dq__msp430_rotz4
