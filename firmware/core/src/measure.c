@@ -67,6 +67,10 @@ void quat_rot_z_mul(int32_t angle_ba, const int32_t q[4], int32_t out[4])
 #define TILT_SMALL ((int32_t)1 << 25)           /* |u_x|, |u_y| < 2^-5 (Q30): tilt < 2.5° */
 
 
+#if DQ_MEAS_ASM
+/* MSP430 F1611 (round 4, engineer C2): msp430/meas_msp430.S, the same values as mdot3 / rnd6 / tilt_mul16 below */
+#define tilt_mul16(th, q, out) dq__msp430_tilt_mul16((th), (q), (out))
+#else
 /* Σ a_k·b_k of three 16×16 products, exact (the sums here are < 2^30.6): on the MSP430 one
  * MPYS/MACS chain accumulating in RESHI:RESLO (as pf.c's dot3_s16). */
 #if defined(__MSP430__) && DIPAHRS_MUL_IMPL != DIPAHRS_MUL_PORTABLE
@@ -126,6 +130,7 @@ static void tilt_mul16(const int16_t th[3], const int32_t q[4], int32_t out[4])
     s[3] = mdot3(c[2], h1, c[1], n2, c[3], nd);
     for (i = 0; i < 4u; i++) out[i] = q[i] + rnd6(s[i]);
 }
+#endif
 
 /* floor((p + 2^26) / 2^27) of a 16×16 product p (|p| <= 2^30 + 2^15): the high word of
  * p + 2^26 shifted 11 more as a 16-bit word (sign folded: floor for negatives too). */

@@ -384,3 +384,112 @@ dq__msp430_rotz4:
     pop     r10
     ret
     .size dq__msp430_rotz4, . - dq__msp430_rotz4
+
+/*
+ * void dq__msp430_tilt_mul16(const int16_t th[3], const int32_t q[4], int32_t out[4])
+ *   measure.c's tilt_mul16 (T ⊗ q with 16-bit operands, its comment has the formats):
+ *   c_i = round(q_i / 2^15) saturated (the high word of (q_i + 2^14)·2; 2^15 for a positive
+ *   q_i reads as 0x8000 and becomes 0x7FFF), per component one MPYS/MACS/MACS sum of three
+ *   16x16 products (exact, |sum| < 2^30.6), out_i = q_i + floor((sum + 2^5) / 2^6).
+ *   R12 -> th (h1 = @R12, h2 = 2(R12)), R15 = -h1, R11 = -h2, R10 = -d, R9..R6 = c0..c3,
+ *   R5:R4 the sum, R13 -> q, R14 -> out.
+ */
+    .macro TILT_C i, creg
+    mov     4*\i(r13), r4
+    mov     4*\i+2(r13), \creg
+    add     #0x4000, r4
+    adc     \creg
+    rla     r4
+    rlc     \creg
+    tst     \creg
+    jge     1f
+    tst     4*\i+2(r13)             /* 0x8000 from q_i >= 2^30 - 2^14 (> 0): 2^15 - 1 */
+    jn      1f
+    mov     #0x7FFF, \creg
+1:
+    .endm
+
+    .macro TILT_OUT i
+    mov     &RESLO, r4
+    mov     &RESHI, r5
+    add     #32, r4
+    adc     r5
+    rra     r5
+    rrc     r4
+    rra     r5
+    rrc     r4
+    rra     r5
+    rrc     r4
+    rra     r5
+    rrc     r4
+    rra     r5
+    rrc     r4
+    rra     r5
+    rrc     r4
+    add     4*\i(r13), r4
+    addc    4*\i+2(r13), r5
+    mov     r4, 4*\i(r14)
+    mov     r5, 4*\i+2(r14)
+    .endm
+
+    .section .text.dq__msp430_tilt_mul16, "ax", @progbits
+    .global dq__msp430_tilt_mul16
+    .type dq__msp430_tilt_mul16, @function
+dq__msp430_tilt_mul16:
+    push    r10
+    push    r9
+    push    r8
+    push    r7
+    push    r6
+    push    r5
+    push    r4
+    TILT_C  0, r9
+    TILT_C  1, r8
+    TILT_C  2, r7
+    TILT_C  3, r6
+    mov     @r12, r15               /* -h1, -h2, -d */
+    inv     r15
+    inc     r15
+    mov     2(r12), r11
+    inv     r11
+    inc     r11
+    mov     4(r12), r10
+    inv     r10
+    inc     r10
+    mov     r8, &MPYS               /* s0 = c1·(-h1) + c2·(-h2) + c0·(-d) */
+    mov     r15, &OP2
+    mov     r7, &MACS
+    mov     r11, &OP2
+    mov     r9, &MACS
+    mov     r10, &OP2
+    TILT_OUT 0
+    mov     r9, &MPYS               /* s1 = c0·h1 + c3·h2 + c1·(-d) */
+    mov     @r12, &OP2
+    mov     r6, &MACS
+    mov     2(r12), &OP2
+    mov     r8, &MACS
+    mov     r10, &OP2
+    TILT_OUT 1
+    mov     r9, &MPYS               /* s2 = c0·h2 + c3·(-h1) + c2·(-d) */
+    mov     2(r12), &OP2
+    mov     r6, &MACS
+    mov     r15, &OP2
+    mov     r7, &MACS
+    mov     r10, &OP2
+    TILT_OUT 2
+    mov     r7, &MPYS               /* s3 = c2·h1 + c1·(-h2) + c3·(-d) */
+    mov     @r12, &OP2
+    mov     r8, &MACS
+    mov     r11, &OP2
+    mov     r6, &MACS
+    mov     r10, &OP2
+    TILT_OUT 3
+    pop     r4
+    pop     r5
+    pop     r6
+    pop     r7
+    pop     r8
+    pop     r9
+    pop     r10
+    ret
+    .size dq__msp430_tilt_mul16, . - dq__msp430_tilt_mul16
