@@ -10,6 +10,7 @@
 
 /* dq_rshr32(x, n) for n = 1, 2 and 0 <= x < 2^30 (a², a⁴/6 here): on the MSP430 the add and
  * n RRA/RRC steps inline (dq_shift32 is a call, dq_rshr32's generic form ~20 instructions) */
+#if !DQ_MEAS_ASM
 DQ_FORCE_INLINE int32_t rshr_small(int32_t x, unsigned n)
 {
 #if defined(__MSP430__)
@@ -21,7 +22,9 @@ DQ_FORCE_INLINE int32_t rshr_small(int32_t x, unsigned n)
     return dq_rshr32(x, n);
 #endif
 }
+#endif
 
+#if !DQ_MEAS_ASM      /* the F1611 (round 4, engineer C2): msp430/meas_msp430.S, the same values */
 void quat_rot_z_mul(int32_t angle_ba, const int32_t q[4], int32_t out[4])
 {
     /* (cos ½a, 0, 0, sin ½a) ⊗ q, eight Q30 products. cos and sin of a = ½angle (rad Q30,
@@ -45,23 +48,13 @@ void quat_rot_z_mul(int32_t angle_ba, const int32_t q[4], int32_t out[4])
         s = 2 * s2;
     }
     /* w, x take −s·q_{3−i}, y, z +s·q_{3−i}; out must not alias q (no caller does: written
-     * in place, no copy). MSP430 F1611 (DQ_MEAS_ASM, round 4): the eight products and sums in
-     * dq__msp430_rotz4, the same values. */
-#if DQ_MEAS_ASM
-    {
-        int32_t cs[2];
-        cs[0] = c;
-        cs[1] = s;
-        (void)i;
-        dq__msp430_rotz4(cs, q, out);
-    }
-#else
+     * in place, no copy) */
     for (i = 0; i < 4u; i++) {
         int32_t t = dq_mul_s32_s32_q30(s, q[3u - i]);
         out[i] = dq_mul_s32_s32_q30(c, q[i]) + ((i < 2u) ? -t : t);
     }
-#endif
 }
+#endif
 
 
 #define TILT_SMALL ((int32_t)1 << 25)           /* |u_x|, |u_y| < 2^-5 (Q30): tilt < 2.5° */

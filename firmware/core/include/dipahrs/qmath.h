@@ -412,13 +412,11 @@ int32_t dq_vec3_norm16(const int32_t v[3], int32_t u[3]);
 
 /* DQ_MEAS_ASM: on the F1611 build (mul.h's DIPAHRS_MUL_ASM: MPY16 at 0x0130, clang, not
  * IRQ-safe) dq_atan2_fast_ba is the assembly of msp430/meas_msp430.S (the same values as
- * qmath.c's portable C, which the host and the F5437A build) and quat_rot_z_mul's eight Q30
- * products are dq__msp430_rotz4: out[i] = R(cs[0]·q[i]) ∓ R(cs[1]·q[3−i]) (− for i < 2,
- * R = dq_mul_s32_s32_q30: round half up, saturated), the same values as its C loop;
- * measure.c's tilt_mul16 is dq__msp430_tilt_mul16 (the same values). */
+ * qmath.c's portable C, which the host and the F5437A build), so is measure.c's
+ * quat_rot_z_mul (internal.h), and measure.c's tilt_mul16 is dq__msp430_tilt_mul16 (the
+ * same values as the C). */
 #if DIPAHRS_MUL_ASM
 #define DQ_MEAS_ASM 1
-void dq__msp430_rotz4(const int32_t cs[2], const int32_t q[4], int32_t out[4]);
 /* measure.c's tilt_mul16 (T ⊗ q from the 16-bit T and Q15 mantissas of q; formats there) */
 void dq__msp430_tilt_mul16(const int16_t th[3], const int32_t q[4], int32_t out[4]);
 #else

@@ -2,8 +2,9 @@
  * meas_msp430.S -- the heading arithmetic of the measurement step in MSP430 assembly on the
  * 16x16 hardware multiplier (engineer C2, round 4): qmath.c's dq_atan2_fast_ba (the whole
  * routine: fold, halvings, the pi/4 rotation, frac24's 23-bit division, the Horner steps,
- * the Q30 and Q31 products, the unfold) and the 4-component tail of measure.c's
- * quat_rot_z_mul (eight Q30 products). Bit-identical to the portable C beside them (the
+ * the Q30 and Q31 products, the unfold), measure.c's quat_rot_z_mul (the whole routine:
+ * the series, the doublings and the eight Q30 products of the tail inline) and measure.c's
+ * tilt_mul16. Bit-identical to the portable C beside them (the
  * host build): the same exact integer results, checked against the Python models in the
  * simulated F1611 (tests/test_core_meas.py, meas_kernel.c) and by the whole-filter
  * MSP430-vs-host bit-exact tests.
@@ -327,15 +328,20 @@ dq_atan2_fast_ba:
     .endm
 
 /*
- * void dq__msp430_rotz4(const int32_t cs[2], const int32_t q[4], int32_t out[4])
- *   out[i] = R(c*q[i]) - R(s*q[3-i]) (i = 0, 1), + (i = 2, 3), R = dq_mul_s32_s32_q30
- *   (measure.c's quat_rot_z_mul tail; out must not alias q). R5:R4 = c, R7:R6 = s,
- *   R8 -> q[i], R9 -> q[3-i], R10 -> out[i]; i >= 2 iff R8 > R9.
+ * void quat_rot_z_mul(int32_t angle_ba, const int32_t q[4], int32_t out[4])
+ *   measure.c's portable C, step for step (its comment has the formats): angle = R13:R12,
+ *   q = R14, out = R15 (must not alias q). R = dq_mul_s32_s32_q30 (the scalar products call
+ *   dq__msp430_mul_q30, which uses R11..R15 only; the tail's eight run inline).
+ *   a = R(floor(angle / 2) * pi/2); while |a| >= 2^25: a = floor((a + 1) / 2), k++;
+ *   a2 = R(a*a), a2s = R(a2 * DQ_ASIN_C3), p = R(a2*a2s), c = 2^30 - floor((a2 + 1) / 2)
+ *   + floor((p + 2) / 4), s = a - R(a*a2s); k times: s2 = R(c*s), ss = R(s*s),
+ *   c = 2^30 - 2 ss, s = 2 s2; then out[i] = R(c*q[i]) - R(s*q[3-i]) (i = 0, 1), + (i = 2, 3).
+ *   R5:R4 = a2, then c; R7:R6 = a, then s; R8 -> q[i]; R9 = k, then -> q[3-i]; R10 -> out[i].
  */
-    .section .text.dq__msp430_rotz4, "ax", @progbits
-    .global dq__msp430_rotz4
-    .type dq__msp430_rotz4, @function
-dq__msp430_rotz4:
+    .section .text.quat_rot_z_mul, "ax", @progbits
+    .global quat_rot_z_mul
+    .type quat_rot_z_mul, @function
+quat_rot_z_mul:
     push    r10
     push    r9
     push    r8
@@ -343,14 +349,106 @@ dq__msp430_rotz4:
     push    r6
     push    r5
     push    r4
-    mov     @r12+, r4
-    mov     @r12+, r5
-    mov     @r12+, r6
-    mov     @r12, r7
-    mov     r13, r8
-    mov     r13, r9
+    mov     r14, r8
+    mov     r15, r10
+    rra     r13                     /* floor(angle / 2) */
+    rrc     r12
+    mov     #0xED51, r14            /* DQ_PI_OVER_2_Q30 = 1686629713 = 0x6487ED51 */
+    mov     #0x6487, r15
+    call    #dq__msp430_mul_q30
+    clr     r9
+.Lrz_half:
+    mov     r13, r14                /* high word of |a| (|a| < 2^31 here) */
+    tst     r13
+    jge     1f
+    mov     r12, r15
+    inv     r15
+    inv     r14
+    inc     r15
+    adc     r14
+1:  cmp     #0x0200, r14
+    jlo     .Lrz_series
+    add     #1, r12                 /* a = floor((a + 1) / 2) (= dq_shift32(a, -1), no overflow) */
+    adc     r13
+    rra     r13
+    rrc     r12
+    inc     r9
+    jmp     .Lrz_half
+.Lrz_series:
+    mov     r12, r6                 /* a */
+    mov     r13, r7
+    mov     r12, r14
+    mov     r13, r15
+    call    #dq__msp430_mul_q30     /* a2 = R(a*a) */
+    mov     r12, r4
+    mov     r13, r5
+    mov     #0xAAAB, r14            /* DQ_ASIN_C3 = 178956971 = 0x0AAAAAAB */
+    mov     #0x0AAA, r15
+    call    #dq__msp430_mul_q30     /* a2s = R(a2 * C3) */
+    push    r13
+    push    r12
+    mov     r12, r14
+    mov     r13, r15
+    mov     r4, r12
+    mov     r5, r13
+    call    #dq__msp430_mul_q30     /* p = R(a2*a2s) */
+    add     #2, r12                 /* floor((p + 2) / 4) */
+    adc     r13
+    rra     r13
+    rrc     r12
+    rra     r13
+    rrc     r12
+    add     #1, r4                  /* floor((a2 + 1) / 2) */
+    adc     r5
+    rra     r5
+    rrc     r4
+    mov     #0, r14                 /* c = 2^30 - that + floor((p + 2) / 4) */
+    mov     #0x4000, r15
+    sub     r4, r14
+    subc    r5, r15
+    add     r12, r14
+    addc    r13, r15
+    mov     r14, r4
+    mov     r15, r5
+    pop     r14                     /* a2s */
+    pop     r15
+    mov     r6, r12
+    mov     r7, r13
+    call    #dq__msp430_mul_q30     /* s = a - R(a*a2s) */
+    sub     r12, r6
+    subc    r13, r7
+.Lrz_dbl:
+    tst     r9
+    jz      .Lrz_tail
+    mov     r4, r12
+    mov     r5, r13
+    mov     r6, r14
+    mov     r7, r15
+    call    #dq__msp430_mul_q30     /* s2 = R(c*s) */
+    push    r13
+    push    r12
+    mov     r6, r12
+    mov     r7, r13
+    mov     r6, r14
+    mov     r7, r15
+    call    #dq__msp430_mul_q30     /* ss = R(s*s) */
+    mov     #0, r4                  /* c = 2^30 - ss - ss */
+    mov     #0x4000, r5
+    sub     r12, r4
+    subc    r13, r5
+    sub     r12, r4
+    subc    r13, r5
+    pop     r6                      /* s = 2 s2 */
+    pop     r7
+    rla     r6
+    rlc     r7
+    dec     r9
+    jmp     .Lrz_dbl
+    /* the tail: R5:R4 = c, R7:R6 = s, R8 -> q[i], R9 -> q[3-i], R10 -> out[i]; i >= 2 iff
+     * R8 (advanced) > R9 */
+.Lrz_tail:
+    mov     r8, r9
     add     #12, r9
-    mov     r14, r10
 .Lrz_next:
     mov     @r8+, r14
     mov     @r8+, r15
@@ -383,7 +481,7 @@ dq__msp430_rotz4:
     pop     r9
     pop     r10
     ret
-    .size dq__msp430_rotz4, . - dq__msp430_rotz4
+    .size quat_rot_z_mul, . - quat_rot_z_mul
 
 /*
  * void dq__msp430_tilt_mul16(const int16_t th[3], const int32_t q[4], int32_t out[4])
