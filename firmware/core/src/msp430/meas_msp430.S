@@ -142,8 +142,9 @@ dq_atan2_fast_ba:
     /* frac24: floor(num*2^24 / den), 2 num < den < 2^29, as a non-restoring division (the
      * same quotient bits as the C's restoring one): the remainder r (R13:R12, in [-den, den))
      * starts at 2 num (bit 23 = 0); per bit r <- 2r - den (r >= 0) or 2r + den (r < 0), the
-     * bit = (r >= 0) = the carry of that subtraction / addition. The quotient R9:R8 starts
-     * with a sentinel at bit 9: it leaves R9 into C after the 23 bits. */
+     * bit = (r >= 0) = the carry of that subtraction / addition, which also picks the next
+     * step (the bit's own path: no sign test). The quotient R9:R8 starts with a sentinel at
+     * bit 9: it leaves R9 into C after the 23 bits. */
 7:  rla     r12
     rlc     r13
     mov     #0x0200, r8
@@ -153,22 +154,22 @@ dq_atan2_fast_ba:
     rlc     r13
     sub     r14, r12
     subc    r15, r13
-    rlc     r8
+    jnc     .Ld0
+.Ld1:
+    rlc     r8                      /* C = 1: bit 1, r >= 0 */
     rlc     r9
-    jc      .Ldone
-    tst     r13
-    jge     .Ldsub
+    jnc     .Ldsub
+    jmp     .Ldone
 .Ldadd:
     rla     r12
     rlc     r13
     add     r14, r12
     addc    r15, r13
-    rlc     r8
+    jc      .Ld1
+.Ld0:
+    rlc     r8                      /* C = 0: bit 0, r < 0 */
     rlc     r9
-    jc      .Ldone
-    tst     r13
-    jge     .Ldsub
-    jmp     .Ldadd
+    jnc     .Ldadd
 .Ldone:
     /* u = floor(t17^2 / 2^17), t17 = t >> 7 = bits 8..23 of 2t (2t < 2^24) */
     mov     r8, r11
@@ -212,10 +213,37 @@ dq_atan2_fast_ba:
     rlc     r9
     rla     r8
     rlc     r9
-    mov     r8, r12
-    mov     r9, r13
-    call    #dq__msp430_mul_q30     /* R11..R15 only */
-    add     r8, r12
+    /* dq_mul_s32_s32_q30(t30, p) inline (dq__msp430_mul_q30's sequence): t30 = R9:R8 >= 0
+     * (no correction for it), |t30·p| < 2^58 (no saturation) */
+    mov     r8, &MPY
+    mov     r14, &OP2
+    mov     &RESHI, &RESLO
+    mov     #0, &RESHI
+    mov     r8, &MAC
+    mov     r15, &OP2
+    mov     r9, &MAC
+    mov     r14, &OP2
+    mov     &RESLO, r11
+    mov     &RESHI, &RESLO
+    mov     &SUMEXT, &RESHI
+    tst     r15                     /* p < 0: - t30 at bit 32 */
+    jge     11f
+    sub     r8, &RESLO
+    subc    r9, &RESHI
+11: mov     r9, &MAC
+    mov     r15, &OP2
+    mov     &RESLO, r12
+    mov     &RESHI, r13
+    add     #0x2000, r11
+    adc     r12
+    adc     r13
+    rla     r11
+    rlc     r12
+    rlc     r13
+    rla     r11
+    rlc     r12
+    rlc     r13
+    add     r8, r12                 /* r30 = t30 + that */
     addc    r9, r13
     /* th = dq_mul_s32_s32_q31(r30, 2/pi): both operands in [0, 2^31): the unsigned product,
      * floor((p + 2^30) / 2^31) = bits 31..62 of p + 2^30 (lo(al*bl) cannot carry into them) */
