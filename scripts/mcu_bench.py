@@ -124,6 +124,12 @@ HISTORY = [
     ("wip/pf3: eps1 shift as a 16x16 product; second pass (alignment, W, three Γ sums) one assembly loop (SLAU049 61,674)", 65105),
     ("wip/pf3: loop micro-steps (SXT saturation test, @R4 / @R5+ operands, carry roundings) (SLAU049 61,546)", 64961),
     ("wip/pf3: qconjmul16 in MPY16 assembly (SLAU049 61,289)", 64704),
+    # ---- wip/meas4 (engineer C2, round 4; quick bench: 200 updates, 16 particles, clean updates;
+    # base tmp/int 47,334 mspdebug / 45,118 SLAU049) -----------------------------------------
+    ("wip/meas4: dq_atan2_fast_ba in MSP430 assembly (non-restoring division, MPY/MACS Horner, unsigned Q31 product) and quat_rot_z_mul's eight Q30 products inline in assembly (same values; SLAU049 43,668)", 45597),
+    ("wip/meas4: tilt_mul16 in MSP430 assembly (MPYS/MACS from registers; same values; SLAU049 43,325)", 45207),
+    ("wip/meas4: the whole of quat_rot_z_mul in assembly (series, doublings, tail; same values; SLAU049 43,154)", 45016),
+    ("wip/meas4: atan2's division steps chosen by the quotient bit's carry, t30*p product inline (same values; SLAU049 42,989)", 44851),
 ]
 
 
