@@ -251,7 +251,7 @@ def test_isqrt64_at_perfect_squares_and_neighbours(r):
 # against dipahrs.fixedpoint's models; the whole-filter MSP430 tests check them in use.
 from msp430_support import image, mcu_build  # noqa: E402,F401  (the session MSP430 build)
 
-_IN_WORDS = 64
+_IN_WORDS = 78
 _E32 = [0, 1, -1, 2, (1 << 29) - 1, 1 << 29, -(1 << 29), (1 << 30), -(1 << 30), (1 << 31) - 1,
         -(1 << 31), -(1 << 31) + 1, 0x3FFFFFFF, 0x40000000, 0xFFFF, 0x10000, -0x10000]
 
@@ -263,6 +263,7 @@ def _w32(v):
 def _in_cases():
     import random
     rng = random.Random(20261217)
+    rng2 = random.Random(20261218)
     out = []
     for k in range(700):
         big = k % 3 == 0
@@ -293,25 +294,50 @@ def _in_cases():
             q = [int(round(x / nu * (1 << 30))) for x in u]
             lim = rng.choice([1 << 24, 1 << 16, 1 << 8])
             r = [rng.randrange(-lim + 1, lim) for _ in range(4)]
-        out.append((mh, ml, b, sh, counts, hi, lo, x, alpha, q, r))
+        out.append((mh, ml, b, sh, counts, hi, lo, x, alpha, q, r) + _lag_case(rng2, k))
     return out
 
 
-def _in_record(mh, ml, b, sh, counts, hi, lo, x, alpha, q, r):
+def _lag_case(rng, k):
+    """(mag, gyr, nlag) for lag16 (engineer D2, round 4): the sensors' range, the extremes,
+    and f at its limit ±32766 / just beyond (the Q30 path's return)."""
+    lim = fx.VEC_LIMIT
+    if k % 6 == 0:
+        mag = [rng.choice([lim, -lim, 0, 1, -1, 0x7FFF, 0x8000, -0x8000, 0xFFFF]) for _ in range(3)]
+    else:
+        mag = [rng.randrange(-lim, lim + 1) if k % 2 else rng.randrange(-(1 << 22), 1 << 22) for _ in range(3)]
+    nlag = rng.choice([rng.randrange(-(1 << 25) + 1, 1 << 25), rng.randrange(1 << 20, 1 << 23),
+                       -rng.randrange(1 << 20, 1 << 23), (1 << 25) - 1, -(1 << 25) + 1, 1, -1])
+    if k % 7 == 1:
+        nlag = rng.choice([1, -1]) * rng.randrange(1 << 23, 1 << 25)
+    gyr = []
+    for _ in range(3):
+        if k % 7 == 1:                                   # f right at the bound
+            fb = rng.choice([32766, 32767, -32766, -32767])
+            w = (((2 * fb - 1) << 36) // nlag) + rng.randrange(-2, 3)
+            gyr.append(max(-(1 << 30) + 1, min((1 << 30) - 1, w)))
+        else:
+            top = rng.choice([1 << 30, 1 << 26, 1 << 23, 1 << 18])
+            gyr.append(rng.randrange(-top + 1, top))
+    return mag, gyr, nlag
+
+
+def _in_record(mh, ml, b, sh, counts, hi, lo, x, alpha, q, r, mag, gyr, nlag):
     w = [v & 0xFFFF for v in mh + ml]
     for v in b:
         w += _w32(v)
     w += [sh & 0xFF] + [c & 0xFFFF for c in counts]
-    for v in hi + lo + x + [alpha] + q + r:
+    for v in hi + lo + x + [alpha] + q + r + mag + gyr + [nlag]:
         w += _w32(v)
     assert len(w) == _IN_WORDS
     return w
 
 
-def _in_expected(mh, ml, b, sh, counts, hi, lo, x, alpha, q, r):
+def _in_expected(mh, ml, b, sh, counts, hi, lo, x, alpha, q, r, mag, gyr, nlag):
     nh, nl = fx.lowpass3(hi, lo, x, alpha)
+    lm = fx.lag16(mag, gyr, nlag)
     return (tuple(fx.calib_apply_model(mh, ml, b, sh, counts)) + tuple(nh) + tuple(nl)
-            + tuple(fx.quat_add_mul14(q, r)))
+            + tuple(fx.quat_add_mul14(q, r)) + ((1,) + tuple(mag) if lm is None else (0,) + tuple(lm)))
 
 
 def test_calib_split_and_model_are_the_exact_sum_rounded_once():
@@ -341,7 +367,7 @@ def test_input_asm_kernels_bit_exact_on_the_msp430():
     want = [_in_expected(*c) for c in cases]
 
     def dec(r):
-        return tuple(int.from_bytes(r[i:i + 4], "little", signed=True) for i in range(0, 52, 4))
+        return tuple(int.from_bytes(r[i:i + 4], "little", signed=True) for i in range(0, 68, 4))
     for run in (mspsim.run_bench_blocks, msp430iss.run_bench_blocks):
         res = run(elf, blocks)
         got = [dec(r) for r in res.records]
@@ -352,6 +378,11 @@ def test_input_asm_kernels_bit_exact_on_the_msp430():
     outs = [w[:3] for w in want]
     assert any(fx.VEC_LIMIT in o for o in outs) and any(-fx.VEC_LIMIT in o for o in outs)
     assert any((1 << 31) - 1 in w[3:6] for w in want) and any(-(1 << 31) in w[3:6] for w in want)
+    # lag16: both returns, its clamps, and f at +-32766 taken
+    assert sum(w[13] == 1 for w in want) >= 20 and sum(w[13] == 0 for w in want) >= 400
+    assert any(fx.VEC_LIMIT in w[14:] for w in want) and any(-fx.VEC_LIMIT in w[14:] for w in want)
+    fs = {(g * c[13] + (1 << 36)) >> 37 for c in cases for g in c[12]}
+    assert {32766, -32766, 32767, -32767} <= fs
 
 
 def test_quat_add_mul14_model_is_q_plus_the_product_within_3_lsb():
@@ -376,3 +407,39 @@ def test_quat_add_mul14_model_is_q_plus_the_product_within_3_lsb():
             assert abs(e) <= bound
             errs.append(e / bound)
     assert abs(sum(errs) / len(errs)) < 0.01 and min(errs) < -0.2 and max(errs) > 0.2
+
+
+# ---------------------------------------------------------------- engineer D2, round 4
+def test_lag16_model_against_the_exact_rotation_series():
+    """lag16 (compensate_mag_lag's 16-bit path): m + s + t/2 against the exact φ = −ω·lag·dt
+    series within |Δφ|·(2|m| + |s|) + 1.5 LSB (φ rounded to 2^-17 rad, one rounding per
+    sum), errors of both signs (no bias); None exactly when some |f| > 32766."""
+    import random
+    rng = random.Random(20261219)
+    errs, nones = [], 0
+    for n in range(4000):
+        top = rng.choice([1 << 22, 1 << 26, fx.VEC_LIMIT])
+        mag = [rng.randrange(-top, top + 1) for _ in range(3)]
+        nlag = rng.choice([1, -1]) * rng.randrange(1 << 18, 1 << 25)
+        gtop = rng.choice([1 << 23, 1 << 26, 1 << 30])
+        gyr = [rng.randrange(-gtop + 1, gtop) for _ in range(3)]
+        got = fx.lag16(mag, gyr, nlag)
+        f = [(w * nlag + (1 << 36)) >> 37 for w in gyr]
+        assert (got is None) == any(abs(x) > 32766 for x in f)
+        if got is None:
+            nones += 1
+            continue
+        phi = [w * nlag / 2.0 ** 53 for w in gyr]
+        s = [phi[1] * mag[2] - phi[2] * mag[1], phi[2] * mag[0] - phi[0] * mag[2], phi[0] * mag[1] - phi[1] * mag[0]]
+        t = [phi[1] * s[2] - phi[2] * s[1], phi[2] * s[0] - phi[0] * s[2], phi[0] * s[1] - phi[1] * s[0]]
+        bound = 2.0 ** -17 * (2 * max(map(abs, mag)) + 2 * max(map(abs, s))) + 1.5
+        for k in range(3):
+            want = mag[k] + s[k] + t[k] / 2
+            if abs(want) < fx.VEC_LIMIT:
+                e = got[k] - want
+                assert abs(e) <= bound, (mag, gyr, nlag, k, e, bound)
+                errs.append(e / bound)
+            else:
+                assert got[k] == (fx.VEC_LIMIT if want > 0 else -fx.VEC_LIMIT)
+    assert nones > 50 and len(errs) > 6000
+    assert abs(sum(errs) / len(errs)) < 0.02 and min(errs) < -0.1 and max(errs) > 0.1

@@ -701,3 +701,29 @@ def vec3_norm16(v):
 def vec3_dir(v):
     """dq_vec3_dir (qmath.c, round 3): (u, nonzero) — vec16's u, no norm."""
     return vec16(v, False)
+
+
+# ---- engineer D2, round 4: the magnetometer lag step in 16x16 products --------------------
+
+def lag16(mag, gyr_q23, nlag_dt_q30):
+    """filter.c's lag16 (dq__msp430_lag16): None when some |f_i| > 32766 (the Q30 path runs),
+    else the new mag. f = floor((ω·nlag + 2^36) / 2^37) (φ = −ω·lag·dt in Q16 rad), v = 2^16·h
+    + e (h = round(v / 2^16) half up, e the signed low word), s = A + floor((C + 2^15) / 2^16),
+    t = floor((A' + floor((C' + 2^16) / 2^16)) / 2) (A = f_i h_j − f_j h_i, C the same with e),
+    mag_k = clamp(mag_k + s_k + t_k, ±VEC_LIMIT)."""
+    f = [(w * nlag_dt_q30 + (1 << 36)) >> 37 for w in gyr_q23]
+    if any(abs(x) > 32766 for x in f):
+        return None
+
+    def cross(v, rnd):
+        h = [rshr(x, 16) for x in v]
+        e = [_s16(x) for x in v]
+        out = []
+        for k in range(3):
+            i, j = (k + 1) % 3, (k + 2) % 3
+            c = f[i] * e[j] - f[j] * e[i]
+            out.append(f[i] * h[j] - f[j] * h[i] + ((c + rnd) >> 16))
+        return out
+    s = cross(mag, 1 << 15)
+    t = cross(s, 1 << 16)
+    return [max(-VEC_LIMIT, min(VEC_LIMIT, m + a + (b >> 1))) for m, a, b in zip(mag, s, t)]

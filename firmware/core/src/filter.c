@@ -212,48 +212,109 @@ static void propagate(const int32_t q[4], const int32_t gyr_q23[3], int32_t half
     }
 }
 
-/* out = a × b by Q30 products (a Q30, b any Q): wide = false, the differences in int32 (the
- * caller guarantees |a_i·b_j| / 2^30 < 2^30); wide = true, in int64 saturated to int32. */
-static void cross_q30(const int32_t a[3], const int32_t b[3], int32_t out[3], bool wide)
+/* a − b and a + b saturated to int32 (the values of dq_sat32((int64_t)a ∓ b)): the result
+ * modulo 2^32 overflowed iff the operands' signs (b's negated for −) agree and the result's
+ * sign is not a's */
+static int32_t add_sat32(int32_t a, int32_t b, bool sub)
 {
-    int32_t p[6];
-    p[0] = dq_mul_s32_s32_q30(a[1], b[2]); p[1] = dq_mul_s32_s32_q30(a[2], b[1]);
-    p[2] = dq_mul_s32_s32_q30(a[2], b[0]); p[3] = dq_mul_s32_s32_q30(a[0], b[2]);
-    p[4] = dq_mul_s32_s32_q30(a[0], b[1]); p[5] = dq_mul_s32_s32_q30(a[1], b[0]);
-    if (wide) {
-        out[0] = dq_sat32((int64_t)p[0] - p[1]);
-        out[1] = dq_sat32((int64_t)p[2] - p[3]);
-        out[2] = dq_sat32((int64_t)p[4] - p[5]);
-    } else {
-        out[0] = p[0] - p[1];
-        out[1] = p[2] - p[3];
-        out[2] = p[4] - p[5];
+    int32_t r = dq_u2s32(sub ? (uint32_t)a - (uint32_t)b : (uint32_t)a + (uint32_t)b);
+    if (((a < 0) != (b < 0)) == sub && (r < 0) != (a < 0)) return (a < 0) ? INT32_MIN : INT32_MAX;
+    return r;
+}
+
+/* out = a × b by Q30 products (a Q30, b any Q), each difference saturated to int32 (within
+ * int32 it is the plain difference: round 4 dropped the 'wide' switch, the same values; one
+ * loop, smaller code) */
+static void cross_q30(const int32_t a[3], const int32_t b[3], int32_t out[3])
+{
+    static const uint8_t nx[4] = {1u, 2u, 0u, 1u};
+    unsigned k;
+    for (k = 0; k < 3u; k++) {
+        unsigned i = nx[k], j = nx[k + 1u];
+        out[k] = add_sat32(dq_mul_s32_s32_q30(a[i], b[j]), dq_mul_s32_s32_q30(a[j], b[i]), true);
     }
 }
 
-/* m ← m + s + ½ φ × s, s = φ × m, φ = −ω·lag·dt (rad Q30, saturated at ±2 rad), saturated to
- * ±VEC_LIMIT. φ = Q30 product of 2ω and lag_dt·2^6 when |lag_dt| < 2^25 (|2ω| < 2^31 as
- * |ω| < 2^30: the same value as the shift-23 product). For max|φ_i| <= 2^29 (0.5 rad) and
- * |m_i| <= VEC_LIMIT: |s_i| <= 2^29, |t_i| <= 2^29, every sum fits int32 and the saturations
- * never act (the same values as the int64 path, which is kept for larger φ). */
+/* The small-φ magnetometer lag step in 16×16 products (engineer D2, round 4), value-changing
+ * against the Q30 path below (see docs/FIXED_POINT.md, "engineer D2, round 4"):
+ *   f_i = floor((ω_i·(−lag_dt) + 2^36) / 2^37): φ = −ω·lag·dt in Q16 (rad), rounded to nearest
+ *     (half up) once from the exact 64-bit product (ω Q23, lag_dt Q30); |f_i| <= 32766 required
+ *     (|φ| < 0.5 rad), else the function returns false and leaves mag alone;
+ *   v = 2^16·h + e, h = floor((v + 2^15) / 2^16), e in [−2^15, 2^15) (the exact split of each
+ *     Q16 component, v = m then v = s; |v| <= 2^29 + 2^14 so |h| <= 2^13 + 1);
+ *   (f × v)_k / 2^16 = A_k + C_k / 2^16 with A_k = f_i·h_j − f_j·h_i, C_k = f_i·e_j − f_j·e_i
+ *     ((k, i, j) cyclic; |C| <= 2·32766·2^15 < 2^31 − 2^17, |A| < 2^29 + 2^16);
+ *   s_k = A_k + floor((C_k + 2^15) / 2^16) (s = φ × m, Q16, rounded to nearest once),
+ *   t_k = floor((A'_k + floor((C'_k + 2^16) / 2^16)) / 2) from s's split: ½(φ × s), rounded to
+ *     nearest (half up) once (floor((floor(x) + c) / 2) = floor((x + c) / 2) for integer c);
+ *   m_k ← clamp(m_k + s_k + t_k, ±VEC_LIMIT) (|m| + |s| + |t| < 2^31: no int32 overflow).
+ * Error against the exact φ: |Δφ| <= 2^-17 rad (7.6e-6, unbiased), and <= 1/2 LSB (Q16) per
+ * rounded sum. */
+#if DQ_IN_ASM
+/* firmware/core/src/msp430/in_msp430.S: the same values as the C below; returns 0 when done */
+int dq__msp430_lag16(int32_t mag[3], const int32_t gyr_q23[3], int32_t nlag_dt_q30);
+#define lag16(mag, gyr, nlag) (dq__msp430_lag16((mag), (gyr), (nlag)) == 0)
+#else
+static void split16(const int32_t v[3], int16_t h[3], int16_t e[3])
+{
+    unsigned i;
+    for (i = 0; i < 3u; i++) {
+        h[i] = (int16_t)dq_rshr32(v[i], 16u);
+        e[i] = (int16_t)((int32_t)(((uint32_t)v[i] & 0xFFFFu) ^ 0x8000u) - 32768);   /* v − 2^16·h */
+    }
+}
+
+/* (f × v)_k's A_k + floor((C_k + rnd) / 2^16) (see above) */
+static int32_t cross16_k(const int16_t f[3], const int16_t h[3], const int16_t e[3], unsigned k, int32_t rnd)
+{
+    unsigned i = (k + 1u) % 3u, j = (k + 2u) % 3u;
+    int32_t c = dq_mul_s16(f[i], e[j]) - dq_mul_s16(f[j], e[i]);
+    return dq_mul_s16(f[i], h[j]) - dq_mul_s16(f[j], h[i]) + dq_asr32(c + rnd, 16u);
+}
+
+static bool lag16(int32_t mag[3], const int32_t gyr_q23[3], int32_t nlag_dt_q30)
+{
+    int16_t f[3], h[3], e[3];
+    int32_t s[3];
+    unsigned k;
+    for (k = 0; k < 3u; k++) {
+        uint64_t u = (uint64_t)((int64_t)gyr_q23[k] * nlag_dt_q30) + ((uint64_t)1 << 36);
+        int32_t v = dq_asr32(dq_u2s32((uint32_t)(u >> 32)), 5u);     /* |ω·lag| < 2^55 */
+        if (v < -32766 || v > 32766) return false;
+        f[k] = (int16_t)v;
+    }
+    split16(mag, h, e);
+    for (k = 0; k < 3u; k++) s[k] = cross16_k(f, h, e, k, (int32_t)1 << 15);
+    split16(s, h, e);
+    for (k = 0; k < 3u; k++) {
+        int32_t v = mag[k] + s[k] + dq_asr32(cross16_k(f, h, e, k, (int32_t)1 << 16), 1u);
+        mag[k] = (v > VEC_LIMIT) ? VEC_LIMIT : ((v < -VEC_LIMIT) ? -VEC_LIMIT : v);
+    }
+    return true;
+}
+#endif
+
+/* m ← m + s + ½ φ × s, s = φ × m, φ = −ω·lag·dt, saturated to ±VEC_LIMIT. |lag_dt| < 2^25
+ * and |φ| < 0.5 rad (always, at the rates and lags of the sensors): lag16's 16-bit products
+ * (engineer D2, round 4). Otherwise (the Q30 path, as before round 4): φ in rad Q30, the
+ * shift-23 product (saturated at ±2 rad; before round 4 also computed as the Q30 product of 2ω
+ * and lag_dt·2^6 when |lag_dt| < 2^25, the same value), s and t saturated to int32, the sum
+ * clamped. */
 static void compensate_mag_lag(int32_t mag[3], const int32_t gyr_q23[3], int32_t lag_dt_q30)
 {
     int32_t phi[3], s[3], t[3];
-    uint32_t mx = 0u;
     unsigned i;
-    bool small = lag_dt_q30 > -((int32_t)1 << 25) && lag_dt_q30 < ((int32_t)1 << 25), wide;
+    bool small = lag_dt_q30 > -((int32_t)1 << 25) && lag_dt_q30 < ((int32_t)1 << 25);
     if (lag_dt_q30 == 0) return;
+    if (small && lag16(mag, gyr_q23, -lag_dt_q30)) return;
+    for (i = 0; i < 3u; i++) phi[i] = add_sat32(0, dq_mul_s32_s32_shr(gyr_q23[i], lag_dt_q30, 23u), true);
+    cross_q30(phi, mag, s);
+    cross_q30(phi, s, t);
     for (i = 0; i < 3u; i++) {
-        phi[i] = -(small ? dq_mul_s32_s32_q30(gyr_q23[i] * 2, lag_dt_q30 * 64)
-                         : dq_mul_s32_s32_shr(gyr_q23[i], lag_dt_q30, 23u));
-        if (dq_abs32(phi[i]) > mx) mx = dq_abs32(phi[i]);
-    }
-    wide = mx > ((uint32_t)1 << 29);
-    cross_q30(phi, mag, s, wide);
-    cross_q30(phi, s, t, wide);
-    for (i = 0; i < 3u; i++) {
-        int64_t v = (int64_t)mag[i] + s[i] + dq_rshr32(t[i], 1u);
-        mag[i] = (v > VEC_LIMIT) ? VEC_LIMIT : ((v < -VEC_LIMIT) ? -VEC_LIMIT : (int32_t)v);
+        /* = clamp(mag + s + t/2) of the int64 sum: a saturated partial sum is beyond ±VEC_LIMIT
+         * with the true one (|mag| <= VEC_LIMIT) */
+        int32_t v = add_sat32(mag[i], add_sat32(s[i], dq_rshr32(t[i], 1u), false), false);
+        mag[i] = (v > VEC_LIMIT) ? VEC_LIMIT : ((v < -VEC_LIMIT) ? -VEC_LIMIT : v);
     }
 }
 

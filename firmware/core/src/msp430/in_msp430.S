@@ -439,3 +439,202 @@ dq__msp430_quat_add_mul14:
     pop     r10
     ret
     .size dq__msp430_quat_add_mul14, . - dq__msp430_quat_add_mul14
+
+/* ---- engineer D2, round 4: the magnetometer lag step in 16x16 products ------------------- */
+
+/*
+ * int dq__msp430_lag16(int32_t mag[3], const int32_t gyr_q23[3], int32_t nlag_dt_q30)
+ *   filter.c's lag16 (same values; returns 0 when done, 1 with mag untouched when some
+ *   |f_i| > 32766):
+ *     f_i = floor((w_i * nlag + 2^36) / 2^37)   (bits 37.. of the exact signed 64-bit product:
+ *           lowpass3's unsigned 16x16 chain with the sign corrections at the high word pair,
+ *           the low pair never read; + 2^36 is bit 4 of that pair)
+ *     v = 2^16 h + e (h = hi + carry(lo + 0x8000), e = lo): m, then s
+ *     s_k = A_k + floor((C_k + 2^15) / 2^16), t_k = floor((A'_k + floor(C'_k / 2^16) + 1) / 2)
+ *     (A = f_i h_j - f_j h_i, C = f_i e_j - f_j e_i, (k, i, j) cyclic: MPYS/MACS against
+ *     -f_j; the rounded C is loaded back into RES, sign-extended, and A accumulates onto it)
+ *     mag_k = clamp(mag_k + s_k + t_k, +-(2^29 - 1))
+ *   Loops over k (flash: the unrolled form took 1,282 bytes) on a frame with the cyclic
+ *   operands repeated, so that component k reads all of them at fixed offsets from
+ *   R13 = frame + 2k: h_0 h_1 h_2 h_0 h_1 (0..8), e the same (10..18), f (20..28), -f (30..38),
+ *   s_0..2 (40..51). R15:R14 = nlag, then the C rounding (2^15 or 2^16); R11:R10 temporary /
+ *   the result of .Llag_x; R12 -> mag; R9, R8 loop pointer and count.
+ */
+    .macro LAG_PHI
+    mov     @r13+, r10              /* w */
+    mov     @r13+, r11
+    mov     r10, &MPY               /* wl * nl */
+    mov     r14, &OP2
+    mov     &RESHI, &RESLO
+    mov     #0, &RESHI
+    mov     r10, &MAC               /* + wl * nh */
+    mov     r15, &OP2
+    mov     r11, &MAC               /* + wh * nl (SUMEXT = carry) */
+    mov     r14, &OP2
+    mov     &RESHI, &RESLO
+    mov     &SUMEXT, &RESHI
+    tst     r11                     /* wh < 0: - nlag at the high pair */
+    jge     1f
+    sub     r14, &RESLO
+    subc    r15, &RESHI
+1:  tst     r15                     /* nh < 0: - w at the high pair */
+    jge     2f
+    sub     r10, &RESLO
+    subc    r11, &RESHI
+2:  mov     r11, &MAC               /* + wh * nh */
+    mov     r15, &OP2
+    add     #0x10, &RESLO           /* + 2^36 */
+    adc     &RESHI
+    mov     &RESLO, r10
+    mov     &RESHI, r11
+    rra     r11                     /* floor(/ 2^5) */
+    rrc     r10
+    rra     r11
+    rrc     r10
+    rra     r11
+    rrc     r10
+    rra     r11
+    rrc     r10
+    rra     r11
+    rrc     r10
+    tst     r11                     /* |f| <= 32766 */
+    jz      3f
+    inv     r11
+    jnz     .Llag_fail
+    cmp     #0x8002, r10
+    jlo     .Llag_fail
+    jmp     4f
+3:  cmp     #0x7FFF, r10
+    jhs     .Llag_fail
+4:
+    .endm
+
+    .section .text.dq__msp430_lag16, "ax", @progbits
+    .global dq__msp430_lag16
+    .type dq__msp430_lag16, @function
+dq__msp430_lag16:
+    push    r10
+    push    r9
+    push    r8
+    sub     #52, r1
+    mov     r1, r9
+    add     #20, r9                 /* -> f_0 */
+    mov     #3, r8
+.Llag_phi:
+    LAG_PHI
+    mov     r10, 0(r9)              /* f_k */
+    inv     r10
+    inc     r10
+    mov     r10, 10(r9)             /* -f_k */
+    incd    r9
+    dec     r8
+    jnz     .Llag_phi
+    mov     20(r1), 26(r1)          /* f_3 = f_0, -f_3, -f_4 */
+    mov     30(r1), 36(r1)
+    mov     32(r1), 38(r1)
+    mov     r12, r11                /* split m */
+    mov     r1, r10
+    call    #.Llag_split
+    mov     #0x8000, r14            /* s = f x m */
+    clr     r15
+    mov     r1, r13
+    mov     r1, r9
+    add     #40, r9
+    mov     #3, r8
+.Llag_sl:
+    call    #.Llag_x
+    mov     r10, 0(r9)
+    mov     r11, 2(r9)
+    add     #4, r9
+    incd    r13
+    dec     r8
+    jnz     .Llag_sl
+    mov     r1, r11                 /* split s */
+    add     #40, r11
+    mov     r1, r10
+    call    #.Llag_split
+    clr     r14                     /* m + s + (f x s) / 2 */
+    mov     #1, r15
+    mov     r1, r13
+    mov     r1, r9
+    add     #40, r9
+    mov     #3, r8
+.Llag_tl:
+    call    #.Llag_x
+    rra     r11                     /* t = T / 2 */
+    rrc     r10
+    add     0(r12), r10             /* + m_k */
+    addc    2(r12), r11
+    add     @r9+, r10               /* + s_k */
+    addc    @r9+, r11
+    cmp     #0x2000, r11            /* clamp to +-(2^29 - 1) */
+    jge     5f
+    cmp     #0xE000, r11
+    jl      6f
+    jne     7f
+    tst     r10
+    jnz     7f
+6:  mov     #1, r10
+    mov     #0xE000, r11
+    jmp     7f
+5:  mov     #-1, r10
+    mov     #0x1FFF, r11
+7:  mov     r10, 0(r12)
+    mov     r11, 2(r12)
+    add     #4, r12
+    incd    r13
+    dec     r8
+    jnz     .Llag_tl
+    clr     r12
+.Llag_ret:
+    add     #52, r1
+    pop     r8
+    pop     r9
+    pop     r10
+    ret
+.Llag_fail:                         /* mag untouched */
+    mov     #1, r12
+    jmp     .Llag_ret
+
+/* r11 -> v[3] (int32), r10 = the frame: h_j at 2j, e_j at 10 + 2j, j = 0..2, then h_3, h_4,
+ * e_3, e_4 = h_0, h_1, e_0, e_1 (clobbers r10, r11, r13, r14) */
+.Llag_split:
+    mov     #3, r13
+1:  mov     @r11+, r14
+    mov     r14, 10(r10)            /* e = the low word */
+    add     #0x8000, r14
+    mov     @r11+, r14
+    adc     r14                     /* h = hi + carry */
+    mov     r14, 0(r10)
+    incd    r10
+    dec     r13
+    jnz     1b
+    mov     -6(r10), 0(r10)
+    mov     -4(r10), 2(r10)
+    mov     4(r10), 10(r10)
+    mov     6(r10), 12(r10)
+    ret
+
+/* r11:r10 = A_k + floor((C_k + r15:r14) / 2^16), r13 = the frame + 2k */
+.Llag_x:
+    mov     22(r13), &MPYS          /* C = f_i e_j - f_j e_i */
+    mov     14(r13), &OP2
+    mov     34(r13), &MACS
+    mov     12(r13), &OP2
+    add     r14, &RESLO
+    addc    r15, &RESHI
+    mov     &RESHI, r10
+    mov     r10, &RESLO             /* sign-extended back into RES */
+    mov     r10, r11
+    rla     r11
+    subc    r11, r11
+    inv     r11
+    mov     r11, &RESHI
+    mov     22(r13), &MACS          /* + A = f_i h_j - f_j h_i */
+    mov     4(r13), &OP2
+    mov     34(r13), &MACS
+    mov     2(r13), &OP2
+    mov     &RESLO, r10
+    mov     &RESHI, r11
+    ret
+    .size dq__msp430_lag16, . - dq__msp430_lag16

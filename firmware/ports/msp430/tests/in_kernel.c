@@ -9,8 +9,10 @@
  *   words 25..27  counts[3] (int16)
  *   words 28..33  hi[3], 34..39 lo[3], 40..45 x[3] (int32), 46..47 alpha (int32)
  *   words 48..55  q[4], 56..63 r[4] (int32)
+ *   words 64..69  mag[3], 70..75 gyr[3], 76..77 nlag (int32; engineer D2, round 4)
  * Emits out[3] of dq__msp430_calib3, then hi[3], lo[3] after dq__msp430_lowpass3, then qq[4]
- * of dq__msp430_quat_add_mul14(q, r, qq) (s32 each).
+ * of dq__msp430_quat_add_mul14(q, r, qq), then dq__msp430_lag16's return value and mag[3]
+ * after it (s32 each).
  */
 #include <stddef.h>
 #include <stdint.h>
@@ -22,11 +24,12 @@
 void dq__msp430_calib3(const dipahrs_sensor_cal_t *c, const int16_t counts[3], int32_t out[3]);
 void dq__msp430_lowpass3(int32_t hi[3], int32_t lo[3], const int32_t x[3], const int32_t *alpha);
 void dq__msp430_quat_add_mul14(const int32_t q[4], const int32_t r[4], int32_t qq[4]);
+int dq__msp430_lag16(int32_t mag[3], const int32_t gyr_q23[3], int32_t nlag_dt_q30);
 
-const uint16_t bench_kernel_record_words = 64;
+const uint16_t bench_kernel_record_words = 78;
 
 static dipahrs_sensor_cal_t cal;
-static int32_t r_out[3], r_hi[3], r_lo[3], r_qq[4];
+static int32_t r_out[3], r_hi[3], r_lo[3], r_qq[4], r_mag[3], r_lagret;
 
 void bench_kernel_init(void)
 {
@@ -62,6 +65,11 @@ void bench_kernel_step(const int16_t *rec)
         r[i] = s32_of(rec + 56u + 2u * i);
     }
     dq__msp430_quat_add_mul14(q, r, r_qq);
+    for (i = 0; i < 3u; i++) {
+        r_mag[i] = s32_of(rec + 64u + 2u * i);
+        x[i] = s32_of(rec + 70u + 2u * i);
+    }
+    r_lagret = dq__msp430_lag16(r_mag, x, s32_of(rec + 76u));
 }
 
 void bench_kernel_emit(void)
@@ -71,4 +79,6 @@ void bench_kernel_emit(void)
     for (i = 0; i < 3u; i++) bench_out_s32(r_hi[i]);
     for (i = 0; i < 3u; i++) bench_out_s32(r_lo[i]);
     for (i = 0; i < 4u; i++) bench_out_s32(r_qq[i]);
+    bench_out_s32(r_lagret);
+    for (i = 0; i < 3u; i++) bench_out_s32(r_mag[i]);
 }
