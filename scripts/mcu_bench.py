@@ -127,6 +127,7 @@ HISTORY = [
     # ---- wip/in4 (engineer D2, round 4; quick bench: 200 updates, 16 particles, clean updates;
     # from tmp/int's 47,334 mspdebug / 45,118 SLAU049) ---------------------------------------
     ("wip/in4: compensate_mag_lag's small-phi step as 16x16 MPY16 assembly (lag16: phi Q16 once rounded, exact splits; SLAU049 43,399)", 45538),
+    ("wip/in4: lag_dt tests inside lag16 (short C wrapper), the cross component inlined in both loops (SLAU049 43,308)", 45441),
 ]
 
 

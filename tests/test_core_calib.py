@@ -299,8 +299,8 @@ def _in_cases():
 
 
 def _lag_case(rng, k):
-    """(mag, gyr, nlag) for lag16 (engineer D2, round 4): the sensors' range, the extremes,
-    and f at its limit ±32766 / just beyond (the Q30 path's return)."""
+    """(mag, gyr, lag_dt) for lag16 (engineer D2, round 4): the sensors' range, the extremes,
+    f at its limit ±32766 / just beyond and lag_dt at ±2^25 (the Q30 path's returns), 0."""
     lim = fx.VEC_LIMIT
     if k % 6 == 0:
         mag = [rng.choice([lim, -lim, 0, 1, -1, 0x7FFF, 0x8000, -0x8000, 0xFFFF]) for _ in range(3)]
@@ -319,7 +319,10 @@ def _lag_case(rng, k):
         else:
             top = rng.choice([1 << 30, 1 << 26, 1 << 23, 1 << 18])
             gyr.append(rng.randrange(-top + 1, top))
-    return mag, gyr, nlag
+    if k % 11 == 3:
+        return mag, gyr, rng.choice([0, 1 << 25, -(1 << 25), (1 << 25) - 1, -(1 << 25) + 1, (1 << 25) + 1,
+                                     -(1 << 25) - 1, (1 << 31) - 1, -(1 << 31), -(1 << 25) + 0x10000])
+    return mag, gyr, -nlag
 
 
 def _in_record(mh, ml, b, sh, counts, hi, lo, x, alpha, q, r, mag, gyr, nlag):
@@ -381,8 +384,9 @@ def test_input_asm_kernels_bit_exact_on_the_msp430():
     # lag16: both returns, its clamps, and f at +-32766 taken
     assert sum(w[13] == 1 for w in want) >= 20 and sum(w[13] == 0 for w in want) >= 400
     assert any(fx.VEC_LIMIT in w[14:] for w in want) and any(-fx.VEC_LIMIT in w[14:] for w in want)
-    fs = {(g * c[13] + (1 << 36)) >> 37 for c in cases for g in c[12]}
+    fs = {(-g * c[13] + (1 << 36)) >> 37 for c in cases for g in c[12] if abs(c[13]) < (1 << 25)}
     assert {32766, -32766, 32767, -32767} <= fs
+    assert {0, 1 << 25, -(1 << 25)} <= {c[13] for c in cases}
 
 
 def test_quat_add_mul14_model_is_q_plus_the_product_within_3_lsb():
@@ -423,7 +427,7 @@ def test_lag16_model_against_the_exact_rotation_series():
         nlag = rng.choice([1, -1]) * rng.randrange(1 << 18, 1 << 25)
         gtop = rng.choice([1 << 23, 1 << 26, 1 << 30])
         gyr = [rng.randrange(-gtop + 1, gtop) for _ in range(3)]
-        got = fx.lag16(mag, gyr, nlag)
+        got = fx.lag16(mag, gyr, -nlag)
         f = [(w * nlag + (1 << 36)) >> 37 for w in gyr]
         assert (got is None) == any(abs(x) > 32766 for x in f)
         if got is None:

@@ -705,13 +705,17 @@ def vec3_dir(v):
 
 # ---- engineer D2, round 4: the magnetometer lag step in 16x16 products --------------------
 
-def lag16(mag, gyr_q23, nlag_dt_q30):
-    """filter.c's lag16 (dq__msp430_lag16): None when some |f_i| > 32766 (the Q30 path runs),
-    else the new mag. f = floor((ω·nlag + 2^36) / 2^37) (φ = −ω·lag·dt in Q16 rad), v = 2^16·h
+def lag16(mag, gyr_q23, lag_dt_q30):
+    """filter.c's lag16 (dq__msp430_lag16): None when |lag_dt| >= 2^25 or some |f_i| > 32766
+    (the Q30 path runs), else the new mag (lag_dt = 0: mag as it is); nlag = −lag_dt. f = floor((ω·nlag + 2^36) / 2^37) (φ = −ω·lag·dt in Q16 rad), v = 2^16·h
     + e (h = round(v / 2^16) half up, e the signed low word), s = A + floor((C + 2^15) / 2^16),
     t = floor((A' + floor((C' + 2^16) / 2^16)) / 2) (A = f_i h_j − f_j h_i, C the same with e),
     mag_k = clamp(mag_k + s_k + t_k, ±VEC_LIMIT)."""
-    f = [(w * nlag_dt_q30 + (1 << 36)) >> 37 for w in gyr_q23]
+    if lag_dt_q30 == 0:
+        return list(mag)
+    if abs(lag_dt_q30) >= (1 << 25):
+        return None
+    f = [(-w * lag_dt_q30 + (1 << 36)) >> 37 for w in gyr_q23]
     if any(abs(x) > 32766 for x in f):
         return None
 

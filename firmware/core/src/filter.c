@@ -236,7 +236,8 @@ static void cross_q30(const int32_t a[3], const int32_t b[3], int32_t out[3])
 }
 
 /* The small-φ magnetometer lag step in 16×16 products (engineer D2, round 4), value-changing
- * against the Q30 path below (see docs/FIXED_POINT.md, "engineer D2, round 4"):
+ * against the Q30 path below (see docs/FIXED_POINT.md, "engineer D2, round 4"). lag_dt = 0:
+ * true, m unchanged; |lag_dt| >= 2^25: false (the Q30 path runs); nlag = −lag_dt:
  *   f_i = floor((ω_i·(−lag_dt) + 2^36) / 2^37): φ = −ω·lag·dt in Q16 (rad), rounded to nearest
  *     (half up) once from the exact 64-bit product (ω Q23, lag_dt Q30); |f_i| <= 32766 required
  *     (|φ| < 0.5 rad), else the function returns false and leaves mag alone;
@@ -252,8 +253,8 @@ static void cross_q30(const int32_t a[3], const int32_t b[3], int32_t out[3])
  * rounded sum. */
 #if DQ_IN_ASM
 /* firmware/core/src/msp430/in_msp430.S: the same values as the C below; returns 0 when done */
-int dq__msp430_lag16(int32_t mag[3], const int32_t gyr_q23[3], int32_t nlag_dt_q30);
-#define lag16(mag, gyr, nlag) (dq__msp430_lag16((mag), (gyr), (nlag)) == 0)
+int dq__msp430_lag16(int32_t mag[3], const int32_t gyr_q23[3], int32_t lag_dt_q30);
+#define lag16(mag, gyr, lag) (dq__msp430_lag16((mag), (gyr), (lag)) == 0)
 #else
 static void split16(const int32_t v[3], int16_t h[3], int16_t e[3])
 {
@@ -272,11 +273,13 @@ static int32_t cross16_k(const int16_t f[3], const int16_t h[3], const int16_t e
     return dq_mul_s16(f[i], h[j]) - dq_mul_s16(f[j], h[i]) + dq_asr32(c + rnd, 16u);
 }
 
-static bool lag16(int32_t mag[3], const int32_t gyr_q23[3], int32_t nlag_dt_q30)
+static bool lag16(int32_t mag[3], const int32_t gyr_q23[3], int32_t lag_dt_q30)
 {
     int16_t f[3], h[3], e[3];
-    int32_t s[3];
+    int32_t s[3], nlag_dt_q30 = -lag_dt_q30;
     unsigned k;
+    if (lag_dt_q30 == 0) return true;                                 /* no lag: m as it is */
+    if (lag_dt_q30 <= -((int32_t)1 << 25) || lag_dt_q30 >= ((int32_t)1 << 25)) return false;
     for (k = 0; k < 3u; k++) {
         uint64_t u = (uint64_t)((int64_t)gyr_q23[k] * nlag_dt_q30) + ((uint64_t)1 << 36);
         int32_t v = dq_asr32(dq_u2s32((uint32_t)(u >> 32)), 5u);     /* |ω·lag| < 2^55 */
@@ -296,17 +299,14 @@ static bool lag16(int32_t mag[3], const int32_t gyr_q23[3], int32_t nlag_dt_q30)
 
 /* m ← m + s + ½ φ × s, s = φ × m, φ = −ω·lag·dt, saturated to ±VEC_LIMIT. |lag_dt| < 2^25
  * and |φ| < 0.5 rad (always, at the rates and lags of the sensors): lag16's 16-bit products
- * (engineer D2, round 4). Otherwise (the Q30 path, as before round 4): φ in rad Q30, the
+ * (engineer D2, round 4). Otherwise (compensate_q30) (the Q30 path, as before round 4): φ in rad Q30, the
  * shift-23 product (saturated at ±2 rad; before round 4 also computed as the Q30 product of 2ω
  * and lag_dt·2^6 when |lag_dt| < 2^25, the same value), s and t saturated to int32, the sum
  * clamped. */
-static void compensate_mag_lag(int32_t mag[3], const int32_t gyr_q23[3], int32_t lag_dt_q30)
+static void compensate_q30(int32_t mag[3], const int32_t gyr_q23[3], int32_t lag_dt_q30)
 {
     int32_t phi[3], s[3], t[3];
     unsigned i;
-    bool small = lag_dt_q30 > -((int32_t)1 << 25) && lag_dt_q30 < ((int32_t)1 << 25);
-    if (lag_dt_q30 == 0) return;
-    if (small && lag16(mag, gyr_q23, -lag_dt_q30)) return;
     for (i = 0; i < 3u; i++) phi[i] = add_sat32(0, dq_mul_s32_s32_shr(gyr_q23[i], lag_dt_q30, 23u), true);
     cross_q30(phi, mag, s);
     cross_q30(phi, s, t);
@@ -316,6 +316,12 @@ static void compensate_mag_lag(int32_t mag[3], const int32_t gyr_q23[3], int32_t
         int32_t v = add_sat32(mag[i], add_sat32(s[i], dq_rshr32(t[i], 1u), false), false);
         mag[i] = (v > VEC_LIMIT) ? VEC_LIMIT : ((v < -VEC_LIMIT) ? -VEC_LIMIT : v);
     }
+}
+
+/* (the tests of lag_dt in lag16, the Q30 path a function of its own: the common path is short) */
+static void compensate_mag_lag(int32_t mag[3], const int32_t gyr_q23[3], int32_t lag_dt_q30)
+{
+    if (!lag16(mag, gyr_q23, lag_dt_q30)) compensate_q30(mag, gyr_q23, lag_dt_q30);
 }
 
 #if !DQ_IN_ASM

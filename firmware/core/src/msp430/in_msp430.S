@@ -443,9 +443,9 @@ dq__msp430_quat_add_mul14:
 /* ---- engineer D2, round 4: the magnetometer lag step in 16x16 products ------------------- */
 
 /*
- * int dq__msp430_lag16(int32_t mag[3], const int32_t gyr_q23[3], int32_t nlag_dt_q30)
- *   filter.c's lag16 (same values; returns 0 when done, 1 with mag untouched when some
- *   |f_i| > 32766):
+ * int dq__msp430_lag16(int32_t mag[3], const int32_t gyr_q23[3], int32_t lag_dt_q30)
+ *   filter.c's lag16 (same values; returns 0 when done (lag_dt = 0: nothing to do), 1 with mag
+ *   untouched when |lag_dt| >= 2^25 or some |f_i| > 32766); nlag = -lag_dt:
  *     f_i = floor((w_i * nlag + 2^36) / 2^37)   (bits 37.. of the exact signed 64-bit product:
  *           lowpass3's unsigned 16x16 chain with the sign corrections at the high word pair,
  *           the low pair never read; + 2^36 is bit 4 of that pair)
@@ -458,7 +458,7 @@ dq__msp430_quat_add_mul14:
  *   operands repeated, so that component k reads all of them at fixed offsets from
  *   R13 = frame + 2k: h_0 h_1 h_2 h_0 h_1 (0..8), e the same (10..18), f (20..28), -f (30..38),
  *   s_0..2 (40..51). R15:R14 = nlag, then the C rounding (2^15 or 2^16); R11:R10 temporary /
- *   the result of .Llag_x; R12 -> mag; R9, R8 loop pointer and count.
+ *   the result of LAG_X; R12 -> mag; R9, R8 loop pointer and count.
  */
     .macro LAG_PHI
     mov     @r13+, r10              /* w */
@@ -509,10 +509,52 @@ dq__msp430_quat_add_mul14:
 4:
     .endm
 
+    /* r11:r10 = A_k + floor((C_k + r15:r14) / 2^16), r13 = the frame + 2k */
+    .macro LAG_X
+    mov     22(r13), &MPYS          /* C = f_i e_j - f_j e_i */
+    mov     14(r13), &OP2
+    mov     34(r13), &MACS
+    mov     12(r13), &OP2
+    add     r14, &RESLO
+    addc    r15, &RESHI
+    mov     &RESHI, r10
+    mov     r10, &RESLO             /* sign-extended back into RES */
+    mov     r10, r11
+    rla     r11
+    subc    r11, r11
+    inv     r11
+    mov     r11, &RESHI
+    mov     22(r13), &MACS          /* + A = f_i h_j - f_j h_i */
+    mov     4(r13), &OP2
+    mov     34(r13), &MACS
+    mov     2(r13), &OP2
+    mov     &RESLO, r10
+    mov     &RESHI, r11
+    .endm
+
     .section .text.dq__msp430_lag16, "ax", @progbits
     .global dq__msp430_lag16
     .type dq__msp430_lag16, @function
 dq__msp430_lag16:
+    tst     r15                     /* lag_dt = 0: done */
+    jnz     1f
+    tst     r14
+    jnz     1f
+    clr     r12
+    ret
+1:  cmp     #512, r15               /* |lag_dt| < 2^25, else the Q30 path */
+    jge     2f
+    cmp     #-512, r15
+    jl      2f
+    jne     3f
+    tst     r14
+    jnz     3f
+2:  mov     #1, r12
+    ret
+3:  inv     r14                     /* nlag = -lag_dt */
+    inv     r15
+    inc     r14
+    adc     r15
     push    r10
     push    r9
     push    r8
@@ -542,7 +584,7 @@ dq__msp430_lag16:
     add     #40, r9
     mov     #3, r8
 .Llag_sl:
-    call    #.Llag_x
+    LAG_X
     mov     r10, 0(r9)
     mov     r11, 2(r9)
     add     #4, r9
@@ -560,7 +602,7 @@ dq__msp430_lag16:
     add     #40, r9
     mov     #3, r8
 .Llag_tl:
-    call    #.Llag_x
+    LAG_X
     rra     r11                     /* t = T / 2 */
     rrc     r10
     add     0(r12), r10             /* + m_k */
@@ -615,26 +657,4 @@ dq__msp430_lag16:
     mov     6(r10), 12(r10)
     ret
 
-/* r11:r10 = A_k + floor((C_k + r15:r14) / 2^16), r13 = the frame + 2k */
-.Llag_x:
-    mov     22(r13), &MPYS          /* C = f_i e_j - f_j e_i */
-    mov     14(r13), &OP2
-    mov     34(r13), &MACS
-    mov     12(r13), &OP2
-    add     r14, &RESLO
-    addc    r15, &RESHI
-    mov     &RESHI, r10
-    mov     r10, &RESLO             /* sign-extended back into RES */
-    mov     r10, r11
-    rla     r11
-    subc    r11, r11
-    inv     r11
-    mov     r11, &RESHI
-    mov     22(r13), &MACS          /* + A = f_i h_j - f_j h_i */
-    mov     4(r13), &OP2
-    mov     34(r13), &MACS
-    mov     2(r13), &OP2
-    mov     &RESLO, r10
-    mov     &RESHI, r11
-    ret
     .size dq__msp430_lag16, . - dq__msp430_lag16
