@@ -452,13 +452,13 @@ dq__msp430_quat_add_mul14:
  *     v = 2^16 h + e (h = hi + carry(lo + 0x8000), e = lo): m, then s
  *     s_k = A_k + floor((C_k + 2^15) / 2^16), t_k = floor((A'_k + floor(C'_k / 2^16) + 1) / 2)
  *     (A = f_i h_j - f_j h_i, C = f_i e_j - f_j e_i, (k, i, j) cyclic: MPYS/MACS against
- *     -f_j; the rounded C is loaded back into RES, sign-extended, and A accumulates onto it)
+ *     -f_j; A read, then C's rounded high word added to it sign-extended)
  *     mag_k = clamp(mag_k + s_k + t_k, +-(2^29 - 1))
  *   Loops over k (flash: the unrolled form took 1,282 bytes) on a frame with the cyclic
  *   operands repeated, so that component k reads all of them at fixed offsets from
  *   R13 = frame + 2k: h_0 h_1 h_2 h_0 h_1 (0..8), e the same (10..18), f (20..28), -f (30..38),
- *   s_0..2 (40..51). R15:R14 = nlag, then the C rounding (2^15 or 2^16); R11:R10 temporary /
- *   the result of LAG_X; R12 -> mag; R9, R8 loop pointer and count.
+ *   s_0..2 (40..51). R15:R14 = nlag (then R14 the rounded C word); R11:R10 temporary / the
+ *   result of LAG_X; R12 -> mag; R9, R8 loop pointer and count.
  */
     .macro LAG_PHI
     mov     @r13+, r10              /* w */
@@ -509,27 +509,33 @@ dq__msp430_quat_add_mul14:
 4:
     .endm
 
-    /* r11:r10 = A_k + floor((C_k + r15:r14) / 2^16), r13 = the frame + 2k */
-    .macro LAG_X
-    mov     22(r13), &MPYS          /* C = f_i e_j - f_j e_i */
-    mov     14(r13), &OP2
-    mov     34(r13), &MACS
-    mov     12(r13), &OP2
-    add     r14, &RESLO
-    addc    r15, &RESHI
-    mov     &RESHI, r10
-    mov     r10, &RESLO             /* sign-extended back into RES */
-    mov     r10, r11
-    rla     r11
-    subc    r11, r11
-    inv     r11
-    mov     r11, &RESHI
-    mov     22(r13), &MACS          /* + A = f_i h_j - f_j h_i */
+    /* r11:r10 = A_k + floor((C_k + rnd) / 2^16), r13 = the frame + 2k; t = 0: rnd = 2^15,
+     * t = 1: rnd = 2^16 (the C chain's rounded high word added to A, sign-extended) */
+    .macro LAG_X t
+    mov     22(r13), &MPYS          /* A = f_i h_j - f_j h_i */
     mov     4(r13), &OP2
     mov     34(r13), &MACS
     mov     2(r13), &OP2
     mov     &RESLO, r10
     mov     &RESHI, r11
+    mov     22(r13), &MPYS          /* C = f_i e_j - f_j e_i */
+    mov     14(r13), &OP2
+    mov     34(r13), &MACS
+    mov     12(r13), &OP2
+    .if \t
+    mov     &RESHI, r14
+    inc     r14                     /* floor(C / 2^16) + 1 <= 2^15 - 2 */
+    .else
+    add     #0x8000, &RESLO
+    adc     &RESHI
+    mov     &RESHI, r14
+    .endif
+    add     r14, r10
+    adc     r11
+    tst     r14
+    jge     8f
+    dec     r11
+8:
     .endm
 
     .section .text.dq__msp430_lag16, "ax", @progbits
@@ -577,14 +583,12 @@ dq__msp430_lag16:
     mov     r12, r11                /* split m */
     mov     r1, r10
     call    #.Llag_split
-    mov     #0x8000, r14            /* s = f x m */
-    clr     r15
-    mov     r1, r13
+    mov     r1, r13                 /* s = f x m */
     mov     r1, r9
     add     #40, r9
     mov     #3, r8
 .Llag_sl:
-    LAG_X
+    LAG_X   0
     mov     r10, 0(r9)
     mov     r11, 2(r9)
     add     #4, r9
@@ -595,14 +599,12 @@ dq__msp430_lag16:
     add     #40, r11
     mov     r1, r10
     call    #.Llag_split
-    clr     r14                     /* m + s + (f x s) / 2 */
-    mov     #1, r15
-    mov     r1, r13
+    mov     r1, r13                 /* m + s + (f x s) / 2 */
     mov     r1, r9
     add     #40, r9
     mov     #3, r8
 .Llag_tl:
-    LAG_X
+    LAG_X   1
     rra     r11                     /* t = T / 2 */
     rrc     r10
     add     0(r12), r10             /* + m_k */
