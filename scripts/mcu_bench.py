@@ -129,6 +129,7 @@ HISTORY = [
     ("wip/in4: compensate_mag_lag's small-phi step as 16x16 MPY16 assembly (lag16: phi Q16 once rounded, exact splits; SLAU049 43,399)", 45538),
     ("wip/in4: lag_dt tests inside lag16 (short C wrapper), the cross component inlined in both loops (SLAU049 43,308)", 45441),
     ("wip/in4: lag16's cross component: A read first, C's rounded word added in registers (SLAU049 43,244)", 45376),
+    ("wip/in4: propagate's g = |q|^2 - 1 as one assembly routine (norm_g: dot3 from unsigned half squares, then mul_q30; SLAU049 43,128)", 45246),
 ]
 
 

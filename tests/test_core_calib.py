@@ -251,7 +251,7 @@ def test_isqrt64_at_perfect_squares_and_neighbours(r):
 # against dipahrs.fixedpoint's models; the whole-filter MSP430 tests check them in use.
 from msp430_support import image, mcu_build  # noqa: E402,F401  (the session MSP430 build)
 
-_IN_WORDS = 78
+_IN_WORDS = 86
 _E32 = [0, 1, -1, 2, (1 << 29) - 1, 1 << 29, -(1 << 29), (1 << 30), -(1 << 30), (1 << 31) - 1,
         -(1 << 31), -(1 << 31) + 1, 0x3FFFFFFF, 0x40000000, 0xFFFF, 0x10000, -0x10000]
 
@@ -321,26 +321,40 @@ def _lag_case(rng, k):
             gyr.append(rng.randrange(-top + 1, top))
     if k % 11 == 3:
         return mag, gyr, rng.choice([0, 1 << 25, -(1 << 25), (1 << 25) - 1, -(1 << 25) + 1, (1 << 25) + 1,
-                                     -(1 << 25) - 1, (1 << 31) - 1, -(1 << 31), -(1 << 25) + 0x10000])
-    return mag, gyr, -nlag
+                                     -(1 << 25) - 1, (1 << 31) - 1, -(1 << 31), -(1 << 25) + 0x10000]), _g_case(rng, k)
+    return mag, gyr, -nlag, _g_case(rng, k)
 
 
-def _in_record(mh, ml, b, sh, counts, hi, lo, x, alpha, q, r, mag, gyr, nlag):
+def _g_case(rng, k):
+    """q for norm_g: near-unit (|q|² − 1 small, both signs), random, and the saturations
+    (dot3 >= 2^31, q_0² >= 2^61, INT32_MIN components)."""
+    if k % 5 == 0:
+        return [rng.choice([-(1 << 31), (1 << 31) - 1, 1 << 30, -(1 << 30), 0, 1, -1, 0xFFFF, -0x10000,
+                            (1 << 30) + 0x8000]) for _ in range(4)]
+    if k % 5 == 1:
+        return [rng.randrange(-(1 << 31), 1 << 31) for _ in range(4)]
+    u = [rng.gauss(0, 1) for _ in range(4)]
+    nu = math.sqrt(sum(x * x for x in u)) * (1 + rng.choice([0, 1e-9, -1e-9, 1e-6, -1e-6, 1e-4]))
+    return [int(round(x / nu * (1 << 30))) for x in u]
+
+
+def _in_record(mh, ml, b, sh, counts, hi, lo, x, alpha, q, r, mag, gyr, nlag, gq):
     w = [v & 0xFFFF for v in mh + ml]
     for v in b:
         w += _w32(v)
     w += [sh & 0xFF] + [c & 0xFFFF for c in counts]
-    for v in hi + lo + x + [alpha] + q + r + mag + gyr + [nlag]:
+    for v in hi + lo + x + [alpha] + q + r + mag + gyr + [nlag] + gq:
         w += _w32(v)
     assert len(w) == _IN_WORDS
     return w
 
 
-def _in_expected(mh, ml, b, sh, counts, hi, lo, x, alpha, q, r, mag, gyr, nlag):
+def _in_expected(mh, ml, b, sh, counts, hi, lo, x, alpha, q, r, mag, gyr, nlag, gq):
     nh, nl = fx.lowpass3(hi, lo, x, alpha)
     lm = fx.lag16(mag, gyr, nlag)
     return (tuple(fx.calib_apply_model(mh, ml, b, sh, counts)) + tuple(nh) + tuple(nl)
-            + tuple(fx.quat_add_mul14(q, r)) + ((1,) + tuple(mag) if lm is None else (0,) + tuple(lm)))
+            + tuple(fx.quat_add_mul14(q, r)) + ((1,) + tuple(mag) if lm is None else (0,) + tuple(lm))
+            + (fx.norm_g(gq),))
 
 
 def test_calib_split_and_model_are_the_exact_sum_rounded_once():
@@ -370,7 +384,7 @@ def test_input_asm_kernels_bit_exact_on_the_msp430():
     want = [_in_expected(*c) for c in cases]
 
     def dec(r):
-        return tuple(int.from_bytes(r[i:i + 4], "little", signed=True) for i in range(0, 68, 4))
+        return tuple(int.from_bytes(r[i:i + 4], "little", signed=True) for i in range(0, 72, 4))
     for run in (mspsim.run_bench_blocks, msp430iss.run_bench_blocks):
         res = run(elf, blocks)
         got = [dec(r) for r in res.records]
@@ -387,6 +401,12 @@ def test_input_asm_kernels_bit_exact_on_the_msp430():
     fs = {(-g * c[13] + (1 << 36)) >> 37 for c in cases for g in c[12] if abs(c[13]) < (1 << 25)}
     assert {32766, -32766, 32767, -32767} <= fs
     assert {0, 1 << 25, -(1 << 25)} <= {c[13] for c in cases}
+    # norm_g: near-unit g of both signs within 16 and 2^14 LSB, and both saturations
+    gs = [w[17] for w in want]
+    assert any(0 < g <= 16 for g in gs) and any(-16 <= g < 0 for g in gs)
+    assert any(16 < abs(g) < 16384 for g in gs)
+    assert any(fx.sum_q30(c[14][1:], c[14][1:]) == (1 << 31) - 1 for c in cases)
+    assert any(fx.mul_q(c[14][0], c[14][0], 30) == (1 << 31) - 1 for c in cases)
 
 
 def test_quat_add_mul14_model_is_q_plus_the_product_within_3_lsb():

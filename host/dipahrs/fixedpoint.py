@@ -731,3 +731,9 @@ def lag16(mag, gyr_q23, lag_dt_q30):
     s = cross(mag, 1 << 15)
     t = cross(s, 1 << 16)
     return [max(-VEC_LIMIT, min(VEC_LIMIT, m + a + (b >> 1))) for m, a, b in zip(mag, s, t)]
+
+
+def norm_g(q):
+    """filter.c's norm_g (dq__msp430_norm_g): dq_dot3_q30(q[1:], q[1:]) + dq_mul_s32_s32_q30(
+    q0, q0) − 2^30, modulo 2^32 (propagate's g = |q|² − 1 in Q30)."""
+    return u2s((sum_q30(q[1:], q[1:]) + mul_q(q[0], q[0], 30) - (1 << 30)) & 0xFFFFFFFF)

@@ -154,6 +154,20 @@ static void quat_add_mul14(const int32_t q[4], const int32_t r[4], int32_t qq[4]
  * when |g| < 2^-16 (always, for a unit q and |p| = 1 − O(h⁴)): the step's relative error is
  * <= 3g²/8 < 2^-33, below the Q30 LSB; none when |g| <= 16 LSB; otherwise the full
  * dq_quat_normalize. */
+/* g = |q|² − 1 in Q30 for propagate's near-unit normalisation: dq_dot3_q30 of q's vector
+ * part plus the Q30 square of q_0 (each rounded as those), minus 2^30 (engineer D2, round 4:
+ * on the MSP430 one assembly routine, the same values modulo 2^32; for a near-unit q the sum
+ * fits int32) */
+#if DQ_IN_ASM
+int32_t dq__msp430_norm_g(const int32_t q[4]);
+#define norm_g(q) dq__msp430_norm_g(q)
+#else
+static int32_t norm_g(const int32_t q[4])
+{
+    return dq_dot3_q30(q + 1, q + 1) + dq_mul_s32_s32_q30(q[0], q[0]) - DQ_ONE_Q30;
+}
+#endif
+
 static void propagate(const int32_t q[4], const int32_t gyr_q23[3], int32_t half_dt_q30, int32_t out[4])
 {
     const int32_t hmax = 429496730;       /* 1.6 rad in Q28 */
@@ -200,7 +214,7 @@ static void propagate(const int32_t q[4], const int32_t gyr_q23[3], int32_t half
             return;
         }
     }
-    g = dq_dot3_q30(qq + 1, qq + 1) + dq_mul_s32_s32_q30(qq[0], qq[0]) - DQ_ONE_Q30;
+    g = norm_g(qq);
     if (g >= -16 && g <= 16) {
         /* |q|² within 16 LSB (1.5e-8) of 1: already unit at Q30 resolution; the drift this
          * leaves is bounded (larger g is corrected) and the particle filter normalises q⁺ */

@@ -660,3 +660,117 @@ dq__msp430_lag16:
     ret
 
     .size dq__msp430_lag16, . - dq__msp430_lag16
+
+/*
+ * int32_t dq__msp430_norm_g(const int32_t q[4])
+ *   filter.c's norm_g (propagate's near-unit test; engineer D2, round 4): the value of
+ *   dq_dot3_q30(q + 1, q + 1) + dq_mul_s32_s32_q30(q[0], q[0]) - 2^30 (modulo 2^32):
+ *     from u_i = |q_i| = uh_i 2^16 + ul_i (unsigned halves), floor(u^2 / 2^16) =
+ *     uh^2 2^16 + 2 uh ul + floor(ul^2 / 2^16) exactly, so dq_sum_q30's
+ *     S = 2^13 + sum_i floor(q_i^2 / 2^16) = T3 2^16 + 2 T2 + T1 + 2^13 with
+ *     T1 = sum floor(ul^2 / 2^16), T2 = sum uh ul (48-bit: the MAC carries), T3 = sum uh^2
+ *     (< 3 2^30); dot3 = min(floor(S / 2^14), 2^31 - 1); then dq__msp430_mul_q30(q_0, q_0)
+ *     (its own square inline cost ~35 cycles less for ~120 bytes more: dropped, flash).
+ *   Registers: R5:R4, R7:R6, R9:R8 = u_1..u_3, R11:R10 = T1, R15:R14:R13 = S (dot3 then in
+ *   R9:R8 across the call).
+ */
+    .macro NG_ABS off, lo, hi
+    mov     \off(r12), \lo
+    mov     \off+2(r12), \hi
+    tst     \hi
+    jge     9f
+    inv     \lo
+    inv     \hi
+    inc     \lo
+    adc     \hi
+9:
+    .endm
+
+    .section .text.dq__msp430_norm_g, "ax", @progbits
+    .global dq__msp430_norm_g
+    .type dq__msp430_norm_g, @function
+dq__msp430_norm_g:
+    push    r10
+    push    r9
+    push    r8
+    push    r7
+    push    r6
+    push    r5
+    push    r4
+    NG_ABS  4, r4, r5
+    NG_ABS  8, r6, r7
+    NG_ABS  12, r8, r9
+    mov     r4, &MPY                /* T1 = sum floor(ul^2 / 2^16) */
+    mov     r4, &OP2
+    mov     &RESHI, r10
+    clr     r11
+    mov     r6, &MPY
+    mov     r6, &OP2
+    add     &RESHI, r10
+    adc     r11
+    mov     r8, &MPY
+    mov     r8, &OP2
+    add     &RESHI, r10
+    adc     r11
+    clr     r15                     /* T2 = sum ul uh, the carries in r15 */
+    mov     r4, &MPY
+    mov     r5, &OP2
+    mov     r6, &MAC
+    mov     r7, &OP2
+    add     &SUMEXT, r15
+    mov     r8, &MAC
+    mov     r9, &OP2
+    add     &SUMEXT, r15
+    mov     &RESLO, r13
+    mov     &RESHI, r14
+    rla     r13                     /* S = 2 T2 + T1 + 2^13 + T3 2^16 */
+    rlc     r14
+    rlc     r15
+    add     r10, r13
+    addc    r11, r14
+    adc     r15
+    add     #0x2000, r13
+    adc     r14
+    adc     r15
+    mov     r5, &MPY                /* T3 = sum uh^2 */
+    mov     r5, &OP2
+    mov     r7, &MAC
+    mov     r7, &OP2
+    mov     r9, &MAC
+    mov     r9, &OP2
+    add     &RESLO, r14
+    addc    &RESHI, r15
+    clr     r10                     /* floor(S / 2^14): (S << 2) >> 16 */
+    rla     r13
+    rlc     r14
+    rlc     r15
+    rlc     r10
+    rla     r13
+    rlc     r14
+    rlc     r15
+    rlc     r10
+    tst     r10
+    jnz     1f
+    tst     r15
+    jge     2f
+1:  mov     #-1, r14                /* saturated */
+    mov     #0x7FFF, r15
+2:  mov     r14, r8                 /* + dq__msp430_mul_q30(q_0, q_0) - 2^30 */
+    mov     r15, r9
+    mov     @r12+, r14
+    mov     @r12, r15
+    mov     r14, r12
+    mov     r15, r13
+    call    #dq__msp430_mul_q30
+    add     r8, r12
+    addc    r9, r13
+    sub     #0x4000, r13
+    pop     r4
+    pop     r5
+    pop     r6
+    pop     r7
+    pop     r8
+    pop     r9
+    pop     r10
+    ret
+    .size dq__msp430_norm_g, . - dq__msp430_norm_g

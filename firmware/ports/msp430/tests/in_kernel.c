@@ -9,10 +9,11 @@
  *   words 25..27  counts[3] (int16)
  *   words 28..33  hi[3], 34..39 lo[3], 40..45 x[3] (int32), 46..47 alpha (int32)
  *   words 48..55  q[4], 56..63 r[4] (int32)
- *   words 64..69  mag[3], 70..75 gyr[3], 76..77 nlag (int32; engineer D2, round 4)
+ *   words 64..69  mag[3], 70..75 gyr[3], 76..77 lag_dt, 78..85 g's q[4] (int32; engineer D2,
+ *                 round 4)
  * Emits out[3] of dq__msp430_calib3, then hi[3], lo[3] after dq__msp430_lowpass3, then qq[4]
  * of dq__msp430_quat_add_mul14(q, r, qq), then dq__msp430_lag16's return value and mag[3]
- * after it (s32 each).
+ * after it, then dq__msp430_norm_g(q) (s32 each).
  */
 #include <stddef.h>
 #include <stdint.h>
@@ -24,12 +25,13 @@
 void dq__msp430_calib3(const dipahrs_sensor_cal_t *c, const int16_t counts[3], int32_t out[3]);
 void dq__msp430_lowpass3(int32_t hi[3], int32_t lo[3], const int32_t x[3], const int32_t *alpha);
 void dq__msp430_quat_add_mul14(const int32_t q[4], const int32_t r[4], int32_t qq[4]);
-int dq__msp430_lag16(int32_t mag[3], const int32_t gyr_q23[3], int32_t nlag_dt_q30);
+int dq__msp430_lag16(int32_t mag[3], const int32_t gyr_q23[3], int32_t lag_dt_q30);
+int32_t dq__msp430_norm_g(const int32_t q[4]);
 
-const uint16_t bench_kernel_record_words = 78;
+const uint16_t bench_kernel_record_words = 86;
 
 static dipahrs_sensor_cal_t cal;
-static int32_t r_out[3], r_hi[3], r_lo[3], r_qq[4], r_mag[3], r_lagret;
+static int32_t r_out[3], r_hi[3], r_lo[3], r_qq[4], r_mag[3], r_lagret, r_g;
 
 void bench_kernel_init(void)
 {
@@ -70,6 +72,8 @@ void bench_kernel_step(const int16_t *rec)
         x[i] = s32_of(rec + 70u + 2u * i);
     }
     r_lagret = dq__msp430_lag16(r_mag, x, s32_of(rec + 76u));
+    for (i = 0; i < 4u; i++) q[i] = s32_of(rec + 78u + 2u * i);
+    r_g = dq__msp430_norm_g(q);
 }
 
 void bench_kernel_emit(void)
@@ -81,4 +85,5 @@ void bench_kernel_emit(void)
     for (i = 0; i < 4u; i++) bench_out_s32(r_qq[i]);
     bench_out_s32(r_lagret);
     for (i = 0; i < 3u; i++) bench_out_s32(r_mag[i]);
+    bench_out_s32(r_g);
 }
