@@ -130,6 +130,12 @@ HISTORY = [
     ("wip/meas4: tilt_mul16 in MSP430 assembly (MPYS/MACS from registers; same values; SLAU049 43,325)", 45207),
     ("wip/meas4: the whole of quat_rot_z_mul in assembly (series, doublings, tail; same values; SLAU049 43,154)", 45016),
     ("wip/meas4: atan2's division steps chosen by the quotient bit's carry, t30*p product inline (same values; SLAU049 42,989)", 44851),
+    # ---- wip/in4 (engineer D2, round 4; quick bench: 200 updates, 16 particles, clean updates;
+    # from tmp/int's 47,334 mspdebug / 45,118 SLAU049) ---------------------------------------
+    ("wip/in4: compensate_mag_lag's small-phi step as 16x16 MPY16 assembly (lag16: phi Q16 once rounded, exact splits; SLAU049 43,399)", 45538),
+    ("wip/in4: lag_dt tests inside lag16 (short C wrapper), the cross component inlined in both loops (SLAU049 43,308)", 45441),
+    ("wip/in4: lag16's cross component: A read first, C's rounded word added in registers (SLAU049 43,244)", 45376),
+    ("wip/in4: propagate's g = |q|^2 - 1 as one assembly routine (norm_g: dot3 from unsigned half squares, then mul_q30; SLAU049 43,128)", 45246),
 ]
 
 

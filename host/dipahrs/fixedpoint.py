@@ -701,3 +701,39 @@ def vec3_norm16(v):
 def vec3_dir(v):
     """dq_vec3_dir (qmath.c, round 3): (u, nonzero) — vec16's u, no norm."""
     return vec16(v, False)
+
+
+# ---- engineer D2, round 4: the magnetometer lag step in 16x16 products --------------------
+
+def lag16(mag, gyr_q23, lag_dt_q30):
+    """filter.c's lag16 (dq__msp430_lag16): None when |lag_dt| >= 2^25 or some |f_i| > 32766
+    (the Q30 path runs), else the new mag (lag_dt = 0: mag as it is); nlag = −lag_dt. f = floor((ω·nlag + 2^36) / 2^37) (φ = −ω·lag·dt in Q16 rad), v = 2^16·h
+    + e (h = round(v / 2^16) half up, e the signed low word), s = A + floor((C + 2^15) / 2^16),
+    t = floor((A' + floor((C' + 2^16) / 2^16)) / 2) (A = f_i h_j − f_j h_i, C the same with e),
+    mag_k = clamp(mag_k + s_k + t_k, ±VEC_LIMIT)."""
+    if lag_dt_q30 == 0:
+        return list(mag)
+    if abs(lag_dt_q30) >= (1 << 25):
+        return None
+    f = [(-w * lag_dt_q30 + (1 << 36)) >> 37 for w in gyr_q23]
+    if any(abs(x) > 32766 for x in f):
+        return None
+
+    def cross(v, rnd):
+        h = [rshr(x, 16) for x in v]
+        e = [_s16(x) for x in v]
+        out = []
+        for k in range(3):
+            i, j = (k + 1) % 3, (k + 2) % 3
+            c = f[i] * e[j] - f[j] * e[i]
+            out.append(f[i] * h[j] - f[j] * h[i] + ((c + rnd) >> 16))
+        return out
+    s = cross(mag, 1 << 15)
+    t = cross(s, 1 << 16)
+    return [max(-VEC_LIMIT, min(VEC_LIMIT, m + a + (b >> 1))) for m, a, b in zip(mag, s, t)]
+
+
+def norm_g(q):
+    """filter.c's norm_g (dq__msp430_norm_g): dq_dot3_q30(q[1:], q[1:]) + dq_mul_s32_s32_q30(
+    q0, q0) − 2^30, modulo 2^32 (propagate's g = |q|² − 1 in Q30)."""
+    return u2s((sum_q30(q[1:], q[1:]) + mul_q(q[0], q[0], 30) - (1 << 30)) & 0xFFFFFFFF)

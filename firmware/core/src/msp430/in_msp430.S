@@ -439,3 +439,338 @@ dq__msp430_quat_add_mul14:
     pop     r10
     ret
     .size dq__msp430_quat_add_mul14, . - dq__msp430_quat_add_mul14
+
+/* ---- engineer D2, round 4: the magnetometer lag step in 16x16 products ------------------- */
+
+/*
+ * int dq__msp430_lag16(int32_t mag[3], const int32_t gyr_q23[3], int32_t lag_dt_q30)
+ *   filter.c's lag16 (same values; returns 0 when done (lag_dt = 0: nothing to do), 1 with mag
+ *   untouched when |lag_dt| >= 2^25 or some |f_i| > 32766); nlag = -lag_dt:
+ *     f_i = floor((w_i * nlag + 2^36) / 2^37)   (bits 37.. of the exact signed 64-bit product:
+ *           lowpass3's unsigned 16x16 chain with the sign corrections at the high word pair,
+ *           the low pair never read; + 2^36 is bit 4 of that pair)
+ *     v = 2^16 h + e (h = hi + carry(lo + 0x8000), e = lo): m, then s
+ *     s_k = A_k + floor((C_k + 2^15) / 2^16), t_k = floor((A'_k + floor(C'_k / 2^16) + 1) / 2)
+ *     (A = f_i h_j - f_j h_i, C = f_i e_j - f_j e_i, (k, i, j) cyclic: MPYS/MACS against
+ *     -f_j; A read, then C's rounded high word added to it sign-extended)
+ *     mag_k = clamp(mag_k + s_k + t_k, +-(2^29 - 1))
+ *   Loops over k (flash: the unrolled form took 1,282 bytes) on a frame with the cyclic
+ *   operands repeated, so that component k reads all of them at fixed offsets from
+ *   R13 = frame + 2k: h_0 h_1 h_2 h_0 h_1 (0..8), e the same (10..18), f (20..28), -f (30..38),
+ *   s_0..2 (40..51). R15:R14 = nlag (then R14 the rounded C word); R11:R10 temporary / the
+ *   result of LAG_X; R12 -> mag; R9, R8 loop pointer and count.
+ */
+    .macro LAG_PHI
+    mov     @r13+, r10              /* w */
+    mov     @r13+, r11
+    mov     r10, &MPY               /* wl * nl */
+    mov     r14, &OP2
+    mov     &RESHI, &RESLO
+    mov     #0, &RESHI
+    mov     r10, &MAC               /* + wl * nh */
+    mov     r15, &OP2
+    mov     r11, &MAC               /* + wh * nl (SUMEXT = carry) */
+    mov     r14, &OP2
+    mov     &RESHI, &RESLO
+    mov     &SUMEXT, &RESHI
+    tst     r11                     /* wh < 0: - nlag at the high pair */
+    jge     1f
+    sub     r14, &RESLO
+    subc    r15, &RESHI
+1:  tst     r15                     /* nh < 0: - w at the high pair */
+    jge     2f
+    sub     r10, &RESLO
+    subc    r11, &RESHI
+2:  mov     r11, &MAC               /* + wh * nh */
+    mov     r15, &OP2
+    add     #0x10, &RESLO           /* + 2^36 */
+    adc     &RESHI
+    mov     &RESLO, r10
+    mov     &RESHI, r11
+    rra     r11                     /* floor(/ 2^5) */
+    rrc     r10
+    rra     r11
+    rrc     r10
+    rra     r11
+    rrc     r10
+    rra     r11
+    rrc     r10
+    rra     r11
+    rrc     r10
+    tst     r11                     /* |f| <= 32766 */
+    jz      3f
+    inv     r11
+    jnz     .Llag_fail
+    cmp     #0x8002, r10
+    jlo     .Llag_fail
+    jmp     4f
+3:  cmp     #0x7FFF, r10
+    jhs     .Llag_fail
+4:
+    .endm
+
+    /* r11:r10 = A_k + floor((C_k + rnd) / 2^16), r13 = the frame + 2k; t = 0: rnd = 2^15,
+     * t = 1: rnd = 2^16 (the C chain's rounded high word added to A, sign-extended) */
+    .macro LAG_X t
+    mov     22(r13), &MPYS          /* A = f_i h_j - f_j h_i */
+    mov     4(r13), &OP2
+    mov     34(r13), &MACS
+    mov     2(r13), &OP2
+    mov     &RESLO, r10
+    mov     &RESHI, r11
+    mov     22(r13), &MPYS          /* C = f_i e_j - f_j e_i */
+    mov     14(r13), &OP2
+    mov     34(r13), &MACS
+    mov     12(r13), &OP2
+    .if \t
+    mov     &RESHI, r14
+    inc     r14                     /* floor(C / 2^16) + 1 <= 2^15 - 2 */
+    .else
+    add     #0x8000, &RESLO
+    adc     &RESHI
+    mov     &RESHI, r14
+    .endif
+    add     r14, r10
+    adc     r11
+    tst     r14
+    jge     8f
+    dec     r11
+8:
+    .endm
+
+    .section .text.dq__msp430_lag16, "ax", @progbits
+    .global dq__msp430_lag16
+    .type dq__msp430_lag16, @function
+dq__msp430_lag16:
+    tst     r15                     /* lag_dt = 0: done */
+    jnz     1f
+    tst     r14
+    jnz     1f
+    clr     r12
+    ret
+1:  cmp     #512, r15               /* |lag_dt| < 2^25, else the Q30 path */
+    jge     2f
+    cmp     #-512, r15
+    jl      2f
+    jne     3f
+    tst     r14
+    jnz     3f
+2:  mov     #1, r12
+    ret
+3:  inv     r14                     /* nlag = -lag_dt */
+    inv     r15
+    inc     r14
+    adc     r15
+    push    r10
+    push    r9
+    push    r8
+    sub     #52, r1
+    mov     r1, r9
+    add     #20, r9                 /* -> f_0 */
+    mov     #3, r8
+.Llag_phi:
+    LAG_PHI
+    mov     r10, 0(r9)              /* f_k */
+    inv     r10
+    inc     r10
+    mov     r10, 10(r9)             /* -f_k */
+    incd    r9
+    dec     r8
+    jnz     .Llag_phi
+    mov     20(r1), 26(r1)          /* f_3 = f_0, -f_3, -f_4 */
+    mov     30(r1), 36(r1)
+    mov     32(r1), 38(r1)
+    mov     r12, r11                /* split m */
+    mov     r1, r10
+    call    #.Llag_split
+    mov     r1, r13                 /* s = f x m */
+    mov     r1, r9
+    add     #40, r9
+    mov     #3, r8
+.Llag_sl:
+    LAG_X   0
+    mov     r10, 0(r9)
+    mov     r11, 2(r9)
+    add     #4, r9
+    incd    r13
+    dec     r8
+    jnz     .Llag_sl
+    mov     r1, r11                 /* split s */
+    add     #40, r11
+    mov     r1, r10
+    call    #.Llag_split
+    mov     r1, r13                 /* m + s + (f x s) / 2 */
+    mov     r1, r9
+    add     #40, r9
+    mov     #3, r8
+.Llag_tl:
+    LAG_X   1
+    rra     r11                     /* t = T / 2 */
+    rrc     r10
+    add     0(r12), r10             /* + m_k */
+    addc    2(r12), r11
+    add     @r9+, r10               /* + s_k */
+    addc    @r9+, r11
+    cmp     #0x2000, r11            /* clamp to +-(2^29 - 1) */
+    jge     5f
+    cmp     #0xE000, r11
+    jl      6f
+    jne     7f
+    tst     r10
+    jnz     7f
+6:  mov     #1, r10
+    mov     #0xE000, r11
+    jmp     7f
+5:  mov     #-1, r10
+    mov     #0x1FFF, r11
+7:  mov     r10, 0(r12)
+    mov     r11, 2(r12)
+    add     #4, r12
+    incd    r13
+    dec     r8
+    jnz     .Llag_tl
+    clr     r12
+.Llag_ret:
+    add     #52, r1
+    pop     r8
+    pop     r9
+    pop     r10
+    ret
+.Llag_fail:                         /* mag untouched */
+    mov     #1, r12
+    jmp     .Llag_ret
+
+/* r11 -> v[3] (int32), r10 = the frame: h_j at 2j, e_j at 10 + 2j, j = 0..2, then h_3, h_4,
+ * e_3, e_4 = h_0, h_1, e_0, e_1 (clobbers r10, r11, r13, r14) */
+.Llag_split:
+    mov     #3, r13
+1:  mov     @r11+, r14
+    mov     r14, 10(r10)            /* e = the low word */
+    add     #0x8000, r14
+    mov     @r11+, r14
+    adc     r14                     /* h = hi + carry */
+    mov     r14, 0(r10)
+    incd    r10
+    dec     r13
+    jnz     1b
+    mov     -6(r10), 0(r10)
+    mov     -4(r10), 2(r10)
+    mov     4(r10), 10(r10)
+    mov     6(r10), 12(r10)
+    ret
+
+    .size dq__msp430_lag16, . - dq__msp430_lag16
+
+/*
+ * int32_t dq__msp430_norm_g(const int32_t q[4])
+ *   filter.c's norm_g (propagate's near-unit test; engineer D2, round 4): the value of
+ *   dq_dot3_q30(q + 1, q + 1) + dq_mul_s32_s32_q30(q[0], q[0]) - 2^30 (modulo 2^32):
+ *     from u_i = |q_i| = uh_i 2^16 + ul_i (unsigned halves), floor(u^2 / 2^16) =
+ *     uh^2 2^16 + 2 uh ul + floor(ul^2 / 2^16) exactly, so dq_sum_q30's
+ *     S = 2^13 + sum_i floor(q_i^2 / 2^16) = T3 2^16 + 2 T2 + T1 + 2^13 with
+ *     T1 = sum floor(ul^2 / 2^16), T2 = sum uh ul (48-bit: the MAC carries), T3 = sum uh^2
+ *     (< 3 2^30); dot3 = min(floor(S / 2^14), 2^31 - 1); then dq__msp430_mul_q30(q_0, q_0)
+ *     (its own square inline cost ~35 cycles less for ~120 bytes more: dropped, flash).
+ *   Registers: R5:R4, R7:R6, R9:R8 = u_1..u_3, R11:R10 = T1, R15:R14:R13 = S (dot3 then in
+ *   R9:R8 across the call).
+ */
+    .macro NG_ABS off, lo, hi
+    mov     \off(r12), \lo
+    mov     \off+2(r12), \hi
+    tst     \hi
+    jge     9f
+    inv     \lo
+    inv     \hi
+    inc     \lo
+    adc     \hi
+9:
+    .endm
+
+    .section .text.dq__msp430_norm_g, "ax", @progbits
+    .global dq__msp430_norm_g
+    .type dq__msp430_norm_g, @function
+dq__msp430_norm_g:
+    push    r10
+    push    r9
+    push    r8
+    push    r7
+    push    r6
+    push    r5
+    push    r4
+    NG_ABS  4, r4, r5
+    NG_ABS  8, r6, r7
+    NG_ABS  12, r8, r9
+    mov     r4, &MPY                /* T1 = sum floor(ul^2 / 2^16) */
+    mov     r4, &OP2
+    mov     &RESHI, r10
+    clr     r11
+    mov     r6, &MPY
+    mov     r6, &OP2
+    add     &RESHI, r10
+    adc     r11
+    mov     r8, &MPY
+    mov     r8, &OP2
+    add     &RESHI, r10
+    adc     r11
+    clr     r15                     /* T2 = sum ul uh, the carries in r15 */
+    mov     r4, &MPY
+    mov     r5, &OP2
+    mov     r6, &MAC
+    mov     r7, &OP2
+    add     &SUMEXT, r15
+    mov     r8, &MAC
+    mov     r9, &OP2
+    add     &SUMEXT, r15
+    mov     &RESLO, r13
+    mov     &RESHI, r14
+    rla     r13                     /* S = 2 T2 + T1 + 2^13 + T3 2^16 */
+    rlc     r14
+    rlc     r15
+    add     r10, r13
+    addc    r11, r14
+    adc     r15
+    add     #0x2000, r13
+    adc     r14
+    adc     r15
+    mov     r5, &MPY                /* T3 = sum uh^2 */
+    mov     r5, &OP2
+    mov     r7, &MAC
+    mov     r7, &OP2
+    mov     r9, &MAC
+    mov     r9, &OP2
+    add     &RESLO, r14
+    addc    &RESHI, r15
+    clr     r10                     /* floor(S / 2^14): (S << 2) >> 16 */
+    rla     r13
+    rlc     r14
+    rlc     r15
+    rlc     r10
+    rla     r13
+    rlc     r14
+    rlc     r15
+    rlc     r10
+    tst     r10
+    jnz     1f
+    tst     r15
+    jge     2f
+1:  mov     #-1, r14                /* saturated */
+    mov     #0x7FFF, r15
+2:  mov     r14, r8                 /* + dq__msp430_mul_q30(q_0, q_0) - 2^30 */
+    mov     r15, r9
+    mov     @r12+, r14
+    mov     @r12, r15
+    mov     r14, r12
+    mov     r15, r13
+    call    #dq__msp430_mul_q30
+    add     r8, r12
+    addc    r9, r13
+    sub     #0x4000, r13
+    pop     r4
+    pop     r5
+    pop     r6
+    pop     r7
+    pop     r8
+    pop     r9
+    pop     r10
+    ret
+    .size dq__msp430_norm_g, . - dq__msp430_norm_g
