@@ -124,6 +124,12 @@ HISTORY = [
     ("wip/pf3: eps1 shift as a 16x16 product; second pass (alignment, W, three Γ sums) one assembly loop (SLAU049 61,674)", 65105),
     ("wip/pf3: loop micro-steps (SXT saturation test, @R4 / @R5+ operands, carry roundings) (SLAU049 61,546)", 64961),
     ("wip/pf3: qconjmul16 in MPY16 assembly (SLAU049 61,289)", 64704),
+    # --- wip/det4 (engineer B2, round 4: field vector, rest test, update overhead; from the
+    # round-3 merge's 47,334 mspdebug / 45,118 SLAU049) ------------------------------------------
+    ("wip/det4: unit_n's exact squares in MPY16 assembly (det_msp430.S), the field's u_z alone (SLAU049 44,592)", 46777),
+    ("wip/det4: track_bias's rest statistic from 16x16 products, same values (SLAU049 44,217)", 46402),
+    ("wip/det4: pf_update writes st->q, set_out's writes in place (SLAU049 43,985)", 46165),
+    ("wip/det4: unit_n's block shift in the same assembly pass (word move + unrolled steps) (SLAU049 43,818)", 45971),
 ]
 
 

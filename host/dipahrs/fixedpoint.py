@@ -701,3 +701,31 @@ def vec3_norm16(v):
 def vec3_dir(v):
     """dq_vec3_dir (qmath.c, round 3): (u, nonzero) — vec16's u, no norm."""
     return vec16(v, False)
+
+
+# ---- field vector, round 4 (engineer B2, wip/det4) ---------------------------------------------
+
+def unit_sq2x(w):
+    """det_msp430.S dq__msp430_unit_w's value (unit_n's sum of squares of the shifted
+    w_i, |w_i| <= 2^29): S = Σ w_i²;
+    S >= 2^58: floor((S + 2^29) / 2^30) | 2^31 (k = 29), else floor((S + 2^27) / 2^28)."""
+    s = sum(x * x for x in w)
+    if s >= (1 << 58):
+        return ((s + (1 << 29)) >> 30) | (1 << 31)
+    return (s + (1 << 27)) >> 28
+
+
+def rest_d2(d):
+    """track_bias's rest statistic Σ floor(((128·d_i)² + 2^29) / 2^30) (the Q30 products)."""
+    return sum(((128 * x) * (128 * x) + (1 << 29)) >> 30 for x in d)
+
+
+def rest_d2_16(d):
+    """The same statistic from 16×16 products (filter.c, round 4): |d| = h·2^16 + l,
+    h²·2^16 + 2·h·l + floor((l² + 2^15) / 2^16) per component."""
+    t = 0
+    for x in d:
+        a = abs(x)
+        h, lo = a >> 16, a & 0xFFFF
+        t += ((lo * lo + 0x8000) >> 16) + 2 * h * lo + ((h * h) << 16)
+    return t

@@ -12,20 +12,59 @@ bool detect_quasistatic(const dipahrs_config_t *cfg, int32_t acc_norm_q16)
     return acc_norm_q16 >= cfg->qs_lo_q16 && acc_norm_q16 <= cfg->qs_hi_q16;
 }
 
+/* floor(n / d) for the ratio of the test that fired (round 4, engineer B2): the same value as
+ * dq_udiv32 (d = 0 and quotients >= 128 are delegated to it). d < 2^25: 64·d and 128·d fit 32
+ * bits; n < 128·d: seven restoring steps, dd = 64·d, 32·d, ..., d (exact halvings, no variable
+ * 32-bit shifts); dq_udiv32's 32-bit shift-and-subtract loop took ~1,900 cycles on the MSP430. */
+static uint32_t ratio_quotient(uint32_t n, uint32_t d)
+{
+    uint32_t dd;
+    unsigned i, q = 0;
+    if (d == 0u || d >= ((uint32_t)1 << 25)) return dq_udiv32(n, d);
+#if defined(__MSP430__)
+    {
+        /* 64·d by six RLA/RLC steps (clang 14 makes a long sequence of a 32-bit doubling) */
+        uint16_t lo = (uint16_t)d, hi = (uint16_t)(d >> 16);
+        for (i = 0; i < 6u; i++) __asm__("rla %0\n\trlc %1" : "+r"(lo), "+r"(hi));
+        dd = ((uint32_t)hi << 16) | lo;
+    }
+#else
+    dd = d << 6;                                         /* 64·d < 2^31 */
+#endif
+    if (n >= dd + dd) return dq_udiv32(n, d);            /* n >= 128·d: quotient >= 128 */
+    for (i = 0; i < 7u; i++) {
+        q += q;
+        if (n >= dd) {
+            n -= dd;
+            q++;
+        }
+#if defined(__MSP430__)
+        {
+            uint16_t lo = (uint16_t)dd, hi = (uint16_t)(dd >> 16);
+            __asm__("clrc\n\trrc %1\n\trrc %0" : "+r"(lo), "+r"(hi));
+            dd = ((uint32_t)hi << 16) | lo;
+        }
+#else
+        dd >>= 1;                                        /* exact for 64·d .. 2·d */
+#endif
+    }
+    return q;
+}
+
 detect_result_t detect_distortion(dipahrs_state_t *st, const int32_t m_w[3], uint32_t dt_us)
 {
     /* strength |m_w| and dip asin(down·m̂) = asin(−û_z) in the tilt-corrected frame (down =
      * −e_z there): one unit vector, no rotation of 'down'. One division site for the ratio of
      * whichever test fired (same values as one per test, less flash). */
     detect_result_t r;
-    int32_t u[3], n = dq_vec3_unit(m_w, u);
+    int32_t uz, n = dq_vec3_unit_z(m_w, &uz);           /* dq_vec3_unit's |v| and u[2] */
     uint32_t adev, adip = 0, dev = 0, unit = 1;
     r.fired = DIPAHRS_FIRED_NONE;
     r.ratio_n = 0;
     r.norm_dev_q16 = n - st->norm_ref_q16;
     r.dip_dev_ba = INT32_MIN;
     if (n > 0) {
-        r.dip_dev_ba = dq_asin_ba(-u[2]) - st->dip_ref_ba;   /* |u_z| <= 2^30: no overflow; 16-bit root (8e-5 rad) */
+        r.dip_dev_ba = dq_asin_ba(-uz) - st->dip_ref_ba;   /* |u_z| <= 2^30: no overflow; 16-bit root (8e-5 rad) */
         adip = dq_abs32(r.dip_dev_ba);
     }
     if (!st->settings.detection) return r;
@@ -43,7 +82,7 @@ detect_result_t detect_distortion(dipahrs_state_t *st, const int32_t m_w[3], uin
         }
     }
     if (r.fired != DIPAHRS_FIRED_HEADING) st->reject_us = 0;
-    if (r.fired != DIPAHRS_FIRED_NONE) r.ratio_n = dq_udiv32(dev, unit);
+    if (r.fired != DIPAHRS_FIRED_NONE) r.ratio_n = ratio_quotient(dev, unit);
     return r;
 }
 

@@ -298,21 +298,28 @@ static void lowpass(int32_t hi[3], int32_t lo[3], const int32_t x[3], int32_t al
 
 static void track_bias(dipahrs_state_t *st, const int32_t gyr_q23[3], int32_t acc_norm_q16, uint32_t dt_us)
 {
+    /* rest test: every |d_i| < rest_gyr (d = ω − b), d² = Σ floor(((128·d_i)² + 2^29) / 2^30) <
+     * rest_gyr² (Q30) and the acceleration norm within rest_acc of g. Round 4 (engineer B2): the
+     * Q30 products of 128·d as 16×16 products, the same values: |d| = a < rest_gyr_q23 <= 2^23
+     * (settings' bound), a = h·2^16 + l (h < 2^7), floor((128²a² + 2^29) / 2^30) =
+     * floor((a² + 2^15) / 2^16) = h²·2^16 + 2·h·l + floor((l² + 2^15) / 2^16) (the first two
+     * are multiples of 2^16 in a²; l² + 2^15 < 2^32), each term < 2^30, the sum < 2^32. The
+     * first |d_i| >= rest_gyr ends the test (no products). */
     const dipahrs_config_t *c = &st->cfg;
-    int32_t d[3];
-    bool still = true;
     unsigned i;
     uint32_t d2 = 0;
     if (c->inv_tau_bias == 0u) return;
     for (i = 0; i < 3u; i++) {
-        d[i] = gyr_q23[i] - st->bias_q23[i];                /* |·| < 2^30 */
-        if (dq_abs32(d[i]) >= (uint32_t)c->rest_gyr_q23) still = false;
+        uint32_t a = dq_abs32(gyr_q23[i] - st->bias_q23[i]);   /* |·| < 2^30 */
+        uint16_t h = (uint16_t)(a >> 16), l = (uint16_t)a;
+        if (a >= (uint32_t)c->rest_gyr_q23) {
+            st->rest_us = 0;
+            return;
+        }
+        d2 += (dq_mul_u16(l, l) + 0x8000u) >> 16;
+        if (h != 0u) d2 += 2u * dq_mul_u16(h, l) + ((uint32_t)dq_mul_u16(h, h) << 16);
     }
-    if (still) {
-        for (i = 0; i < 3u; i++) d2 += (uint32_t)dq_mul_s32_s32_q30(d[i] * 128, d[i] * 128);
-        still = d2 < c->rest_gyr2_q30 && acc_norm_q16 >= c->rest_lo_q16 && acc_norm_q16 <= c->rest_hi_q16;
-    }
-    if (!still) {
+    if (!(d2 < c->rest_gyr2_q30 && acc_norm_q16 >= c->rest_lo_q16 && acc_norm_q16 <= c->rest_hi_q16)) {
         st->rest_us = 0;
         return;
     }
@@ -341,7 +348,9 @@ static void update_one(dipahrs_state_t *st, const dipahrs_raw_t *raw, uint32_t d
 {
     const dipahrs_settings_t *s = &st->settings;
     int32_t gyr_raw[3], acc[3], mag[3], gyr[3], unit[3], q_prior[4], a_w[3], up_e[3];
-    int32_t q_tilt[4], m_w[3], q_meas[4], q_post[4], up_s[3], an, dpsi_inst, dpsi, k, shrink;
+    int32_t q_tilt[4], m_w[3], q_meas[4], up_s[3], an, dpsi_inst, dpsi, k, shrink;
+    int32_t *const q_post = st->q;                      /* pf_update writes the state directly (it
+                                                         * does not read st->q): no final copy */
     int16_t r16[9];
     detect_result_t det;
     bool quasi;
@@ -453,9 +462,18 @@ static void update_one(dipahrs_state_t *st, const dipahrs_raw_t *raw, uint32_t d
             dq_rot16(e, ctl, st->mag_e_q16, st->mag_e_q16);
         }
     }
-    for (i = 0; i < 4u; i++) st->q[i] = q_post[i];
-    set_out(st, q_post, det.fired != DIPAHRS_FIRED_NONE, det.fired, quasi, false, k,
-            det.norm_dev_q16, det.dip_dev_ba, dpsi);
+    {
+        /* set_out's writes in place (no ten-argument call; round 4, engineer B2): the same fields */
+        dipahrs_output_t *o = &st->out;
+        for (i = 0; i < 4u; i++) o->q[i] = q_post[i];
+        o->flags = (uint8_t)((det.fired != DIPAHRS_FIRED_NONE ? DIPAHRS_OUT_DISTORTED : 0u)
+                             | (quasi ? DIPAHRS_OUT_QUASISTATIC : 0u));
+        o->fired = det.fired;
+        o->k_q30 = k;
+        o->norm_dev_q16 = det.norm_dev_q16;
+        o->dip_dev_ba = det.dip_dev_ba;
+        o->dpsi_ba = dpsi;
+    }
 }
 
 /* ------------------------------------------------------------------ API */

@@ -115,6 +115,7 @@ static unsigned bitlen_w(uint32_t m)
     return bl;
 }
 
+#if !DQ_DET_ASM   /* unused with det_msp430.S's dq__msp430_unit_w (round 4, engineer B2) */
 static uint32_t shl_w(uint32_t x, unsigned n)
 {
 #if defined(__MSP430__)
@@ -125,6 +126,7 @@ static uint32_t shl_w(uint32_t x, unsigned n)
     return x << n;
 #endif
 }
+#endif
 
 static uint32_t rshr_w(uint32_t x, unsigned n)
 {
@@ -138,8 +140,10 @@ static uint32_t rshr_w(uint32_t x, unsigned n)
 #endif
 }
 
-/* Unit vector of an n-component vector (n = 2, 3, 4); see dq_vec3_unit. Returns |v|. */
-static int32_t unit_n(const int32_t *v, int32_t *u, unsigned n)
+/* Unit vector of an n-component vector (n = 2, 3, 4); see dq_vec3_unit. Returns |v|. u_i is
+ * written for i >= i0 only (round 4, engineer B2: detect_distortion needs u_z alone; the other
+ * products are skipped, the written values are the same). */
+static int32_t unit_n(const int32_t *v, int32_t *u, unsigned n, unsigned i0)
 {
     uint32_t m = 0;
     int32_t w[4], z, norm;
@@ -153,6 +157,22 @@ static int32_t unit_n(const int32_t *v, int32_t *u, unsigned n)
         return 0;
     }
     s = 29 - (int)bitlen_w(m);                    /* max |w_i| in [2^28, 2^29] */
+#if DQ_DET_ASM
+    /* the shift, the exact sum and its rounding shift in assembly (msp430/det_msp430.S; for
+     * s >= 0 the shift too: word move + unrolled RLA/RLC steps): bit 31 flags k = 29 */
+    {
+        uint32_t r;
+        (void)n2s;
+        if (s >= 0) {
+            r = dq__msp430_unit_w(v, w, n, (unsigned)s);
+        } else {
+            for (i = 0; i < n; i++) w[i] = dq_shift32(v[i], s);
+            r = dq__msp430_unit_w(w, w, n, 0u);
+        }
+        n2x = (int32_t)(r & 0x7FFFFFFFu);
+        k = ((r & 0x80000000u) != 0u) ? 29u : 28u;
+    }
+#else
     for (i = 0; i < n; i++) {
         /* s >= 0 cannot saturate (|v_i|·2^s <= 2^29): a plain left shift, as dq_shift32 gives */
         w[i] = (s >= 0) ? dq_u2s32(shl_w((uint32_t)v[i], (unsigned)s)) : dq_shift32(v[i], s);
@@ -162,6 +182,7 @@ static int32_t unit_n(const int32_t *v, int32_t *u, unsigned n)
     /* (n2s + 2^(k-1)) / 2^k' >= 0 and < 2^31: dq_u64_shr_to_u32 is the floor shift */
     if (n2s >= ((int64_t)1 << 58)) { n2x = (int32_t)dq_u64_shr_to_u32((uint64_t)(n2s + ((int64_t)1 << 29)), 30u); k = 29u; }
     else { n2x = (int32_t)dq_u64_shr_to_u32((uint64_t)(n2s + ((int64_t)1 << 27)), 28u); k = 28u; }
+#endif
     z = dq_invsqrt_q30(n2x);
     /* the shift-by-k products as Q30 products of 2w (k = 29) or 4w (k = 28), the same
      * values: floor((w·z + 2^(k−1)) / 2^k) = floor((2^(30−k)·w·z + 2^29) / 2^30). The
@@ -169,25 +190,25 @@ static int32_t unit_n(const int32_t *v, int32_t *u, unsigned n)
      * has no barrel shifter: the Q30 product's constant shifts are a few instructions, the
      * general-shift product's variable ones are helper calls. */
     if (k == 29u) {
-        for (i = 0; i < n; i++) u[i] = dq_mul_s32_s32_q30(dq_u2s32((uint32_t)w[i] << 1), z);
+        for (i = i0; i < n; i++) u[i] = dq_mul_s32_s32_q30(dq_u2s32((uint32_t)w[i] << 1), z);
         /* norm = floor((n2x·z + 2^28) / 2^29); 2·n2x fits unless n2x = 2^30 (then general) */
         norm = (n2x < DQ_ONE_Q30) ? dq_mul_s32_s32_q30(n2x * 2, z) : dq_mul_s32_s32_rshr(n2x, z, 29u);
     } else {
-        for (i = 0; i < n; i++) u[i] = dq_mul_s32_s32_q30(dq_u2s32((uint32_t)w[i] << 2), z);
+        for (i = i0; i < n; i++) u[i] = dq_mul_s32_s32_q30(dq_u2s32((uint32_t)w[i] << 2), z);
         norm = dq_mul_s32_s32_q30(n2x, z);
     }
     /* norm >= 0: dq_shift32(norm, −s) (s <= 28) */
     return (s > 0) ? (int32_t)rshr_w((uint32_t)norm, (unsigned)s) : dq_shift32(norm, -s);
 }
 
-int32_t dq_vec3_unit(const int32_t v[3], int32_t u[3]) { return unit_n(v, u, 3u); }
+int32_t dq_vec3_unit(const int32_t v[3], int32_t u[3]) { return unit_n(v, u, 3u, 0u); }
 
 int32_t dq_vec2_unit(int32_t x, int32_t y, int32_t *ux, int32_t *uy)
 {
     int32_t v[2], u[2], r;
     v[0] = x;
     v[1] = y;
-    r = unit_n(v, u, 2u);
+    r = unit_n(v, u, 2u, 0u);
     *ux = u[0];
     *uy = u[1];
     return r;
@@ -209,7 +230,7 @@ void dq_quat_normalize(const int32_t in[4], int32_t out[4])
         for (i = 0; i < 4u; i++) out[i] = dq_mul_s32_s32_q30(dq_u2s32((uint32_t)in[i] << k), z);   /* in == out is fine */
         return;
     }
-    if (unit_n(in, out, 4u) == 0 && out[0] == 0 && out[1] == 0 && out[2] == 0 && out[3] == 0) {
+    if (unit_n(in, out, 4u, 0u) == 0 && out[0] == 0 && out[1] == 0 && out[2] == 0 && out[3] == 0) {
         out[0] = DQ_ONE_Q30;
     }
 }
@@ -742,3 +763,13 @@ static int32_t vec16(const int32_t v[3], int32_t *u, bool want_norm)
 }
 
 int32_t dq_vec3_norm16(const int32_t v[3], int32_t u[3]) { return vec16(v, u, true); }
+
+/* ---- field vector, round 4 (engineer B2, wip/det4) ---------------------------------------- */
+
+int32_t dq_vec3_unit_z(const int32_t v[3], int32_t *uz)
+{
+    int32_t u[3];
+    int32_t n = unit_n(v, u, 3u, 2u);
+    *uz = u[2];
+    return n;
+}

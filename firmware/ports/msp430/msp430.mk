@@ -354,3 +354,18 @@ $(MCU_OUT)/$(1)/libdqrt.a: $(MCU_OUT)/$(1)/rt/pf_msp430.o
 endef
 $(foreach m,$(MCUS),$(eval $(call mcu_pf_asm_rules,$(m))))
 $(MCU_T)/libdqrt_test.a: $(MCU_F1OUT)/rt/pf_msp430.o
+# engineer B2 (round 4, wip/det4): unit_n's exact sum of squares (qmath.c, DQ_DET_ASM) in
+# firmware/core/src/msp430/det_msp430.S, an archive member of libdqrt.a and of the test library
+define mcu_det4_rules
+$(MCU_OUT)/$(1)/rt/det_msp430.o: firmware/core/src/msp430/det_msp430.S
+	$$(call mcu_cc,$(1),-DDQ_ASM_MPY_BASE=$(MCU_MPY_BASE_$(1)))
+$(MCU_OUT)/$(1)/libdqrt.a: $(MCU_OUT)/$(1)/rt/det_msp430.o
+endef
+$(foreach m,$(MCUS),$(eval $(call mcu_det4_rules,$(m))))
+$(MCU_T)/libdqrt_test.a: $(MCU_F1OUT)/rt/det_msp430.o
+# the routine called directly, and dq_vec3_unit_z / dq_vec3_unit, in a test image
+# (tests/test_core_det.py writes its blocks into the image's slot)
+$(MCU_T)/det_kernel.o: $(MCU_TSRC)/det_kernel.c $(CORE_HDRS) firmware/core/src/internal.h $(MCU_BENCH)/bench.h
+	$(call mcu_cc,$(MCU_F1),-pedantic $(MCU_CORE_OPT_msp430f1611))
+$(eval $(call mcu_test_image,det_helpers,$(MCU_T)/det_kernel.o $(patsubst firmware/core/src/%.c,$(MCU_OUT)/$(MCU_F1)/core/%.o,$(CORE_SRCS)),mul))
+mcu-test-images: $(MCU_T)/det_helpers.elf

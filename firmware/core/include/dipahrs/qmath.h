@@ -408,4 +408,24 @@ unsigned dq__msp430_lpc16(const int32_t qp[4], const int32_t qm[4], int16_t e[9]
  * acceleration norm (quasistatic and rest tests) and the field's strength and dip. */
 int32_t dq_vec3_norm16(const int32_t v[3], int32_t u[3]);
 
+/* ---- field vector, round 4 (engineer B2, wip/det4) ---------------------------------------- */
+
+/* dq_vec3_unit's |v| (returned) and u_z alone (*uz, Q30): the same values as dq_vec3_unit's
+ * return and u[2] (unit_n with the x, y products skipped). detect_distortion's strength and dip. */
+int32_t dq_vec3_unit_z(const int32_t v[3], int32_t *uz);
+/* DQ_DET_ASM (0/1): unit_n's block-normalising shift w_i = v_i·2^s (0 <= s <= 28), the exact sum of
+ * squares S = Σ w_i² (|w_i| <= 2^29) and its rounding shift in MSP430 assembly
+ * (msp430/det_msp430.S, dq__msp430_unit_w: a word move + unrolled RLA/RLC steps, three unsigned
+ * 16×16 MPY products per term, a 64-bit register sum): w stored (w may be v); returns
+ * floor((S + 2^29)/2^30) | 2^31 when S >= 2^58, else floor((S + 2^27)/2^28) — the values of the
+ * portable C (shl_w, int64 squares). Same build condition as DQ_ROT_ASM. */
+#if defined(__MSP430__) && defined(__clang__) && DIPAHRS_MUL_IRQ_SAFE == 0 && !defined(DIPAHRS_MUL_NO_ASM) && \
+    ((DIPAHRS_MUL_IMPL == DIPAHRS_MUL_MSP430_MPY16 && DIPAHRS_MUL_MPY_BASE == 0x0130u) || \
+     (DIPAHRS_MUL_IMPL == DIPAHRS_MUL_MSP430_MPY32 && DIPAHRS_MUL_MPY_BASE == 0x04C0u))
+#define DQ_DET_ASM 1
+uint32_t dq__msp430_unit_w(const int32_t *v, int32_t *w, unsigned n, unsigned s);
+#else
+#define DQ_DET_ASM 0
+#endif
+
 #endif /* DIPAHRS_QMATH_H */

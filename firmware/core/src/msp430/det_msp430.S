@@ -1,0 +1,165 @@
+/*
+ * det_msp430.S -- the exact sum of squares of qmath.c's unit_n (dq_vec3_unit: the field's
+ * unit vector in detect_distortion, the calibration's; dq_vec2_unit; dq_quat_normalize's full
+ * path) on the 16x16 multiplier registers (engineer B2, round 4). The same values as the
+ * portable C beside it (unit_n's int64 sum and its rounding shift), checked directly in
+ * tests/test_core_det.py's MSP430 image and by the whole-filter MSP430-vs-host bit-exact tests.
+ *
+ * Linked through libdqrt.a (msp430.mk, engineer B2's block); called from qmath.c when DQ_DET_ASM
+ * (qmath.h: clang, F1611 MPY16 at 0x0130 or the F5437A's MPY32 16-bit registers at 0x04C0, no
+ * IRQ-safe build). No interrupt bracket: ISRs must not multiply (mul.h's rule).
+ * Convention (clang 14): arguments R12..R15, R11..R15 caller-saved, R4..R10 callee-saved.
+ */
+
+#ifndef DQ_ASM_MPY_BASE
+#define DQ_ASM_MPY_BASE 0x0130
+#endif
+#define MPY    (DQ_ASM_MPY_BASE + 0x0)
+#define OP2    (DQ_ASM_MPY_BASE + 0x8)
+#define RESLO  (DQ_ASM_MPY_BASE + 0xA)
+#define RESHI  (DQ_ASM_MPY_BASE + 0xC)
+
+/*
+ * uint32_t dq__msp430_unit_w(const int32_t *v, int32_t *w, unsigned n, unsigned s)
+ *   unit_n's block normalisation and exact sum of squares in one pass (w may be v).
+ *   w_i = v_i * 2^s (0 <= s <= 28; no overflow: |w_i| <= 2^29, unit_n's s makes max |w_i| in
+ *   [2^28, 2^29]), stored to w[0..n-1] (a word move for s >= 16, then s mod 16 unrolled
+ *   RLA/RLC steps by a computed jump); n >= 1.
+ *   S = sum of w_i^2, exact (< 2^62: 64 bits, R8:R9:R10:R11 = bits 48..63, 32..47, 16..31, 0..15),
+ *   from |w_i| = H*2^16 + L (H <= 2^13, unsigned): w^2 = H^2*2^32 + 2*H*L*2^16 + L^2, three
+ *   unsigned MPY products (2*H*L < 2^30: added twice).
+ *   Returns S >= 2^58: floor((S + 2^29) / 2^30) | 2^31 (k = 29),
+ *           else:      floor((S + 2^27) / 2^28)         (k = 28),
+ *   the rounded value in bits 0..30 (< 2^31 for S < 2^61).
+ */
+    .section .text.dq__msp430_unit_w, "ax", @progbits
+    .global dq__msp430_unit_w
+    .type   dq__msp430_unit_w, @function
+dq__msp430_unit_w:
+    push    r4
+    push    r5
+    push    r6
+    push    r7
+    push    r8
+    push    r9
+    push    r10
+    clr     r4                      /* word move flag */
+    cmp     #16, r15
+    jlo     1f
+    sub     #16, r15
+    mov     #1, r4
+1:  mov     #15, r7                 /* jump offset 4 * (15 - (s mod 16)) */
+    sub     r15, r7
+    rla     r7
+    rla     r7
+    clr     r8
+    clr     r9
+    clr     r10
+    clr     r11
+.Luw_loop:
+    mov     @r12+, r5               /* lo */
+    mov     @r12+, r6               /* hi */
+    tst     r4
+    jz      2f
+    mov     r5, r6
+    clr     r5
+2:  add     r7, r0                  /* the last (s mod 16) steps of fifteen */
+    rla     r5
+    rlc     r6
+    rla     r5
+    rlc     r6
+    rla     r5
+    rlc     r6
+    rla     r5
+    rlc     r6
+    rla     r5
+    rlc     r6
+    rla     r5
+    rlc     r6
+    rla     r5
+    rlc     r6
+    rla     r5
+    rlc     r6
+    rla     r5
+    rlc     r6
+    rla     r5
+    rlc     r6
+    rla     r5
+    rlc     r6
+    rla     r5
+    rlc     r6
+    rla     r5
+    rlc     r6
+    rla     r5
+    rlc     r6
+    rla     r5
+    rlc     r6
+    mov     r5, 0(r13)
+    mov     r6, 2(r13)
+    add     #4, r13
+    tst     r6
+    jge     3f
+    inv     r5                      /* |w| */
+    inv     r6
+    inc     r5
+    adc     r6
+3:  mov     r5, &MPY                /* L^2 at bit 0 */
+    mov     r5, &OP2
+    add     &RESLO, r11
+    addc    &RESHI, r10
+    adc     r9
+    adc     r8
+    mov     r6, &MPY                /* 2*H*L at bit 16 */
+    mov     r5, &OP2
+    add     &RESLO, r10
+    addc    &RESHI, r9
+    adc     r8
+    add     &RESLO, r10
+    addc    &RESHI, r9
+    adc     r8
+    mov     r6, &MPY                /* H^2 at bit 32 */
+    mov     r6, &OP2
+    add     &RESLO, r9
+    addc    &RESHI, r8
+    dec     r14
+    jnz     .Luw_loop
+    /* R8:R9:R10 = bits 16..63 of S -> R12:R13 = the rounded value (k flag in bit 31) */
+    cmp     #0x0400, r8             /* S >= 2^58 ? */
+    jlo     3f
+    add     #0x2000, r10            /* + 2^29 */
+    adc     r9
+    adc     r8
+    rla     r10                     /* bits 30..61 = (R8:R9:R10 << 2) >> 16 */
+    rlc     r9
+    rlc     r8
+    rla     r10
+    rlc     r9
+    rlc     r8
+    bis     #0x8000, r8
+    jmp     4f
+3:  add     #0x0800, r10            /* + 2^27 */
+    adc     r9
+    adc     r8
+    rla     r10                     /* bits 28..59 = (R8:R9:R10 << 4) >> 16 */
+    rlc     r9
+    rlc     r8
+    rla     r10
+    rlc     r9
+    rlc     r8
+    rla     r10
+    rlc     r9
+    rlc     r8
+    rla     r10
+    rlc     r9
+    rlc     r8
+4:  mov     r9, r12
+    mov     r8, r13
+    pop     r10
+    pop     r9
+    pop     r8
+    pop     r7
+    pop     r6
+    pop     r5
+    pop     r4
+    ret
+    .size   dq__msp430_unit_w, .-dq__msp430_unit_w
