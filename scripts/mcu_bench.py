@@ -130,6 +130,7 @@ HISTORY = [
     ("wip/det4: track_bias's rest statistic from 16x16 products, same values (SLAU049 44,217)", 46402),
     ("wip/det4: pf_update writes st->q, set_out's writes in place (SLAU049 43,985)", 46165),
     ("wip/det4: unit_n's block shift in the same assembly pass (word move + unrolled steps) (SLAU049 43,818)", 45971),
+    ("wip/det4: track_bias's rest test in MPY16 assembly (dq__msp430_rest_d2) (SLAU049 43,709)", 45838),
 ]
 
 

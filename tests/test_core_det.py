@@ -10,7 +10,7 @@ import numpy as np
 from dipahrs import fixedpoint as fx
 from msp430_support import mcu_build  # noqa: F401  (the session build of the MSP430 images)
 
-DET_WORDS = 16
+DET_WORDS = 30
 REST_GYR_Q23_MAX = 1 << 23          # settings: rest_gyr_q24 <= 2^24, rest_gyr_q23 = rest_gyr_q24 / 2
 
 
@@ -71,11 +71,32 @@ def _det_cases():
     out = []
     for i, ((w, n), v) in enumerate(zip(cases, vs)):
         sh = 0 if i % 3 == 0 else rng.choice((1, 5, 9, 13, 15, 16, 17, 20, 27, 28))
-        out.append(([x >> sh for x in w], n, v, sh))       # |(x >> sh)·2^sh| <= 2^29
+        out.append(([x >> sh for x in w], n, v, sh, _rest_case(rng, i)))   # |(x >> sh)·2^sh| <= 2^29
     return out
 
 
-def _det_record(w, n, v, sh):
+def _rest_case(rng, i):
+    """(g, b, rg) for dq__msp430_rest_d2: rg up to the settings' 2^23, |d| around rg (below,
+    at, above), small |d| (h = 0), negative d, |g|, |b| < 2^29."""
+    rg = rng.choice((1 << 23, (1 << 23) - 1, 293601, 65536, 65535, 1000, rng.randrange(1, 1 << 23)))
+    d = []
+    for _ in range(3):
+        kind = rng.randrange(6)
+        if kind == 0:
+            a = rng.randrange(0, min(rg, 1 << 16))
+        elif kind == 1:
+            a = rg - 1 - rng.randrange(0, 3) if rg > 3 else 0
+        elif kind == 2 and i % 4 == 0:
+            a = rg + rng.randrange(0, 3)                    # not at rest
+        else:
+            a = rng.randrange(0, rg)
+        d.append(max(a, 0) * rng.choice((1, -1)))
+    b = [rng.randrange(-(1 << 28), 1 << 28) for _ in range(3)]
+    g = [x + y for x, y in zip(b, d)]
+    return g, b, rg
+
+
+def _det_record(w, n, v, sh, rest):
     rec = []
     for x in w:
         rec += _s32(x)
@@ -83,18 +104,25 @@ def _det_record(w, n, v, sh):
     for x in v:
         rec += _s32(x)
     rec.append(sh)
+    g, b, rg = rest
+    for x in g + b + [rg]:
+        rec += _s32(x)
     assert len(rec) == DET_WORDS
     return rec
 
 
-def _det_expected(w, n, v, sh):
+def _det_expected(w, n, v, sh, rest):
     u, nu = fx.unit_n(v)
     ws = [x << sh for x in w[:n]] + [0] * (4 - n)
-    return [fx.u2s(fx.unit_sq2x(ws[:n])), nu, u[2], nu, *u, *ws]
+    g, b, rg = rest
+    d = [x - y for x, y in zip(g, b)]
+    d2 = 0xFFFFFFFF if any(abs(x) >= rg for x in d) else fx.rest_d2(d)
+    return [fx.u2s(fx.unit_sq2x(ws[:n])), nu, u[2], nu, *u, *ws, fx.u2s(d2)]
 
 
-def test_det_unit_w_and_unit_z_bit_exact_on_the_msp430(mcu_build):
-    """dq__msp430_unit_w (shifts 0..28 with the word move, both k branches, the S = 2^58
+def test_det_unit_w_rest_d2_and_unit_z_bit_exact_on_the_msp430(mcu_build):
+    """dq__msp430_rest_d2 (track_bias's rest statistic, |d| around rest_gyr <= 2^23),
+    dq__msp430_unit_w (shifts 0..28 with the word move, both k branches, the S = 2^58
     boundary, |w_i| = 2^29, n = 1..4) and
     dq_vec3_unit_z / dq_vec3_unit (which run it on this build) in the simulated MSP430F1611
     (mspdebug) give the Python models' values; dq_vec3_unit_z's (|v|, u_z) are dq_vec3_unit's."""
@@ -108,7 +136,7 @@ def test_det_unit_w_and_unit_z_bit_exact_on_the_msp430(mcu_build):
     res = mspsim.run_bench_blocks(elf, blocks)
     assert res.info and set(res.info) == {"det helpers"}
     assert len(res.records) == len(cases)
-    got = [[int.from_bytes(r[i:i + 4], "little", signed=True) for i in range(0, 44, 4)] for r in res.records]
+    got = [[int.from_bytes(r[i:i + 4], "little", signed=True) for i in range(0, 48, 4)] for r in res.records]
     bad = [(c, g, e) for c, g, e in zip(cases, got, (_det_expected(*c) for c in cases)) if g != e]
     assert bad == []
     # both k branches and both sides of the boundary were reached
@@ -117,3 +145,8 @@ def test_det_unit_w_and_unit_z_bit_exact_on_the_msp430(mcu_build):
     assert all(g[1] == g[3] and g[2] == g[6] for g in got)
     assert any(g[1] == 0 for g in got) and any(g[1] > 0 for g in got)
     assert {c[3] for c in cases} >= {0, 15, 16, 28}
+    # the rest statistic: both outcomes, h = 0 and h > 0 components, the a = rg - 1 boundary
+    assert any(g[11] == -1 for g in got) and sum(g[11] >= 0 for g in got) > 300
+    ds = [abs(x - y) for c in cases for x, y in zip(c[4][0], c[4][1]) if max(abs(p - q) for p, q in zip(c[4][0], c[4][1])) < c[4][2]]
+    assert any(a < 65536 for a in ds) and any(a >= 65536 for a in ds)
+    assert any(abs(x - y) == c[4][2] - 1 for c in cases for x, y in zip(c[4][0], c[4][1]))

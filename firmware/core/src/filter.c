@@ -309,6 +309,15 @@ static void track_bias(dipahrs_state_t *st, const int32_t gyr_q23[3], int32_t ac
     unsigned i;
     uint32_t d2 = 0;
     if (c->inv_tau_bias == 0u) return;
+#if DQ_DET_ASM
+    /* the same test and sum in assembly (msp430/det_msp430.S): all ones = some |d_i| >= rest_gyr */
+    (void)i;
+    d2 = dq__msp430_rest_d2(gyr_q23, st->bias_q23, (uint32_t)c->rest_gyr_q23);
+    if (d2 == UINT32_MAX) {
+        st->rest_us = 0;
+        return;
+    }
+#else
     for (i = 0; i < 3u; i++) {
         uint32_t a = dq_abs32(gyr_q23[i] - st->bias_q23[i]);   /* |·| < 2^30 */
         uint16_t h = (uint16_t)(a >> 16), l = (uint16_t)a;
@@ -319,6 +328,7 @@ static void track_bias(dipahrs_state_t *st, const int32_t gyr_q23[3], int32_t ac
         d2 += (dq_mul_u16(l, l) + 0x8000u) >> 16;
         if (h != 0u) d2 += 2u * dq_mul_u16(h, l) + ((uint32_t)dq_mul_u16(h, h) << 16);
     }
+#endif
     if (!(d2 < c->rest_gyr2_q30 && acc_norm_q16 >= c->rest_lo_q16 && acc_norm_q16 <= c->rest_hi_q16)) {
         st->rest_us = 0;
         return;

@@ -424,6 +424,9 @@ int32_t dq_vec3_unit_z(const int32_t v[3], int32_t *uz);
      (DIPAHRS_MUL_IMPL == DIPAHRS_MUL_MSP430_MPY32 && DIPAHRS_MUL_MPY_BASE == 0x04C0u))
 #define DQ_DET_ASM 1
 uint32_t dq__msp430_unit_w(const int32_t *v, int32_t *w, unsigned n, unsigned s);
+/* track_bias's rest statistic (filter.c): 0xFFFFFFFF when some |g_i − b_i| >= rg, else
+ * Σ floor(((128·d_i)² + 2^29) / 2^30) from 16×16 products (needs rg <= 2^23) */
+uint32_t dq__msp430_rest_d2(const int32_t g[3], const int32_t b[3], uint32_t rg);
 #else
 #define DQ_DET_ASM 0
 #endif

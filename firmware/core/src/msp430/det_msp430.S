@@ -163,3 +163,72 @@ dq__msp430_unit_w:
     pop     r4
     ret
     .size   dq__msp430_unit_w, .-dq__msp430_unit_w
+
+/*
+ * uint32_t dq__msp430_rest_d2(const int32_t g[3], const int32_t b[3], uint32_t rg)
+ *   track_bias's rest statistic (filter.c, DQ_DET_ASM): d_i = g_i - b_i (|d_i| < 2^30, modulo
+ *   2^32 as the C), a_i = |d_i|; the first a_i >= rg returns 0xFFFFFFFF (not at rest; rg <= 2^23
+ *   by the settings). Else, a = h*2^16 + l (h < 2^7): the sum over i of
+ *   floor((l^2 + 2^15) / 2^16) + 2*h*l + h^2*2^16 (= floor(((128 a)^2 + 2^29) / 2^30), each term
+ *   < 2^30, the sum < 2^32 - 1), unsigned MPY products (the two with h skipped for h = 0).
+ */
+    .section .text.dq__msp430_rest_d2, "ax", @progbits
+    .global dq__msp430_rest_d2
+    .type   dq__msp430_rest_d2, @function
+dq__msp430_rest_d2:
+    push    r5
+    push    r6
+    push    r8
+    push    r9
+    push    r10
+    clr     r8                      /* d2 (lo) */
+    clr     r9                      /* d2 (hi) */
+    mov     #3, r5
+1:  mov     @r12+, r10              /* d = g - b */
+    mov     @r12+, r11
+    sub     @r13+, r10
+    subc    @r13+, r11
+    tst     r11
+    jge     2f
+    inv     r10                     /* a = |d| */
+    inv     r11
+    inc     r10
+    adc     r11
+2:  cmp     r15, r11                /* a >= rg: not at rest */
+    jlo     3f
+    jne     5f
+    cmp     r14, r10
+    jhs     5f
+3:  mov     r10, &MPY               /* floor((l^2 + 2^15) / 2^16) */
+    mov     r10, &OP2
+    mov     &RESLO, r6
+    add     #0x8000, r6             /* the rounding's carry (MOV keeps the flags) */
+    mov     &RESHI, r6
+    adc     r6
+    add     r6, r8
+    adc     r9
+    tst     r11
+    jz      4f
+    mov     r11, &MPY               /* 2*h*l */
+    mov     r10, &OP2
+    add     &RESLO, r8
+    addc    &RESHI, r9
+    add     &RESLO, r8
+    addc    &RESHI, r9
+    mov     r11, &MPY               /* h^2 * 2^16 */
+    mov     r11, &OP2
+    add     &RESLO, r9
+4:  dec     r5
+    jnz     1b
+    mov     r8, r12
+    mov     r9, r13
+    jmp     6f
+5:  mov     #-1, r12
+    mov     #-1, r13
+6:  pop     r10
+    pop     r9
+    pop     r8
+    pop     r6
+    pop     r5
+    ret
+    .size   dq__msp430_rest_d2, .-dq__msp430_rest_d2
