@@ -136,6 +136,13 @@ HISTORY = [
     ("wip/in4: lag_dt tests inside lag16 (short C wrapper), the cross component inlined in both loops (SLAU049 43,308)", 45441),
     ("wip/in4: lag16's cross component: A read first, C's rounded word added in registers (SLAU049 43,244)", 45376),
     ("wip/in4: propagate's g = |q|^2 - 1 as one assembly routine (norm_g: dot3 from unsigned half squares, then mul_q30; SLAU049 43,128)", 45246),
+    # --- wip/det4 (engineer B2, round 4: field vector, rest test, update overhead; from the
+    # round-3 merge's 47,334 mspdebug / 45,118 SLAU049) ------------------------------------------
+    ("wip/det4: unit_n's exact squares in MPY16 assembly (det_msp430.S), the field's u_z alone (SLAU049 44,592)", 46777),
+    ("wip/det4: track_bias's rest statistic from 16x16 products, same values (SLAU049 44,217)", 46402),
+    ("wip/det4: pf_update writes st->q, set_out's writes in place (SLAU049 43,985)", 46165),
+    ("wip/det4: unit_n's block shift in the same assembly pass (word move + unrolled steps) (SLAU049 43,818)", 45971),
+    ("wip/det4: track_bias's rest test in MPY16 assembly (dq__msp430_rest_d2) (SLAU049 43,709)", 45838),
 ]
 
 
