@@ -119,5 +119,7 @@ def test_no_64bit_division_in_the_update(mcu_build):  # noqa: F811
     assert not {f for f in every if f.startswith("__mspabi_div") or f.startswith("__mspabi_rem")}
     per_sample = _reachable(g, "dipahrs_update", stop=("calib_finish",))
     divs = {f for f in per_sample if "div" in f}
-    assert divs == {"dq_udiv32"}, divs            # 32-bit shift-and-subtract, when a test fires
+    # 32-bit shift-and-subtract, when a test fires (detect.c's ratio_quotient, seven 32-bit
+    # restoring steps for quotients < 128, delegates the rest to it)
+    assert divs == {"dq_udiv32"}, divs
     assert "dq_udiv64_32" in every and "dq_sdiv64_32_round" in every    # the graph sees them
