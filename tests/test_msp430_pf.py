@@ -21,6 +21,7 @@ import pytest
 from msp430_support import block_records, image, mcu_build  # noqa: F401
 
 ROOT = Path(__file__).resolve().parents[1]
+A2_BYTES = 24          # engineer A2 (round 4): pf_shiftn's 16 bytes + pf_q15n's 8 at the end
 
 HARNESS = r"""
 #define PFK_HOST 1
@@ -114,7 +115,7 @@ def test_particle_loop_assembly_matches_host_c(mcu_build, host_loop):  # noqa: F
     bad, modes = [], {"big": 0, "inf": 0, "sat": 0, "word": 0, "byte": 0}
     for rec, out, exp in zip(recs, res.records, want):
         n = exp[0]
-        p = len(out) - (4 + 14 * n) - 16        # (the last 16 bytes: qconjmul16, below)
+        p = len(out) - (4 + 14 * n) - 16 - A2_BYTES   # (then qconjmul16, then A2's, below)
         u = lambda q, k: int.from_bytes(out[q:q + k], "little")
         s = lambda q, k: int.from_bytes(out[q:q + k], "little", signed=True)
         got = [u(p, 2), s(p + 2, 2)]
@@ -169,8 +170,59 @@ def test_qconjmul16_assembly_matches_model(mcu_build):  # noqa: F811
     res = mspsim.run_bench(elf)
     recs = block_records(elf)
     assert len(res.records) == len(recs)
-    got = [[int.from_bytes(out[-16 + 4 * k:-12 + 4 * k or None], "little", signed=True) for k in range(4)]
-           for out in res.records]
+    got = [[int.from_bytes(out[-16 - A2_BYTES + 4 * k:-12 - A2_BYTES + 4 * k], "little", signed=True)
+            for k in range(4)] for out in res.records]
     want = [_qconj_model(r) for r in recs]
     assert [g for g, w in zip(got, want) if g != w] == []
     assert sum(1 for r in recs if r[3] & 1) > 100 and sum(1 for r in recs if not r[3] & 1) > 100
+
+
+# ---- engineer A2 (round 4): the batch conversions pf_shiftn / pf_q15n -----------------------
+
+def _a2_inputs(w):
+    xs = []
+    for k in range(4):
+        u = (w[(k + 1) & 3] << 16) | w[k]
+        x = u >> (w[(k + 2) & 3] & 15)
+        if w[2] & 8:
+            x = u ^ 0x80000000
+        xs.append(x - 2 ** 32 if x >= 2 ** 31 else x)
+    return xs
+
+
+def test_batch_conversions_assembly_match_models(mcu_build):  # noqa: F811
+    """dq__pf_shiftn (n values through pf_shift, then int32 / low word / sat16) and dq__pf_q15n
+    (rshr15_sat16, optionally symmetric) = fixedpoint's models on the block's words: every
+    shift from −36 (all zero) to +11, the three output modes, saturation of both signs."""
+    from dipahrs import fixedpoint as fx
+    from dipahrs import mspsim
+    elf = image("pf_helpers")
+    res = mspsim.run_bench(elf)
+    recs = block_records(elf)
+    assert len(res.records) == len(recs)
+    bad, seen = [], {"sat": 0, "sym": 0, "zero": 0, "left": 0, "mode": set()}
+    for w, out in zip(recs, res.records):
+        x = _a2_inputs(w)
+        n, mode, s = (w[0] & 3) + 1, w[3] % 3, w[2] % 48 - 36
+        t = [fx.pf4_shift(v, s) for v in x[:n]]
+        if mode == 0:
+            want = b"".join(fx.pf4_wrap(v, 32).to_bytes(4, "little", signed=True) for v in t)
+        else:
+            h = [fx.pf4_wrap(v, 16) if mode == 1 else max(-32768, min(32767, v)) for v in t]
+            want = b"".join(v.to_bytes(2, "little", signed=True) for v in h)
+        want += b"\x5a" * (16 - len(want))
+        xq = [min(2 ** 31 - 1 - 16384, max(-2 ** 31 + 16385, v)) for v in x]
+        q = [fx.pf4_rshr15_sat16(v, (w[3] & 2) != 0) for v in xq]
+        got_sh = bytes(out[-A2_BYTES:-8])
+        got_q = [int.from_bytes(out[-8 + 2 * k:-6 + 2 * k or None], "little", signed=True) for k in range(4)]
+        if got_sh != want or got_q != q:
+            bad.append((w, got_sh.hex(), want.hex(), got_q, q))
+        seen["mode"].add(mode)
+        seen["zero"] += s < -31
+        seen["left"] += s > 0
+        seen["sat"] += sum(1 for v in q if abs(v) >= 32767)
+        seen["sym"] += sum(1 for v in q if v == -32767) if w[3] & 2 else 0
+        if mode == 2:
+            seen["sat"] += sum(1 for v in t if not -32768 <= v <= 32767)
+    assert bad[:3] == [] and not bad
+    assert seen["mode"] == {0, 1, 2} and min(seen["zero"], seen["left"], seen["sat"], seen["sym"]) > 5, seen

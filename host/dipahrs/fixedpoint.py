@@ -701,3 +701,30 @@ def vec3_norm16(v):
 def vec3_dir(v):
     """dq_vec3_dir (qmath.c, round 3): (u, nonzero) — vec16's u, no norm."""
     return vec16(v, False)
+
+
+# ---- engineer A2 (round 4): pf.c's per-sample batch conversions (pf_shiftn, pf_q15n) ----------
+
+def pf4_wrap(v, bits):
+    """v modulo 2^bits as a signed integer (two's complement)."""
+    m = 1 << bits
+    v %= m
+    return v - m if v >= m >> 1 else v
+
+
+def pf4_shift(x, s):
+    """pf.c's pf_shift (per value of pf_shiftn): s >= 0: x·2^s modulo 2^32; −31 <= s < 0:
+    floor((x + 2^(k−1)) / 2^k), k = −s (round half up); s < −31: 0."""
+    if s >= 0:
+        return pf4_wrap(x << s, 32)
+    if s < -31:
+        return 0
+    k = -s
+    return (x + (1 << (k - 1))) >> k
+
+
+def pf4_rshr15_sat16(x, sym=False):
+    """rshr15_sat16 (Q30 → Q15: floor((x + 2^14) / 2^15), saturated to int16), sym: −2^15 →
+    −(2^15 − 1) (rshr15_sym16); |x| < 2^31 − 2^14."""
+    r = max(-32768, min(32767, (x + (1 << 14)) >> 15))
+    return -32767 if sym and r == -32768 else r

@@ -37,6 +37,7 @@
 
 /* int32 → int16, saturated; tested on the 16-bit halves (x fits iff its high word is the
  * sign extension of its low word: two compares instead of two 32-bit ones). */
+#if !DIPAHRS_MUL_ASM  /* (the F1611 saturates in pf_msp430.S's dq__pf_shiftn) */
 DQ_FORCE_INLINE int16_t sat16(int32_t x)
 {
     uint16_t lo = (uint16_t)(uint32_t)x, hi = (uint16_t)((uint32_t)x >> 16);
@@ -44,6 +45,7 @@ DQ_FORCE_INLINE int16_t sat16(int32_t x)
     if (hi == ext) return (int16_t)((lo <= 0x7FFFu) ? (int16_t)lo : -(int16_t)(uint16_t)~lo - 1);
     return ((hi & 0x8000u) != 0u) ? INT16_MIN : INT16_MAX;
 }
+#endif
 
 /* v > 0 → v ≈ m · 2^x with m in [2^15, 2^16) (truncating): m = the top 16 bits, found by
  * left-normalising in 16-bit halves: a word step, a byte step, then one RLA/RLC step per
@@ -467,6 +469,40 @@ static int16_t rshr15_sym16(int32_t y)
     return (r == INT16_MIN) ? (int16_t)-INT16_MAX : r;
 }
 
+/* Engineer A2 (round 4): pf_update's per-sample conversions in batches (one call, one
+ * decomposition of the shift per batch instead of one call per value; same values):
+ *   pf_shiftn(x, y, n, mode, s): t_j = pf_shift(x[j], s) for j < n (n <= 255), then
+ *     PF_SH32: ((int32_t *)y)[j] = t_j (y may be x), PF_SH16: ((int16_t *)y)[j] = (int16_t)t_j
+ *     (the low word: the callers' values fit), PF_SHSAT: ((int16_t *)y)[j] = sat16(t_j);
+ *   pf_q15n(x, y, n, sym): y[j] = rshr15_sat16(x[j]) (Q30 → Q15, round half up, saturated;
+ *     |x| < 2^31 − 2^14), sym != 0: rshr15_sym16 (−2^15 → −(2^15 − 1)).
+ * On the F1611 (DIPAHRS_MUL_ASM) pf_msp430.S's dq__pf_shiftn / dq__pf_q15n; the portable C
+ * below (host, F5437A) is their model. */
+#define PF_SH32 0u
+#define PF_SH16 1u
+#define PF_SHSAT 2u
+#if DIPAHRS_MUL_ASM
+void dq__pf_shiftn(const int32_t *x, void *y, unsigned nm, int s);
+void dq__pf_q15n(const int32_t *x, int16_t *y, unsigned n, unsigned sym);
+#define pf_shiftn(x, y, n, mode, s) dq__pf_shiftn((x), (y), (n) | ((mode) << 8), (s))
+#define pf_q15n(x, y, n, sym) dq__pf_q15n((x), (y), (n), (sym))
+#else
+static void pf_shiftn(const int32_t *x, void *y, unsigned n, unsigned mode, int s)
+{
+    unsigned j;
+    for (j = 0; j < n; j++) {
+        int32_t t = pf_shift(x[j], s);
+        if (mode == PF_SH32) ((int32_t *)y)[j] = t;
+        else ((int16_t *)y)[j] = (mode == PF_SH16) ? (int16_t)t : sat16(t);
+    }
+}
+static void pf_q15n(const int32_t *x, int16_t *y, unsigned n, unsigned sym)
+{
+    unsigned j;
+    for (j = 0; j < n; j++) y[j] = (sym != 0u) ? rshr15_sym16(x[j]) : rshr15_sat16(x[j]);
+}
+#endif
+
 /* The particle loop's inputs and scratch (engineer A, round 3): one block addressed from one
  * base register by the MSP430 assembly (firmware/core/src/msp430/pf_msp430.S, offsets
  * checked below); the portable loop pf_particles_c reads the same block. */
@@ -638,23 +674,21 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
 
     /* u = R(q⁻)ᵀ·e_z, the earth vertical in the sensor frame (the caller's rotation matrix
      * row: 2(xz − wy), 2(yz + wx), 1 − 2(x² + y²)), Q15 */
-    for (i = 0; i < 3u; i++) u16[i] = rshr15_sat16_call(up[i]);
+    pf_q15n(up, u16, 3u, 0u);
 
     /* e = q̃* ⊗ q⁻ from the small difference Δ = q⁻ − σ·q̃ (σ = ±1, the sign of q̃·q⁻, so
      * that e_w >= 0; the sign of e does not change |f|): σ·e = |q̃|²·(1, 0) + σ·q̃* ⊗ Δ, so
      * the vector part is exactly σ·(q̃* ⊗ Δ)_v — computed below, after the block exponent,
      * with Q15 q̃ and Δ as mantissas in units 2^−(E−1) (Δ in Q30) (16×16 products). e_w and e_v for
      * K = e_w·I + [e_v]× only need Q15: from the Q15 product q̃16* ⊗ q⁻16. */
-    for (i = 0; i < 4u; i++) {
-        qm16[i] = rshr15_sym16(qm[i]);
-        qp16[i] = rshr15_sym16(qp[i]);
-    }
+    pf_q15n(qm, qm16, 4u, 1u);
+    pf_q15n(qp, qp16, 4u, 1u);
     {
         int32_t t[4];
         qconjmul16(qm16, qp16, t, true);                /* q̃16* ⊗ q⁻16, Q30 */
         neg = t[0] < 0;
         ew = rshr15_sym16(neg ? -t[0] : t[0]);
-        for (i = 0; i < 3u; i++) ek[i] = rshr15_sym16(t[i + 1u]);
+        pf_q15n(t + 1, ek, 3u, 1u);
         if (neg) for (i = 0; i < 3u; i++) ek[i] = (int16_t)-ek[i];
         for (i = 0; i < 4u; i++) {
             /* Q30; |Δ|₂ <= √2 for unit q⁻, q̃ (whichever σ): no overflow */
@@ -679,14 +713,21 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
         ep = 25 - xb;                            /* 41 − bit length: B · 2^ep < 2^15 */
     }
     /* a = s/(2σ_g)·2^(ep+9) (Q9): s (Q30) × 1/(2σ_g) in Q22 (16 bits), then 2^(ep−28) */
-    at = sat16(pf_shift(dq_mul_s32_s16_q15(s_t, PF_INV_2SG_Q22), ep - 28));
-    ah = aniso ? sat16(pf_shift(dq_mul_s32_s16_q15(ds, PF_INV_2SG_Q22), ep - 28)) : 0;
+    {
+        int32_t sa[2];
+        int16_t a2[2];
+        sa[0] = dq_mul_s32_s16_q15(s_t, PF_INV_2SG_Q22);
+        sa[1] = aniso ? dq_mul_s32_s16_q15(ds, PF_INV_2SG_Q22) : 0;   /* sat16(0 · 2^k) = 0 */
+        pf_shiftn(sa, a2, 2u, PF_SHSAT, ep - 28);
+        at = a2[0];
+        ah = a2[1];
+    }
     {
         /* Δ in units 2^−(E−1): |Δ_i|·2^E < 2^14 by the bound; es = σ·(q̃16* ⊗ Δ)_v in units
          * 2^−(E+14) (|es| < 2^30); ev9 = e_v·2^(E+9) (floor) + 2^8 (f's rounding) */
         int16_t dm[4];
         int32_t es[4];
-        for (i = 0; i < 4u; i++) dm[i] = (int16_t)pf_shift(dl[i], ep - 31);
+        pf_shiftn(dl, dm, 4u, PF_SH16, ep - 31);
         qconjmul16(qm16, dm, es, false);
         for (i = 0; i < 3u; i++) {
             int32_t x = neg ? -es[i + 1u] : es[i + 1u];
@@ -704,7 +745,7 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
         ac[0] = ew; ac[1] = (int16_t)-ek[0]; ac[2] = (int16_t)-ek[1]; ac[3] = (int16_t)-ek[2];
         w4[0] = 0; w4[1] = w16[0]; w4[2] = w16[1]; w4[3] = w16[2];
         qconjmul16(ac, w4, t, false);                 /* K·w = e_w·w + e_v × w */
-        for (i = 0; i < 3u; i++) kw[i] = rshr15_sat16_call(t[i + 1u]);
+        pf_q15n(t + 1, kw, 3u, 0u);
         /* K = e_w·I + [e_v]×: rows (e_w, −e_z, e_y), (e_z, e_w, −e_x), (−e_y, e_x, e_w) */
         K[0] = ew;     K[1] = ac[3]; K[2] = ek[1];
         K[3] = ek[2];  K[4] = ew;    K[5] = ac[1];
@@ -763,7 +804,8 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
         int32_t v[3];
         uint32_t vmax = 0u;
         int bl = 0, sv = 0;
-        for (i = 0; i < 3u; i++) gm[i] = sat16(pf_shift(dq_mul_s32_s16_q15(gam[i], r), -(8 + xw)));
+        for (i = 0; i < 3u; i++) v[i] = dq_mul_s32_s16_q15(gam[i], r);
+        pf_shiftn(v, gm, 3u, PF_SHSAT, -(8 + xw));
         /* v = M·ḡ: the mean half-angle in units 2^−(E+15); |v| < 2^30 (|ḡ| <= 510 and the bound) */
         /* v = M·ḡ = a_t·ḡ + w·(u·ḡ): u·ḡ in Q5 (|u·ḡ| <= |ḡ| < 2^15.8 in Q6) */
         {
@@ -785,7 +827,7 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
             int16_t q16[4];
             int32_t c[4], h;
             sv = (bl > 14) ? bl - 14 : 0;
-            for (i = 0; i < 3u; i++) v16[i] = (int16_t)pf_shift(v[i], -sv);
+            pf_shiftn(v, v16, 3u, PF_SH16, -sv);
             for (i = 0; i < 4u; i++) q16[i] = qp16[i];
             {
                 /* q ⊗ (0, v) = a* ⊗ (0, v) with a = q* */
@@ -800,9 +842,9 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
              * ~2 LSB (c/2^7 < 2^14 as int16, four products < 2^30; δq·c/2^30 < 2^7) */
             {
                 int32_t racc = 0;
+                pf_shiftn(c, c, 4u, PF_SH32, sv - ep);
                 for (i = 0; i < 4u; i++) {
                     int16_t dq = (int16_t)((int16_t)(((uint16_t)qp[i] + 0x4000u) & 0x7FFFu) - 0x4000);
-                    c[i] = pf_shift(c[i], sv - ep);
                     racc += dq_mul_s16(dq, (int16_t)dq_rshr32(c[i], 7u));
                 }
                 h += dq_rshr32(racc, 23u);

@@ -601,3 +601,189 @@ dq__pf_qconjmul16:
     pop     r10
     ret
     .size dq__pf_qconjmul16, . - dq__pf_qconjmul16
+
+/* ---- engineer A2 (round 4): the per-sample conversions of pf_update as batches ----------
+ *
+ * void dq__pf_shiftn(const int32_t *x, void *y, unsigned nm, int s)
+ *   n = nm & 0xFF values, mode = nm >> 8; per value t = pf.c's pf_shift(x[j], s):
+ *     s >= 0: x << s (modulo 2^32; the callers keep |x << s| < 2^31, s <= 31);
+ *     -31 <= s < 0: floor((x + 2^(k-1)) / 2^k), k = -s (as pf_rshr_var: floor(x / 2^(k-1))
+ *       by a word step, a byte step and 0..7 RRA/RRC pairs (a computed jump), then
+ *       floor((y + 1) / 2)); s < -31: 0;
+ *   mode 0: ((int32_t *)y)[j] = t (y may be x); mode 1: ((int16_t *)y)[j] = the low word of t;
+ *   mode 2: ((int16_t *)y)[j] = sat16(t).
+ *   The shift's decomposition is decided once per call (one dispatch address in R8).
+ */
+    .section .text.dq__pf_shiftn, "ax", @progbits
+    .global dq__pf_shiftn
+    .p2align 1
+dq__pf_shiftn:
+    push    r10
+    push    r9
+    push    r8
+    push    r7
+    push    r6
+    push    r5
+    mov.b   r14, r11                /* n */
+    swpb    r14
+    mov.b   r14, r14                /* mode */
+    tst     r11
+    jz      .Lsh_end
+    clr     r10                     /* word step flag */
+    clr     r9                      /* byte step flag */
+    tst     r15
+    jge     .Lsh_left
+    inv     r15                     /* k - 1 */
+    cmp     #31, r15
+    jhs     .Lsh_zero               /* k >= 32: 0 */
+    cmp     #16, r15
+    jlo     1f
+    mov     #1, r10
+    sub     #16, r15
+1:  cmp     #8, r15
+    jlo     2f
+    mov     #1, r9
+    sub     #8, r15
+2:  rla     r15                     /* 4 bytes per RRA/RRC pair */
+    rla     r15
+    mov     #.Lsh_b0, r8
+    sub     r15, r8
+    jmp     .Lsh_loop
+.Lsh_left:
+    mov     #.Lsh_l, r8
+    jmp     .Lsh_loop
+.Lsh_zero:
+    mov     #.Lsh_z, r8
+.Lsh_loop:
+    mov     @r12+, r6               /* lo */
+    mov     @r12+, r7               /* hi */
+    tst     r10
+    jz      3f
+    mov     r7, r6                  /* 16 steps: lo = hi, hi = the sign */
+    rla     r7
+    subc    r7, r7
+    inv     r7
+3:  tst     r9
+    jz      4f
+    swpb    r6                      /* 8 steps */
+    mov.b   r6, r6
+    mov     r7, r5
+    swpb    r5
+    and     #0xff00, r5
+    bis     r5, r6
+    swpb    r7
+    sxt     r7
+4:  br      r8
+    rra     r7
+    rrc     r6
+    rra     r7
+    rrc     r6
+    rra     r7
+    rrc     r6
+    rra     r7
+    rrc     r6
+    rra     r7
+    rrc     r6
+    rra     r7
+    rrc     r6
+    rra     r7
+    rrc     r6
+.Lsh_b0:
+    add     #1, r6                  /* floor((y + 1) / 2) */
+    adc     r7
+    rra     r7
+    rrc     r6
+    jmp     .Lsh_store
+.Lsh_z:
+    clr     r6
+    clr     r7
+    jmp     .Lsh_store
+.Lsh_l:
+    mov     r15, r5
+    tst     r5
+    jz      .Lsh_store
+5:  rla     r6
+    rlc     r7
+    dec     r5
+    jnz     5b
+.Lsh_store:
+    cmp     #1, r14
+    jeq     .Lsh_s16
+    jhs     .Lsh_sat
+    mov     r6, 0(r13)
+    mov     r7, 2(r13)
+    add     #4, r13
+    jmp     .Lsh_next
+.Lsh_sat:
+    mov     r6, r5                  /* fits iff hi = the sign extension of lo */
+    rla     r5
+    subc    r5, r5
+    inv     r5
+    cmp     r5, r7
+    jeq     .Lsh_s16
+    mov     #0x7fff, r6
+    tst     r7
+    jge     .Lsh_s16
+    mov     #0x8000, r6
+.Lsh_s16:
+    mov     r6, 0(r13)
+    incd    r13
+.Lsh_next:
+    dec     r11
+    jnz     .Lsh_loop
+.Lsh_end:
+    pop     r5
+    pop     r6
+    pop     r7
+    pop     r8
+    pop     r9
+    pop     r10
+    ret
+    .size dq__pf_shiftn, . - dq__pf_shiftn
+
+/* void dq__pf_q15n(const int32_t *x, int16_t *y, unsigned n, unsigned sym)
+ *   y[j] = pf.c's rshr15_sat16(x[j]) (Q30 -> Q15: (x + 2^14) / 2^15, floor, saturated to
+ *   int16 when bits 31, 30 of x + 2^14 differ; |x| < 2^31 - 2^14), and for sym != 0 -2^15
+ *   replaced by -(2^15 - 1) (rshr15_sym16).
+ */
+    .section .text.dq__pf_q15n, "ax", @progbits
+    .global dq__pf_q15n
+    .p2align 1
+dq__pf_q15n:
+    push    r10
+    push    r9
+    tst     r14
+    jz      .Lq_end
+.Lq_loop:
+    mov     @r12+, r10              /* lo */
+    mov     @r12+, r11              /* hi */
+    add     #0x4000, r10
+    adc     r11
+    mov     r11, r9
+    rla     r9
+    xor     r11, r9
+    jn      .Lq_sat                 /* bits 31, 30 differ */
+    rla     r10
+    rlc     r11
+    jmp     .Lq_sym
+.Lq_sat:
+    tst     r11
+    mov     #0x7fff, r11
+    jge     .Lq_sym
+    mov     #0x8000, r11
+.Lq_sym:
+    tst     r15
+    jz      .Lq_st
+    cmp     #0x8000, r11
+    jne     .Lq_st
+    mov     #0x8001, r11
+.Lq_st:
+    mov     r11, 0(r13)
+    incd    r13
+    dec     r14
+    jnz     .Lq_loop
+.Lq_end:
+    pop     r9
+    pop     r10
+    ret
+    .size dq__pf_q15n, . - dq__pf_q15n

@@ -101,6 +101,8 @@ static pf_lw_t p_lw;
 static int16_t p_xmax;
 static unsigned p_n;
 static int32_t q_out[4];
+static int32_t a2_sh[4];                 /* engineer A2 (round 4): pf_shiftn's output ... */
+static int16_t a2_q[4];                  /* ... and pf_q15n's */
 
 void bench_kernel_init(void)
 {
@@ -156,6 +158,27 @@ void bench_kernel_step(const int16_t *rec)
         q_out[0] = 0x5A5A5A5A;
         qconjmul16(a, b, q_out, (w[3] & 1u) != 0u);
     }
+    {
+        /* engineer A2 (round 4): the batch conversions pf_shiftn / pf_q15n (pf_msp430.S on
+         * the F1611) of x = four int32 from the words; shiftn: n = (w0 & 3) + 1, mode =
+         * w3 % 3, s = (w2 % 48) − 36 (left shifts up to 11, modulo 2^32; k >= 32 → 0), the
+         * rest of the output marked 0x5A5A5A5A; q15n: all four, |x| < 2^31 − 2^14, sym =
+         * w3 & 2 */
+        int32_t x[4];
+        unsigned n = (w[0] & 3u) + 1u, mode = w[3] % 3u;
+        for (k = 0; k < 4u; k++) {
+            uint32_t u = ((uint32_t)w[(k + 1u) & 3u] << 16) | w[k];
+            x[k] = (int32_t)(u >> (w[(k + 2u) & 3u] & 15u));        /* (two's complement) */
+            if ((w[2] & 8u) != 0u) x[k] = (int32_t)(u ^ 0x80000000u);
+            a2_sh[k] = 0x5A5A5A5A;
+        }
+        pf_shiftn(x, a2_sh, n, mode, (int)(w[2] % 48u) - 36);
+        for (k = 0; k < 4u; k++) {
+            if (x[k] > INT32_MAX - 16384) x[k] = INT32_MAX - 16384;
+            if (x[k] < INT32_MIN + 16385) x[k] = INT32_MIN + 16385;
+        }
+        pf_q15n(x, a2_q, 4u, w[3] & 2u);
+    }
 }
 
 void bench_kernel_emit(void)
@@ -179,5 +202,7 @@ void bench_kernel_emit(void)
         bench_out_u32(p_lanes[k]);
     }
     for (k = 0; k < 4u; k++) bench_out_s32(q_out[k]);   /* then qconjmul16's four sums */
+    for (k = 0; k < 4u; k++) bench_out_s32(a2_sh[k]);   /* (A2) pf_shiftn's bytes */
+    for (k = 0; k < 4u; k++) bench_out_s16(a2_q[k]);    /* (A2) pf_q15n */
 }
 #endif /* PFK_HOST */
