@@ -124,6 +124,9 @@ HISTORY = [
     ("wip/pf3: eps1 shift as a 16x16 product; second pass (alignment, W, three Γ sums) one assembly loop (SLAU049 61,674)", 65105),
     ("wip/pf3: loop micro-steps (SXT saturation test, @R4 / @R5+ operands, carry roundings) (SLAU049 61,546)", 64961),
     ("wip/pf3: qconjmul16 in MPY16 assembly (SLAU049 61,289)", 64704),
+    # ---- wip/pf4 (engineer A2, round 4; quick bench: 200 updates, 16 particles, clean updates;
+    # from tmp/int's 47,334 mspdebug / 45,118 SLAU049) -----------------------------------------
+    ("wip/pf4: pf_update's Q15 conversions and variable shifts as assembly batches (dq__pf_q15n, dq__pf_shiftn; same values; SLAU049 44,862)", 47094),
 ]
 
 
