@@ -21,7 +21,7 @@ import pytest
 from msp430_support import block_records, image, mcu_build  # noqa: F401
 
 ROOT = Path(__file__).resolve().parents[1]
-A2_BYTES = 24          # engineer A2 (round 4): pf_shiftn's 16 bytes + pf_q15n's 8 at the end
+A2_BYTES = 42          # engineer A2 (round 4): pf_shiftn's 16 bytes, pf_q15n's 8, pf_gmat's 18 at the end
 
 HARNESS = r"""
 #define PFK_HOST 1
@@ -213,8 +213,9 @@ def test_batch_conversions_assembly_match_models(mcu_build):  # noqa: F811
         want += b"\x5a" * (16 - len(want))
         xq = [min(2 ** 31 - 1 - 16384, max(-2 ** 31 + 16385, v)) for v in x]
         q = [fx.pf4_rshr15_sat16(v, (w[3] & 2) != 0) for v in xq]
-        got_sh = bytes(out[-A2_BYTES:-8])
-        got_q = [int.from_bytes(out[-8 + 2 * k:-6 + 2 * k or None], "little", signed=True) for k in range(4)]
+        p = len(out) - A2_BYTES
+        got_sh = bytes(out[p:p + 16])
+        got_q = [int.from_bytes(out[p + 16 + 2 * k:p + 18 + 2 * k], "little", signed=True) for k in range(4)]
         if got_sh != want or got_q != q:
             bad.append((w, got_sh.hex(), want.hex(), got_q, q))
         seen["mode"].add(mode)
@@ -226,3 +227,37 @@ def test_batch_conversions_assembly_match_models(mcu_build):  # noqa: F811
             seen["sat"] += sum(1 for v in t if not -32768 <= v <= 32767)
     assert bad[:3] == [] and not bad
     assert seen["mode"] == {0, 1, 2} and min(seen["zero"], seen["left"], seen["sat"], seen["sym"]) > 5, seen
+
+
+def _a2_gmat_inputs(w):
+    h = []
+    for k in range(14):
+        v = w[k & 3] ^ ((0x9E37 * k) & 0xFFFF)
+        v = (v - 65536 if v >= 32768 else v) >> ((w[(k + 1) & 3] >> 4) & 1)
+        h.append(max(-32767, v))
+    if w[2] & 0x1000:
+        h[7:10] = [-v for v in h[7:10]]
+        h[13] = -h[13]
+    return h
+
+
+def test_gmat_assembly_matches_model(mcu_build):  # noqa: F811
+    """dq__pf_gmat (G_ik = rshr15_sat16(a_t·K_ik + kw_i·u_k), K = e_w·I + [e_v]× from the packed
+    h) = fixedpoint.pf4_gmat on the block's words, with both saturations reached."""
+    from dipahrs import fixedpoint as fx
+    from dipahrs import mspsim
+    elf = image("pf_helpers")
+    res = mspsim.run_bench(elf)
+    recs = block_records(elf)
+    assert len(res.records) == len(recs)
+    bad, sat = [], [0, 0]
+    for w, out in zip(recs, res.records):
+        p = len(out) - A2_BYTES + 24
+        got = [int.from_bytes(out[p + 2 * k:p + 2 * k + 2], "little", signed=True) for k in range(9)]
+        want = fx.pf4_gmat(_a2_gmat_inputs(w))
+        if got != want:
+            bad.append((w, got, want))
+        sat[0] += want.count(32767)
+        sat[1] += want.count(-32768)
+    assert bad[:3] == [] and not bad
+    assert min(sat) > 5, sat

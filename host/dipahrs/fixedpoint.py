@@ -728,3 +728,13 @@ def pf4_rshr15_sat16(x, sym=False):
     −(2^15 − 1) (rshr15_sym16); |x| < 2^31 − 2^14."""
     r = max(-32768, min(32767, (x + (1 << 14)) >> 15))
     return -32767 if sym and r == -32768 else r
+
+
+_PF4_GK = (0, 3, 5, 6, 0, 1, 2, 4, 0)
+
+
+def pf4_gmat(h):
+    """pf.c's pf_gmat: G_ik = rshr15_sat16(a_t·K_ik + kw_i·u_k) from h = (e_w, −e_x, −e_y, −e_z,
+    e_x, e_y, e_z, kw_0..2, u_0..2, a_t); K's rows h[0, 3, 5], h[6, 0, 1], h[2, 4, 0]."""
+    return [pf4_rshr15_sat16(h[13] * h[_PF4_GK[3 * i + k]] + h[7 + i] * h[10 + k])
+            for i in range(3) for k in range(3)]

@@ -260,6 +260,7 @@ DQ_FORCE_INLINE void pf_gauss3(uint32_t *lane, int16_t *g)
  * the 32-bit sum never leaves the peripheral; portable C elsewhere. */
 #if defined(__MSP430__) && DIPAHRS_MUL_IMPL != DIPAHRS_MUL_PORTABLE
 /* DQ__IRQ_SAVE / DQ__IRQ_RESTORE: mul.h's interrupt bracket (DIPAHRS_MUL_IRQ_SAFE) */
+#if !DIPAHRS_MUL_ASM  /* (G: pf_msp430.S's dq__pf_gmat, engineer A2) */
 DQ_FORCE_INLINE int32_t dot2_s16(int16_t a0, int16_t b0, int16_t a1, int16_t b1)
 {
     uint16_t lo, hi;
@@ -270,6 +271,7 @@ DQ_FORCE_INLINE int32_t dot2_s16(int16_t a0, int16_t b0, int16_t a1, int16_t b1)
     DQ__IRQ_RESTORE();
     return dq__join(hi, lo);
 }
+#endif
 DQ_FORCE_INLINE int32_t dot3_s16(int16_t a0, int16_t b0, int16_t a1, int16_t b1, int16_t a2, int16_t b2)
 {
     uint16_t lo, hi;
@@ -503,6 +505,29 @@ static void pf_q15n(const int32_t *x, int16_t *y, unsigned n, unsigned sym)
 }
 #endif
 
+/* Engineer A2 (round 4): G = a_t·K + (K·w)uᵀ (Q9 of the mantissa unit), K = e_w·I + [e_v]×:
+ *   G_ik = rshr15_sat16(a_t·K_ik + kw_i·u_k) (the exact int32 two-product sum, |·| < 2^30 by
+ *   the bound; round half up to Q15 units, saturated)
+ * from h[14] = (e_w, −e_x, −e_y, −e_z, e_x, e_y, e_z, kw_0..2, u_0..2, a_t): K's rows
+ * (e_w, −e_z, e_y), (e_z, e_w, −e_x), (−e_y, e_x, e_w) are h[0, 3, 5], h[6, 0, 1], h[2, 4, 0].
+ * The F1611: pf_msp430.S's dq__pf_gmat (nine MPYS/MACS pairs, unrolled). */
+#if DIPAHRS_MUL_ASM
+void dq__pf_gmat(const int16_t h[14], int16_t G[9]);
+#define pf_gmat(h, G) dq__pf_gmat((h), (G))
+#else
+static void pf_gmat(const int16_t h[14], int16_t G[9])
+{
+    static const uint8_t ki[9] = {0u, 3u, 5u, 6u, 0u, 1u, 2u, 4u, 0u};
+    unsigned i, k;
+    for (i = 0; i < 3u; i++) {
+        for (k = 0; k < 3u; k++) {
+            unsigned ik = i + i + i + k;
+            G[ik] = rshr15_sat16(dot2_s16(h[13], h[ki[ik]], h[7u + i], h[10u + k]));
+        }
+    }
+}
+#endif
+
 /* The particle loop's inputs and scratch (engineer A, round 3): one block addressed from one
  * base register by the MSP430 assembly (firmware/core/src/msp430/pf_msp430.S, offsets
  * checked below); the portable loop pf_particles_c reads the same block. */
@@ -658,7 +683,8 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
     int16_t qm16[4], qp16[4];
     uint32_t dmax = 0u;
     bool neg;
-    int16_t u16[3], ew, ek[3], at, ah, w16[3];
+    int16_t gh[14];                              /* pf_gmat's inputs (u16, ek in place) */
+    int16_t *u16 = gh + 10, ew, *ek = gh + 4, at, ah, w16[3];
     uint32_t einf = 0, w_sum = 0, bq, eps32 = 0u;
     int ep, xmax = INT16_MIN, eps_x = 0, eps_sh = 0;
     int32_t gam[3];
@@ -739,23 +765,14 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
      * entry one rounding of a two-product sum (|a_t·K_ij| + |(K·w)_i·u_j| < 2^30 by the bound) */
     for (i = 0; i < 3u; i++) w16[i] = rshr15_sat16_call(dq_mul_s16(ah, u16[i]));
     {
-        int16_t ac[4], w4[4], kw[3], K[9];
+        int16_t *ac = gh, w4[4];
         int32_t t[4];
-        unsigned k;
         ac[0] = ew; ac[1] = (int16_t)-ek[0]; ac[2] = (int16_t)-ek[1]; ac[3] = (int16_t)-ek[2];
         w4[0] = 0; w4[1] = w16[0]; w4[2] = w16[1]; w4[3] = w16[2];
         qconjmul16(ac, w4, t, false);                 /* K·w = e_w·w + e_v × w */
-        pf_q15n(t + 1, kw, 3u, 0u);
-        /* K = e_w·I + [e_v]×: rows (e_w, −e_z, e_y), (e_z, e_w, −e_x), (−e_y, e_x, e_w) */
-        K[0] = ew;     K[1] = ac[3]; K[2] = ek[1];
-        K[3] = ek[2];  K[4] = ew;    K[5] = ac[1];
-        K[6] = ac[2];  K[7] = ek[0]; K[8] = ew;
-        for (i = 0; i < 3u; i++) {
-            for (k = 0; k < 3u; k++) {
-                unsigned ik = i + i + i + k;
-                G[ik] = rshr15_sat16(dot2_s16(at, K[ik], kw[i], u16[k]));
-            }
-        }
+        pf_q15n(t + 1, gh + 7, 3u, 0u);
+        gh[13] = at;
+        pf_gmat(gh, G);
     }
 
     /* ε₁ in units of mantissa² (exact or truncated) */

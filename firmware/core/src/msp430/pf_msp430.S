@@ -787,3 +787,69 @@ dq__pf_q15n:
     pop     r10
     ret
     .size dq__pf_q15n, . - dq__pf_q15n
+
+/* void dq__pf_gmat(const int16_t h[14], int16_t G[9])   (engineer A2, round 4)
+ *   G_ik = rshr15_sat16(a_t K_ik + kw_i u_k): the exact int32 MPYS/MACS sum, + 2^14, saturated
+ *   to int16 when bits 31, 30 differ, else bits 15..30 (pf.c's pf_gmat, the model);
+ *   h = (e_w, -e_x, -e_y, -e_z, e_x, e_y, e_z, kw_0..2, u_0..2, a_t); K's rows are
+ *   h[0, 3, 5], h[6, 0, 1], h[2, 4, 0] (byte offsets 0 6 10, 12 0 2, 4 8 0).
+ */
+.macro PF_GENT ureg                  /* one entry: K_ik's offset from the table at R8 */
+    mov.b   @r8+, r10
+    add     r12, r10
+    mov     r11, &MPYS
+    mov     @r10, &OP2
+    mov     r9, &MACS
+    mov     \ureg, &OP2
+    mov     &RESLO, r14
+    mov     &RESHI, r15
+    add     #0x4000, r14
+    adc     r15
+    mov     r15, r10
+    rla     r10
+    xor     r15, r10
+    jn      2f
+    rla     r14
+    rlc     r15
+    jmp     3f
+2:  tst     r15
+    mov     #0x7fff, r15
+    jge     3f
+    mov     #0x8000, r15
+3:  mov     r15, 0(r13)
+    incd    r13
+.endm
+    .section .rodata.pf_gk, "a", @progbits
+pf_gk:                                  /* per row: kw_i's byte offset, then K_i0..K_i2's */
+    .byte   14, 0, 6, 10, 16, 12, 0, 2, 18, 4, 8, 0
+    .section .text.dq__pf_gmat, "ax", @progbits
+    .global dq__pf_gmat
+    .p2align 1
+dq__pf_gmat:
+    push    r10
+    push    r9
+    push    r8
+    push    r7
+    push    r6
+    push    r5
+    mov     26(r12), r11            /* a_t */
+    mov     20(r12), r5             /* u_0..u_2 */
+    mov     22(r12), r6
+    mov     24(r12), r7
+    mov     #pf_gk, r8
+1:  mov.b   @r8+, r9                /* kw_i */
+    add     r12, r9
+    mov     @r9, r9
+    PF_GENT r5
+    PF_GENT r6
+    PF_GENT r7
+    cmp     #pf_gk + 12, r8
+    jne     1b
+    pop     r5
+    pop     r6
+    pop     r7
+    pop     r8
+    pop     r9
+    pop     r10
+    ret
+    .size dq__pf_gmat, . - dq__pf_gmat

@@ -103,6 +103,7 @@ static unsigned p_n;
 static int32_t q_out[4];
 static int32_t a2_sh[4];                 /* engineer A2 (round 4): pf_shiftn's output ... */
 static int16_t a2_q[4];                  /* ... and pf_q15n's */
+static int16_t a2_G[9];                  /* ... and pf_gmat's */
 
 void bench_kernel_init(void)
 {
@@ -179,6 +180,20 @@ void bench_kernel_step(const int16_t *rec)
         }
         pf_q15n(x, a2_q, 4u, w[3] & 2u);
     }
+    {
+        /* engineer A2 (round 4): pf_gmat (dq__pf_gmat on the F1611) of h_k = the words mixed
+         * and shifted right by 0 or 1 (−2^15 → −2^15 + 1: |sum| < 2^31 − 2^14), saturating */
+        int16_t h[14];
+        for (k = 0; k < 14u; k++) {
+            h[k] = (int16_t)((int16_t)(w[k & 3u] ^ (uint16_t)(0x9E37u * k)) >> ((w[(k + 1u) & 3u] >> 4) & 1u));
+            if (h[k] == INT16_MIN) h[k] = INT16_MIN + 1;
+        }
+        if ((w[2] & 0x1000u) != 0u) {                   /* G mirrored: a_t, kw negated */
+            for (k = 7u; k < 10u; k++) h[k] = (int16_t)-h[k];
+            h[13] = (int16_t)-h[13];
+        }
+        pf_gmat(h, a2_G);
+    }
 }
 
 void bench_kernel_emit(void)
@@ -204,5 +219,6 @@ void bench_kernel_emit(void)
     for (k = 0; k < 4u; k++) bench_out_s32(q_out[k]);   /* then qconjmul16's four sums */
     for (k = 0; k < 4u; k++) bench_out_s32(a2_sh[k]);   /* (A2) pf_shiftn's bytes */
     for (k = 0; k < 4u; k++) bench_out_s16(a2_q[k]);    /* (A2) pf_q15n */
+    for (k = 0; k < 9u; k++) bench_out_s16(a2_G[k]);    /* (A2) pf_gmat */
 }
 #endif /* PFK_HOST */
