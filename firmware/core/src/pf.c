@@ -459,12 +459,8 @@ DQ_FORCE_INLINE int16_t rshr15_sat16(int32_t y)
 #endif
 }
 
-/* The same out of line (the per-sample uses), and saturated to ±(2^15 − 1) (operands that
- * are negated later). */
-static int16_t rshr15_sat16_call(int32_t y)
-{
-    return rshr15_sat16(y);
-}
+/* The same out of line, saturated to ±(2^15 − 1) (operands that are negated later; the
+ * other out-of-line copy, rshr15_sat16_call, is gone: pf_q15n / dq_mul_s16_q15, A2 round 4). */
 static int16_t rshr15_sym16(int32_t y)
 {
     int16_t r = rshr15_sat16(y);
@@ -763,7 +759,8 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
 
     /* M = a_t·I + w uᵀ (w = a_h·u, Q9) is never formed: G = K·M = a_t·K + (K·w) uᵀ (Q9), each
      * entry one rounding of a two-product sum (|a_t·K_ij| + |(K·w)_i·u_j| < 2^30 by the bound) */
-    for (i = 0; i < 3u; i++) w16[i] = rshr15_sat16_call(dq_mul_s16(ah, u16[i]));
+    /* (dq_mul_s16_q15 = rshr15_sat16 of the product: both saturate only (−2^15)² to 2^15 − 1) */
+    for (i = 0; i < 3u; i++) w16[i] = dq_mul_s16_q15(ah, u16[i]);
     {
         int16_t *ac = gh, w4[4];
         int32_t t[4];
@@ -828,7 +825,8 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
         {
             int32_t ug = dot3_s16(u16[0], gm[0], u16[1], gm[1], u16[2], gm[2]);
             int16_t ug5 = (int16_t)dq_rshr32(ug, 16u);
-            for (i = 0; i < 3u; i++) v[i] = dq_mul_s16(at, gm[i]) + 2 * dq_mul_s16(w16[i], ug5);
+            /* (= a_t·ḡ + 2·w·ug5 as one exact three-product chain) */
+            for (i = 0; i < 3u; i++) v[i] = dot3_s16(at, gm[i], w16[i], ug5, w16[i], ug5);
         }
         for (i = 0; i < 3u; i++) {
             if (dq_abs32(v[i]) > vmax) vmax = dq_abs32(v[i]);
@@ -841,11 +839,10 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
             /* |v| < 2^−10: q⁺ = q⁻ + q⁻ ⊗ (0, v) − q⁻·|v|²/2. v as 14-bit mantissas (units
              * 2^−(E+15−sv)), c = q16 ⊗ (0, v) with Q15 q⁻, shifted to Q30 once; h = |v|²/2
              * in Q30 (< 2^11) */
-            int16_t q16[4];
+            const int16_t *q16 = qp16;
             int32_t c[4], h;
             sv = (bl > 14) ? bl - 14 : 0;
             pf_shiftn(v, v16, 3u, PF_SH16, -sv);
-            for (i = 0; i < 4u; i++) q16[i] = qp16[i];
             {
                 /* q ⊗ (0, v) = a* ⊗ (0, v) with a = q* */
                 int16_t qc[4], v4[4];
@@ -867,7 +864,8 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
                 h += dq_rshr32(racc, 23u);
             }
             for (i = 0; i < 4u; i++) {
-                q_post[i] = qp[i] + c[i] - dq_rshr32(dq_mul_s16(q16[i], (int16_t)h), 15u);
+                /* (dq_mul_s16_q15 = dq_rshr32(q16·h, 15): q16 >= −(2^15 − 1), no saturation) */
+                q_post[i] = qp[i] + c[i] - dq_mul_s16_q15(q16[i], (int16_t)h);
             }
         } else {
             /* the general case: P = (1, v) in Q29 (|v_i| clamped at 1), normalise(q⁻ ⊗ P) */
