@@ -617,6 +617,9 @@ dq__pf_qconjmul16:
     .section .text.dq__pf_shiftn, "ax", @progbits
     .global dq__pf_shiftn
     .p2align 1
+/* per value: load, BR R10 (the first step: word, byte, the RRA/RRC pairs, left or zero),
+ * the word step BRs to R9 (byte step or pairs), the byte step falls into BR R8 (pairs), the
+ * rounding BRs to R14 (the store of the mode) */
 dq__pf_shiftn:
     push    r10
     push    r9
@@ -626,45 +629,59 @@ dq__pf_shiftn:
     push    r5
     mov.b   r14, r11                /* n */
     swpb    r14
-    mov.b   r14, r14                /* mode */
+    mov.b   r14, r14                /* mode -> the store's address */
+    mov     #.Lsh_st32, r5
+    cmp     #1, r14
+    jlo     1f
+    mov     #.Lsh_s16, r5
+    jeq     1f
+    mov     #.Lsh_sat, r5
+1:  mov     r5, r14
     tst     r11
     jz      .Lsh_end
-    clr     r10                     /* word step flag */
-    clr     r9                      /* byte step flag */
     tst     r15
     jge     .Lsh_left
     inv     r15                     /* k - 1 */
     cmp     #31, r15
     jhs     .Lsh_zero               /* k >= 32: 0 */
+    clr     r10                     /* bit 0: word step, bit 1: byte step */
     cmp     #16, r15
     jlo     1f
     mov     #1, r10
     sub     #16, r15
 1:  cmp     #8, r15
     jlo     2f
-    mov     #1, r9
+    bis     #2, r10
     sub     #8, r15
 2:  rla     r15                     /* 4 bytes per RRA/RRC pair */
     rla     r15
     mov     #.Lsh_b0, r8
     sub     r15, r8
+    mov     r8, r9                  /* after the word step: the pairs ... */
+    bit     #2, r10
+    jz      3f
+    mov     #.Lsh_pb, r9            /* ... or the byte step */
+3:  bit     #1, r10
+    mov     #.Lsh_pw, r10           /* first step: word, byte or the pairs */
+    jnz     .Lsh_loop
+    mov     r9, r10
     jmp     .Lsh_loop
 .Lsh_left:
-    mov     #.Lsh_l, r8
+    mov     #.Lsh_l, r10
     jmp     .Lsh_loop
 .Lsh_zero:
-    mov     #.Lsh_z, r8
+    mov     #.Lsh_z, r10
 .Lsh_loop:
     mov     @r12+, r6               /* lo */
     mov     @r12+, r7               /* hi */
-    tst     r10
-    jz      3f
+    br      r10
+.Lsh_pw:
     mov     r7, r6                  /* 16 steps: lo = hi, hi = the sign */
     rla     r7
     subc    r7, r7
     inv     r7
-3:  tst     r9
-    jz      4f
+    br      r9
+.Lsh_pb:
     swpb    r6                      /* 8 steps */
     mov.b   r6, r6
     mov     r7, r5
@@ -673,7 +690,7 @@ dq__pf_shiftn:
     bis     r5, r6
     swpb    r7
     sxt     r7
-4:  br      r8
+    br      r8
     rra     r7
     rrc     r6
     rra     r7
@@ -689,27 +706,25 @@ dq__pf_shiftn:
     rra     r7
     rrc     r6
 .Lsh_b0:
-    add     #1, r6                  /* floor((y + 1) / 2) */
+    inc     r6                      /* floor((y + 1) / 2) */
     adc     r7
     rra     r7
     rrc     r6
-    jmp     .Lsh_store
+    br      r14
 .Lsh_z:
     clr     r6
     clr     r7
-    jmp     .Lsh_store
+    br      r14
 .Lsh_l:
     mov     r15, r5
     tst     r5
-    jz      .Lsh_store
+    jz      4f
 5:  rla     r6
     rlc     r7
     dec     r5
     jnz     5b
-.Lsh_store:
-    cmp     #1, r14
-    jeq     .Lsh_s16
-    jhs     .Lsh_sat
+4:  br      r14
+.Lsh_st32:
     mov     r6, 0(r13)
     mov     r7, 2(r13)
     add     #4, r13
