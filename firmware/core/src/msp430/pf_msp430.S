@@ -769,6 +769,10 @@ dq__pf_q15n:
     push    r9
     tst     r14
     jz      .Lq_end
+    tst     r15                     /* R15 = what -2^15 becomes: itself or -(2^15 - 1) */
+    mov     #0x8000, r15
+    jz      .Lq_loop
+    mov     #0x8001, r15
 .Lq_loop:
     mov     @r12+, r10              /* lo */
     mov     @r12+, r11              /* hi */
@@ -780,18 +784,9 @@ dq__pf_q15n:
     jn      .Lq_sat                 /* bits 31, 30 differ */
     rla     r10
     rlc     r11
-    jmp     .Lq_sym
-.Lq_sat:
-    tst     r11
-    mov     #0x7fff, r11
-    jge     .Lq_sym
-    mov     #0x8000, r11
-.Lq_sym:
-    tst     r15
-    jz      .Lq_st
     cmp     #0x8000, r11
     jne     .Lq_st
-    mov     #0x8001, r11
+    mov     r15, r11
 .Lq_st:
     mov     r11, 0(r13)
     incd    r13
@@ -801,6 +796,12 @@ dq__pf_q15n:
     pop     r9
     pop     r10
     ret
+.Lq_sat:
+    tst     r11
+    mov     #0x7fff, r11
+    jge     .Lq_st
+    mov     r15, r11
+    jmp     .Lq_st
     .size dq__pf_q15n, . - dq__pf_q15n
 
 /* void dq__pf_gmat(const int16_t h[14], int16_t G[9])   (engineer A2, round 4)
