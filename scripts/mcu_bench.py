@@ -127,6 +127,9 @@ HISTORY = [
     # ---- wip/pf4 (engineer A2, round 4; quick bench: 200 updates, 16 particles, clean updates;
     # from tmp/int's 47,334 mspdebug / 45,118 SLAU049) -----------------------------------------
     ("wip/pf4: pf_update's Q15 conversions and variable shifts as assembly batches (dq__pf_q15n, dq__pf_shiftn; same values; SLAU049 44,862)", 47094),
+    ("wip/pf4: G = a_t K + (K w) u^T as an MPY16 assembly row loop from one packed block (dq__pf_gmat; SLAU049 44,704)", 46931),
+    ("wip/pf4: w and the posterior's q h / 2^15 by dq_mul_s16_q15, v as one MAC chain, no q16 copy (same values; SLAU049 44,573)", 46781),
+    ("wip/pf4: batch routines dispatch through precomputed addresses / preloaded replacement (SLAU049 44,512)", 46709),
 ]
 
 
