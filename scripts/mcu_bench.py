@@ -143,6 +143,12 @@ HISTORY = [
     ("wip/det4: pf_update writes st->q, set_out's writes in place (SLAU049 43,985)", 46165),
     ("wip/det4: unit_n's block shift in the same assembly pass (word move + unrolled steps) (SLAU049 43,818)", 45971),
     ("wip/det4: track_bias's rest test in MPY16 assembly (dq__msp430_rest_d2) (SLAU049 43,709)", 45838),
+    # ---- wip/pf4 (engineer A2, round 4; quick bench: 200 updates, 16 particles, clean updates;
+    # from tmp/int's 47,334 mspdebug / 45,118 SLAU049) -----------------------------------------
+    ("wip/pf4: pf_update's Q15 conversions and variable shifts as assembly batches (dq__pf_q15n, dq__pf_shiftn; same values; SLAU049 44,862)", 47094),
+    ("wip/pf4: G = a_t K + (K w) u^T as an MPY16 assembly row loop from one packed block (dq__pf_gmat; SLAU049 44,704)", 46931),
+    ("wip/pf4: w and the posterior's q h / 2^15 by dq_mul_s16_q15, v as one MAC chain, no q16 copy (same values; SLAU049 44,573)", 46781),
+    ("wip/pf4: batch routines dispatch through precomputed addresses / preloaded replacement (SLAU049 44,512)", 46709),
 ]
 
 

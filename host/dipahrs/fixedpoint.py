@@ -765,3 +765,40 @@ def rest_d2_16(d):
         h, lo = a >> 16, a & 0xFFFF
         t += ((lo * lo + 0x8000) >> 16) + 2 * h * lo + ((h * h) << 16)
     return t
+
+
+# ---- engineer A2 (round 4): pf.c's per-sample batch conversions (pf_shiftn, pf_q15n) ----------
+
+def pf4_wrap(v, bits):
+    """v modulo 2^bits as a signed integer (two's complement)."""
+    m = 1 << bits
+    v %= m
+    return v - m if v >= m >> 1 else v
+
+
+def pf4_shift(x, s):
+    """pf.c's pf_shift (per value of pf_shiftn): s >= 0: x·2^s modulo 2^32; −31 <= s < 0:
+    floor((x + 2^(k−1)) / 2^k), k = −s (round half up); s < −31: 0."""
+    if s >= 0:
+        return pf4_wrap(x << s, 32)
+    if s < -31:
+        return 0
+    k = -s
+    return (x + (1 << (k - 1))) >> k
+
+
+def pf4_rshr15_sat16(x, sym=False):
+    """rshr15_sat16 (Q30 → Q15: floor((x + 2^14) / 2^15), saturated to int16), sym: −2^15 →
+    −(2^15 − 1) (rshr15_sym16); |x| < 2^31 − 2^14."""
+    r = max(-32768, min(32767, (x + (1 << 14)) >> 15))
+    return -32767 if sym and r == -32768 else r
+
+
+_PF4_GK = (0, 3, 5, 6, 0, 1, 2, 4, 0)
+
+
+def pf4_gmat(h):
+    """pf.c's pf_gmat: G_ik = rshr15_sat16(a_t·K_ik + kw_i·u_k) from h = (e_w, −e_x, −e_y, −e_z,
+    e_x, e_y, e_z, kw_0..2, u_0..2, a_t); K's rows h[0, 3, 5], h[6, 0, 1], h[2, 4, 0]."""
+    return [pf4_rshr15_sat16(h[13] * h[_PF4_GK[3 * i + k]] + h[7 + i] * h[10 + k])
+            for i in range(3) for k in range(3)]

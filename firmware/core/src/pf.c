@@ -37,6 +37,7 @@
 
 /* int32 → int16, saturated; tested on the 16-bit halves (x fits iff its high word is the
  * sign extension of its low word: two compares instead of two 32-bit ones). */
+#if !DIPAHRS_MUL_ASM  /* (the F1611 saturates in pf_msp430.S's dq__pf_shiftn) */
 DQ_FORCE_INLINE int16_t sat16(int32_t x)
 {
     uint16_t lo = (uint16_t)(uint32_t)x, hi = (uint16_t)((uint32_t)x >> 16);
@@ -44,6 +45,7 @@ DQ_FORCE_INLINE int16_t sat16(int32_t x)
     if (hi == ext) return (int16_t)((lo <= 0x7FFFu) ? (int16_t)lo : -(int16_t)(uint16_t)~lo - 1);
     return ((hi & 0x8000u) != 0u) ? INT16_MIN : INT16_MAX;
 }
+#endif
 
 /* v > 0 → v ≈ m · 2^x with m in [2^15, 2^16) (truncating): m = the top 16 bits, found by
  * left-normalising in 16-bit halves: a word step, a byte step, then one RLA/RLC step per
@@ -258,6 +260,7 @@ DQ_FORCE_INLINE void pf_gauss3(uint32_t *lane, int16_t *g)
  * the 32-bit sum never leaves the peripheral; portable C elsewhere. */
 #if defined(__MSP430__) && DIPAHRS_MUL_IMPL != DIPAHRS_MUL_PORTABLE
 /* DQ__IRQ_SAVE / DQ__IRQ_RESTORE: mul.h's interrupt bracket (DIPAHRS_MUL_IRQ_SAFE) */
+#if !DIPAHRS_MUL_ASM  /* (G: pf_msp430.S's dq__pf_gmat, engineer A2) */
 DQ_FORCE_INLINE int32_t dot2_s16(int16_t a0, int16_t b0, int16_t a1, int16_t b1)
 {
     uint16_t lo, hi;
@@ -268,6 +271,7 @@ DQ_FORCE_INLINE int32_t dot2_s16(int16_t a0, int16_t b0, int16_t a1, int16_t b1)
     DQ__IRQ_RESTORE();
     return dq__join(hi, lo);
 }
+#endif
 DQ_FORCE_INLINE int32_t dot3_s16(int16_t a0, int16_t b0, int16_t a1, int16_t b1, int16_t a2, int16_t b2)
 {
     uint16_t lo, hi;
@@ -455,17 +459,70 @@ DQ_FORCE_INLINE int16_t rshr15_sat16(int32_t y)
 #endif
 }
 
-/* The same out of line (the per-sample uses), and saturated to ±(2^15 − 1) (operands that
- * are negated later). */
-static int16_t rshr15_sat16_call(int32_t y)
-{
-    return rshr15_sat16(y);
-}
+/* The same out of line, saturated to ±(2^15 − 1) (operands that are negated later; the
+ * other out-of-line copy, rshr15_sat16_call, is gone: pf_q15n / dq_mul_s16_q15, A2 round 4). */
 static int16_t rshr15_sym16(int32_t y)
 {
     int16_t r = rshr15_sat16(y);
     return (r == INT16_MIN) ? (int16_t)-INT16_MAX : r;
 }
+
+/* Engineer A2 (round 4): pf_update's per-sample conversions in batches (one call, one
+ * decomposition of the shift per batch instead of one call per value; same values):
+ *   pf_shiftn(x, y, n, mode, s): t_j = pf_shift(x[j], s) for j < n (n <= 255), then
+ *     PF_SH32: ((int32_t *)y)[j] = t_j (y may be x), PF_SH16: ((int16_t *)y)[j] = (int16_t)t_j
+ *     (the low word: the callers' values fit), PF_SHSAT: ((int16_t *)y)[j] = sat16(t_j);
+ *   pf_q15n(x, y, n, sym): y[j] = rshr15_sat16(x[j]) (Q30 → Q15, round half up, saturated;
+ *     |x| < 2^31 − 2^14), sym != 0: rshr15_sym16 (−2^15 → −(2^15 − 1)).
+ * On the F1611 (DIPAHRS_MUL_ASM) pf_msp430.S's dq__pf_shiftn / dq__pf_q15n; the portable C
+ * below (host, F5437A) is their model. */
+#define PF_SH32 0u
+#define PF_SH16 1u
+#define PF_SHSAT 2u
+#if DIPAHRS_MUL_ASM
+void dq__pf_shiftn(const int32_t *x, void *y, unsigned nm, int s);
+void dq__pf_q15n(const int32_t *x, int16_t *y, unsigned n, unsigned sym);
+#define pf_shiftn(x, y, n, mode, s) dq__pf_shiftn((x), (y), (n) | ((mode) << 8), (s))
+#define pf_q15n(x, y, n, sym) dq__pf_q15n((x), (y), (n), (sym))
+#else
+static void pf_shiftn(const int32_t *x, void *y, unsigned n, unsigned mode, int s)
+{
+    unsigned j;
+    for (j = 0; j < n; j++) {
+        int32_t t = pf_shift(x[j], s);
+        if (mode == PF_SH32) ((int32_t *)y)[j] = t;
+        else ((int16_t *)y)[j] = (mode == PF_SH16) ? (int16_t)t : sat16(t);
+    }
+}
+static void pf_q15n(const int32_t *x, int16_t *y, unsigned n, unsigned sym)
+{
+    unsigned j;
+    for (j = 0; j < n; j++) y[j] = (sym != 0u) ? rshr15_sym16(x[j]) : rshr15_sat16(x[j]);
+}
+#endif
+
+/* Engineer A2 (round 4): G = a_t·K + (K·w)uᵀ (Q9 of the mantissa unit), K = e_w·I + [e_v]×:
+ *   G_ik = rshr15_sat16(a_t·K_ik + kw_i·u_k) (the exact int32 two-product sum, |·| < 2^30 by
+ *   the bound; round half up to Q15 units, saturated)
+ * from h[14] = (e_w, −e_x, −e_y, −e_z, e_x, e_y, e_z, kw_0..2, u_0..2, a_t): K's rows
+ * (e_w, −e_z, e_y), (e_z, e_w, −e_x), (−e_y, e_x, e_w) are h[0, 3, 5], h[6, 0, 1], h[2, 4, 0].
+ * The F1611: pf_msp430.S's dq__pf_gmat (nine MPYS/MACS pairs, unrolled). */
+#if DIPAHRS_MUL_ASM
+void dq__pf_gmat(const int16_t h[14], int16_t G[9]);
+#define pf_gmat(h, G) dq__pf_gmat((h), (G))
+#else
+static void pf_gmat(const int16_t h[14], int16_t G[9])
+{
+    static const uint8_t ki[9] = {0u, 3u, 5u, 6u, 0u, 1u, 2u, 4u, 0u};
+    unsigned i, k;
+    for (i = 0; i < 3u; i++) {
+        for (k = 0; k < 3u; k++) {
+            unsigned ik = i + i + i + k;
+            G[ik] = rshr15_sat16(dot2_s16(h[13], h[ki[ik]], h[7u + i], h[10u + k]));
+        }
+    }
+}
+#endif
 
 /* The particle loop's inputs and scratch (engineer A, round 3): one block addressed from one
  * base register by the MSP430 assembly (firmware/core/src/msp430/pf_msp430.S, offsets
@@ -622,7 +679,8 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
     int16_t qm16[4], qp16[4];
     uint32_t dmax = 0u;
     bool neg;
-    int16_t u16[3], ew, ek[3], at, ah, w16[3];
+    int16_t gh[14];                              /* pf_gmat's inputs (u16, ek in place) */
+    int16_t *u16 = gh + 10, ew, *ek = gh + 4, at, ah, w16[3];
     uint32_t einf = 0, w_sum = 0, bq, eps32 = 0u;
     int ep, xmax = INT16_MIN, eps_x = 0, eps_sh = 0;
     int32_t gam[3];
@@ -638,23 +696,21 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
 
     /* u = R(q⁻)ᵀ·e_z, the earth vertical in the sensor frame (the caller's rotation matrix
      * row: 2(xz − wy), 2(yz + wx), 1 − 2(x² + y²)), Q15 */
-    for (i = 0; i < 3u; i++) u16[i] = rshr15_sat16_call(up[i]);
+    pf_q15n(up, u16, 3u, 0u);
 
     /* e = q̃* ⊗ q⁻ from the small difference Δ = q⁻ − σ·q̃ (σ = ±1, the sign of q̃·q⁻, so
      * that e_w >= 0; the sign of e does not change |f|): σ·e = |q̃|²·(1, 0) + σ·q̃* ⊗ Δ, so
      * the vector part is exactly σ·(q̃* ⊗ Δ)_v — computed below, after the block exponent,
      * with Q15 q̃ and Δ as mantissas in units 2^−(E−1) (Δ in Q30) (16×16 products). e_w and e_v for
      * K = e_w·I + [e_v]× only need Q15: from the Q15 product q̃16* ⊗ q⁻16. */
-    for (i = 0; i < 4u; i++) {
-        qm16[i] = rshr15_sym16(qm[i]);
-        qp16[i] = rshr15_sym16(qp[i]);
-    }
+    pf_q15n(qm, qm16, 4u, 1u);
+    pf_q15n(qp, qp16, 4u, 1u);
     {
         int32_t t[4];
         qconjmul16(qm16, qp16, t, true);                /* q̃16* ⊗ q⁻16, Q30 */
         neg = t[0] < 0;
         ew = rshr15_sym16(neg ? -t[0] : t[0]);
-        for (i = 0; i < 3u; i++) ek[i] = rshr15_sym16(t[i + 1u]);
+        pf_q15n(t + 1, ek, 3u, 1u);
         if (neg) for (i = 0; i < 3u; i++) ek[i] = (int16_t)-ek[i];
         for (i = 0; i < 4u; i++) {
             /* Q30; |Δ|₂ <= √2 for unit q⁻, q̃ (whichever σ): no overflow */
@@ -679,14 +735,21 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
         ep = 25 - xb;                            /* 41 − bit length: B · 2^ep < 2^15 */
     }
     /* a = s/(2σ_g)·2^(ep+9) (Q9): s (Q30) × 1/(2σ_g) in Q22 (16 bits), then 2^(ep−28) */
-    at = sat16(pf_shift(dq_mul_s32_s16_q15(s_t, PF_INV_2SG_Q22), ep - 28));
-    ah = aniso ? sat16(pf_shift(dq_mul_s32_s16_q15(ds, PF_INV_2SG_Q22), ep - 28)) : 0;
+    {
+        int32_t sa[2];
+        int16_t a2[2];
+        sa[0] = dq_mul_s32_s16_q15(s_t, PF_INV_2SG_Q22);
+        sa[1] = aniso ? dq_mul_s32_s16_q15(ds, PF_INV_2SG_Q22) : 0;   /* sat16(0 · 2^k) = 0 */
+        pf_shiftn(sa, a2, 2u, PF_SHSAT, ep - 28);
+        at = a2[0];
+        ah = a2[1];
+    }
     {
         /* Δ in units 2^−(E−1): |Δ_i|·2^E < 2^14 by the bound; es = σ·(q̃16* ⊗ Δ)_v in units
          * 2^−(E+14) (|es| < 2^30); ev9 = e_v·2^(E+9) (floor) + 2^8 (f's rounding) */
         int16_t dm[4];
         int32_t es[4];
-        for (i = 0; i < 4u; i++) dm[i] = (int16_t)pf_shift(dl[i], ep - 31);
+        pf_shiftn(dl, dm, 4u, PF_SH16, ep - 31);
         qconjmul16(qm16, dm, es, false);
         for (i = 0; i < 3u; i++) {
             int32_t x = neg ? -es[i + 1u] : es[i + 1u];
@@ -696,25 +759,17 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
 
     /* M = a_t·I + w uᵀ (w = a_h·u, Q9) is never formed: G = K·M = a_t·K + (K·w) uᵀ (Q9), each
      * entry one rounding of a two-product sum (|a_t·K_ij| + |(K·w)_i·u_j| < 2^30 by the bound) */
-    for (i = 0; i < 3u; i++) w16[i] = rshr15_sat16_call(dq_mul_s16(ah, u16[i]));
+    /* (dq_mul_s16_q15 = rshr15_sat16 of the product: both saturate only (−2^15)² to 2^15 − 1) */
+    for (i = 0; i < 3u; i++) w16[i] = dq_mul_s16_q15(ah, u16[i]);
     {
-        int16_t ac[4], w4[4], kw[3], K[9];
+        int16_t *ac = gh, w4[4];
         int32_t t[4];
-        unsigned k;
         ac[0] = ew; ac[1] = (int16_t)-ek[0]; ac[2] = (int16_t)-ek[1]; ac[3] = (int16_t)-ek[2];
         w4[0] = 0; w4[1] = w16[0]; w4[2] = w16[1]; w4[3] = w16[2];
         qconjmul16(ac, w4, t, false);                 /* K·w = e_w·w + e_v × w */
-        for (i = 0; i < 3u; i++) kw[i] = rshr15_sat16_call(t[i + 1u]);
-        /* K = e_w·I + [e_v]×: rows (e_w, −e_z, e_y), (e_z, e_w, −e_x), (−e_y, e_x, e_w) */
-        K[0] = ew;     K[1] = ac[3]; K[2] = ek[1];
-        K[3] = ek[2];  K[4] = ew;    K[5] = ac[1];
-        K[6] = ac[2];  K[7] = ek[0]; K[8] = ew;
-        for (i = 0; i < 3u; i++) {
-            for (k = 0; k < 3u; k++) {
-                unsigned ik = i + i + i + k;
-                G[ik] = rshr15_sat16(dot2_s16(at, K[ik], kw[i], u16[k]));
-            }
-        }
+        pf_q15n(t + 1, gh + 7, 3u, 0u);
+        gh[13] = at;
+        pf_gmat(gh, G);
     }
 
     /* ε₁ in units of mantissa² (exact or truncated) */
@@ -763,13 +818,15 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
         int32_t v[3];
         uint32_t vmax = 0u;
         int bl = 0, sv = 0;
-        for (i = 0; i < 3u; i++) gm[i] = sat16(pf_shift(dq_mul_s32_s16_q15(gam[i], r), -(8 + xw)));
+        for (i = 0; i < 3u; i++) v[i] = dq_mul_s32_s16_q15(gam[i], r);
+        pf_shiftn(v, gm, 3u, PF_SHSAT, -(8 + xw));
         /* v = M·ḡ: the mean half-angle in units 2^−(E+15); |v| < 2^30 (|ḡ| <= 510 and the bound) */
         /* v = M·ḡ = a_t·ḡ + w·(u·ḡ): u·ḡ in Q5 (|u·ḡ| <= |ḡ| < 2^15.8 in Q6) */
         {
             int32_t ug = dot3_s16(u16[0], gm[0], u16[1], gm[1], u16[2], gm[2]);
             int16_t ug5 = (int16_t)dq_rshr32(ug, 16u);
-            for (i = 0; i < 3u; i++) v[i] = dq_mul_s16(at, gm[i]) + 2 * dq_mul_s16(w16[i], ug5);
+            /* (= a_t·ḡ + 2·w·ug5 as one exact three-product chain) */
+            for (i = 0; i < 3u; i++) v[i] = dot3_s16(at, gm[i], w16[i], ug5, w16[i], ug5);
         }
         for (i = 0; i < 3u; i++) {
             if (dq_abs32(v[i]) > vmax) vmax = dq_abs32(v[i]);
@@ -782,11 +839,10 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
             /* |v| < 2^−10: q⁺ = q⁻ + q⁻ ⊗ (0, v) − q⁻·|v|²/2. v as 14-bit mantissas (units
              * 2^−(E+15−sv)), c = q16 ⊗ (0, v) with Q15 q⁻, shifted to Q30 once; h = |v|²/2
              * in Q30 (< 2^11) */
-            int16_t q16[4];
+            const int16_t *q16 = qp16;
             int32_t c[4], h;
             sv = (bl > 14) ? bl - 14 : 0;
-            for (i = 0; i < 3u; i++) v16[i] = (int16_t)pf_shift(v[i], -sv);
-            for (i = 0; i < 4u; i++) q16[i] = qp16[i];
+            pf_shiftn(v, v16, 3u, PF_SH16, -sv);
             {
                 /* q ⊗ (0, v) = a* ⊗ (0, v) with a = q* */
                 int16_t qc[4], v4[4];
@@ -800,15 +856,16 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
              * ~2 LSB (c/2^7 < 2^14 as int16, four products < 2^30; δq·c/2^30 < 2^7) */
             {
                 int32_t racc = 0;
+                pf_shiftn(c, c, 4u, PF_SH32, sv - ep);
                 for (i = 0; i < 4u; i++) {
                     int16_t dq = (int16_t)((int16_t)(((uint16_t)qp[i] + 0x4000u) & 0x7FFFu) - 0x4000);
-                    c[i] = pf_shift(c[i], sv - ep);
                     racc += dq_mul_s16(dq, (int16_t)dq_rshr32(c[i], 7u));
                 }
                 h += dq_rshr32(racc, 23u);
             }
             for (i = 0; i < 4u; i++) {
-                q_post[i] = qp[i] + c[i] - dq_rshr32(dq_mul_s16(q16[i], (int16_t)h), 15u);
+                /* (dq_mul_s16_q15 = dq_rshr32(q16·h, 15): q16 >= −(2^15 − 1), no saturation) */
+                q_post[i] = qp[i] + c[i] - dq_mul_s16_q15(q16[i], (int16_t)h);
             }
         } else {
             /* the general case: P = (1, v) in Q29 (|v_i| clamped at 1), normalise(q⁻ ⊗ P) */

@@ -601,3 +601,271 @@ dq__pf_qconjmul16:
     pop     r10
     ret
     .size dq__pf_qconjmul16, . - dq__pf_qconjmul16
+
+/* ---- engineer A2 (round 4): the per-sample conversions of pf_update as batches ----------
+ *
+ * void dq__pf_shiftn(const int32_t *x, void *y, unsigned nm, int s)
+ *   n = nm & 0xFF values, mode = nm >> 8; per value t = pf.c's pf_shift(x[j], s):
+ *     s >= 0: x << s (modulo 2^32; the callers keep |x << s| < 2^31, s <= 31);
+ *     -31 <= s < 0: floor((x + 2^(k-1)) / 2^k), k = -s (as pf_rshr_var: floor(x / 2^(k-1))
+ *       by a word step, a byte step and 0..7 RRA/RRC pairs (a computed jump), then
+ *       floor((y + 1) / 2)); s < -31: 0;
+ *   mode 0: ((int32_t *)y)[j] = t (y may be x); mode 1: ((int16_t *)y)[j] = the low word of t;
+ *   mode 2: ((int16_t *)y)[j] = sat16(t).
+ *   The shift's decomposition is decided once per call (one dispatch address in R8).
+ */
+    .section .text.dq__pf_shiftn, "ax", @progbits
+    .global dq__pf_shiftn
+    .p2align 1
+/* per value: load, BR R10 (the first step: word, byte, the RRA/RRC pairs, left or zero),
+ * the word step BRs to R9 (byte step or pairs), the byte step falls into BR R8 (pairs), the
+ * rounding BRs to R14 (the store of the mode) */
+dq__pf_shiftn:
+    push    r10
+    push    r9
+    push    r8
+    push    r7
+    push    r6
+    push    r5
+    mov.b   r14, r11                /* n */
+    swpb    r14
+    mov.b   r14, r14                /* mode -> the store's address */
+    mov     #.Lsh_st32, r5
+    cmp     #1, r14
+    jlo     1f
+    mov     #.Lsh_s16, r5
+    jeq     1f
+    mov     #.Lsh_sat, r5
+1:  mov     r5, r14
+    tst     r11
+    jz      .Lsh_end
+    tst     r15
+    jge     .Lsh_left
+    inv     r15                     /* k - 1 */
+    cmp     #31, r15
+    jhs     .Lsh_zero               /* k >= 32: 0 */
+    clr     r10                     /* bit 0: word step, bit 1: byte step */
+    cmp     #16, r15
+    jlo     1f
+    mov     #1, r10
+    sub     #16, r15
+1:  cmp     #8, r15
+    jlo     2f
+    bis     #2, r10
+    sub     #8, r15
+2:  rla     r15                     /* 4 bytes per RRA/RRC pair */
+    rla     r15
+    mov     #.Lsh_b0, r8
+    sub     r15, r8
+    mov     r8, r9                  /* after the word step: the pairs ... */
+    bit     #2, r10
+    jz      3f
+    mov     #.Lsh_pb, r9            /* ... or the byte step */
+3:  bit     #1, r10
+    mov     #.Lsh_pw, r10           /* first step: word, byte or the pairs */
+    jnz     .Lsh_loop
+    mov     r9, r10
+    jmp     .Lsh_loop
+.Lsh_left:
+    mov     #.Lsh_l, r10
+    jmp     .Lsh_loop
+.Lsh_zero:
+    mov     #.Lsh_z, r10
+.Lsh_loop:
+    mov     @r12+, r6               /* lo */
+    mov     @r12+, r7               /* hi */
+    br      r10
+.Lsh_pw:
+    mov     r7, r6                  /* 16 steps: lo = hi, hi = the sign */
+    rla     r7
+    subc    r7, r7
+    inv     r7
+    br      r9
+.Lsh_pb:
+    swpb    r6                      /* 8 steps */
+    mov.b   r6, r6
+    mov     r7, r5
+    swpb    r5
+    and     #0xff00, r5
+    bis     r5, r6
+    swpb    r7
+    sxt     r7
+    br      r8
+    rra     r7
+    rrc     r6
+    rra     r7
+    rrc     r6
+    rra     r7
+    rrc     r6
+    rra     r7
+    rrc     r6
+    rra     r7
+    rrc     r6
+    rra     r7
+    rrc     r6
+    rra     r7
+    rrc     r6
+.Lsh_b0:
+    inc     r6                      /* floor((y + 1) / 2) */
+    adc     r7
+    rra     r7
+    rrc     r6
+    br      r14
+.Lsh_z:
+    clr     r6
+    clr     r7
+    br      r14
+.Lsh_l:
+    mov     r15, r5
+    tst     r5
+    jz      4f
+5:  rla     r6
+    rlc     r7
+    dec     r5
+    jnz     5b
+4:  br      r14
+.Lsh_st32:
+    mov     r6, 0(r13)
+    mov     r7, 2(r13)
+    add     #4, r13
+    jmp     .Lsh_next
+.Lsh_sat:
+    mov     r6, r5                  /* fits iff hi = the sign extension of lo */
+    rla     r5
+    subc    r5, r5
+    inv     r5
+    cmp     r5, r7
+    jeq     .Lsh_s16
+    mov     #0x7fff, r6
+    tst     r7
+    jge     .Lsh_s16
+    mov     #0x8000, r6
+.Lsh_s16:
+    mov     r6, 0(r13)
+    incd    r13
+.Lsh_next:
+    dec     r11
+    jnz     .Lsh_loop
+.Lsh_end:
+    pop     r5
+    pop     r6
+    pop     r7
+    pop     r8
+    pop     r9
+    pop     r10
+    ret
+    .size dq__pf_shiftn, . - dq__pf_shiftn
+
+/* void dq__pf_q15n(const int32_t *x, int16_t *y, unsigned n, unsigned sym)
+ *   y[j] = pf.c's rshr15_sat16(x[j]) (Q30 -> Q15: (x + 2^14) / 2^15, floor, saturated to
+ *   int16 when bits 31, 30 of x + 2^14 differ; |x| < 2^31 - 2^14), and for sym != 0 -2^15
+ *   replaced by -(2^15 - 1) (rshr15_sym16).
+ */
+    .section .text.dq__pf_q15n, "ax", @progbits
+    .global dq__pf_q15n
+    .p2align 1
+dq__pf_q15n:
+    push    r10
+    push    r9
+    tst     r14
+    jz      .Lq_end
+    tst     r15                     /* R15 = what -2^15 becomes: itself or -(2^15 - 1) */
+    mov     #0x8000, r15
+    jz      .Lq_loop
+    mov     #0x8001, r15
+.Lq_loop:
+    mov     @r12+, r10              /* lo */
+    mov     @r12+, r11              /* hi */
+    add     #0x4000, r10
+    adc     r11
+    mov     r11, r9
+    rla     r9
+    xor     r11, r9
+    jn      .Lq_sat                 /* bits 31, 30 differ */
+    rla     r10
+    rlc     r11
+    cmp     #0x8000, r11
+    jne     .Lq_st
+    mov     r15, r11
+.Lq_st:
+    mov     r11, 0(r13)
+    incd    r13
+    dec     r14
+    jnz     .Lq_loop
+.Lq_end:
+    pop     r9
+    pop     r10
+    ret
+.Lq_sat:
+    tst     r11
+    mov     #0x7fff, r11
+    jge     .Lq_st
+    mov     r15, r11
+    jmp     .Lq_st
+    .size dq__pf_q15n, . - dq__pf_q15n
+
+/* void dq__pf_gmat(const int16_t h[14], int16_t G[9])   (engineer A2, round 4)
+ *   G_ik = rshr15_sat16(a_t K_ik + kw_i u_k): the exact int32 MPYS/MACS sum, + 2^14, saturated
+ *   to int16 when bits 31, 30 differ, else bits 15..30 (pf.c's pf_gmat, the model);
+ *   h = (e_w, -e_x, -e_y, -e_z, e_x, e_y, e_z, kw_0..2, u_0..2, a_t); K's rows are
+ *   h[0, 3, 5], h[6, 0, 1], h[2, 4, 0] (byte offsets 0 6 10, 12 0 2, 4 8 0).
+ */
+.macro PF_GENT ureg                  /* one entry: K_ik's offset from the table at R8 */
+    mov.b   @r8+, r10
+    add     r12, r10
+    mov     r11, &MPYS
+    mov     @r10, &OP2
+    mov     r9, &MACS
+    mov     \ureg, &OP2
+    mov     &RESLO, r14
+    mov     &RESHI, r15
+    add     #0x4000, r14
+    adc     r15
+    mov     r15, r10
+    rla     r10
+    xor     r15, r10
+    jn      2f
+    rla     r14
+    rlc     r15
+    jmp     3f
+2:  tst     r15
+    mov     #0x7fff, r15
+    jge     3f
+    mov     #0x8000, r15
+3:  mov     r15, 0(r13)
+    incd    r13
+.endm
+    .section .rodata.pf_gk, "a", @progbits
+pf_gk:                                  /* per row: kw_i's byte offset, then K_i0..K_i2's */
+    .byte   14, 0, 6, 10, 16, 12, 0, 2, 18, 4, 8, 0
+    .section .text.dq__pf_gmat, "ax", @progbits
+    .global dq__pf_gmat
+    .p2align 1
+dq__pf_gmat:
+    push    r10
+    push    r9
+    push    r8
+    push    r7
+    push    r6
+    push    r5
+    mov     26(r12), r11            /* a_t */
+    mov     20(r12), r5             /* u_0..u_2 */
+    mov     22(r12), r6
+    mov     24(r12), r7
+    mov     #pf_gk, r8
+1:  mov.b   @r8+, r9                /* kw_i */
+    add     r12, r9
+    mov     @r9, r9
+    PF_GENT r5
+    PF_GENT r6
+    PF_GENT r7
+    cmp     #pf_gk + 12, r8
+    jne     1b
+    pop     r5
+    pop     r6
+    pop     r7
+    pop     r8
+    pop     r9
+    pop     r10
+    ret
+    .size dq__pf_gmat, . - dq__pf_gmat
