@@ -149,6 +149,9 @@ HISTORY = [
     ("wip/pf4: G = a_t K + (K w) u^T as an MPY16 assembly row loop from one packed block (dq__pf_gmat; SLAU049 44,704)", 46931),
     ("wip/pf4: w and the posterior's q h / 2^15 by dq_mul_s16_q15, v as one MAC chain, no q16 copy (same values; SLAU049 44,573)", 46781),
     ("wip/pf4: batch routines dispatch through precomputed addresses / preloaded replacement (SLAU049 44,512)", 46709),
+    # the integrator: round 3 merged (four branches; quick bench, 200 updates), then round 4 (make mcu-bench)
+    ("round 3 merged on main (wip/pf3, rot3, meas3, in3; SLAU049 45,118)", 47334),
+    ("round 4 merged on main (wip/meas4, in4, det4, pf4; make mcu-bench, 600 updates; SLAU049 38,967, worst 39,559)", 40623),
 ]
 
 
