@@ -379,3 +379,6 @@ $(MCU_T)/det_kernel.o: $(MCU_TSRC)/det_kernel.c $(CORE_HDRS) firmware/core/src/i
 	$(call mcu_cc,$(MCU_F1),-pedantic $(MCU_CORE_OPT_msp430f1611))
 $(eval $(call mcu_test_image,det_helpers,$(MCU_T)/det_kernel.o $(patsubst firmware/core/src/%.c,$(MCU_OUT)/$(MCU_F1)/core/%.o,$(CORE_SRCS)),mul))
 mcu-test-images: $(MCU_T)/det_helpers.elf
+# every assembly kernel includes the multiplier's register file and the save/restore macros
+MCU_ASM_KERNELS := qmath in rot meas det pf
+$(foreach m,$(MCUS),$(foreach k,$(MCU_ASM_KERNELS),$(eval $(MCU_OUT)/$(m)/rt/$(k)_msp430.o: firmware/core/src/msp430/mpy16.h)))

@@ -11,13 +11,7 @@
  * Convention (clang 14): arguments R12..R15, R11..R15 caller-saved, R4..R10 callee-saved.
  */
 
-#ifndef DQ_ASM_MPY_BASE
-#define DQ_ASM_MPY_BASE 0x0130
-#endif
-#define MPY    (DQ_ASM_MPY_BASE + 0x0)
-#define OP2    (DQ_ASM_MPY_BASE + 0x8)
-#define RESLO  (DQ_ASM_MPY_BASE + 0xA)
-#define RESHI  (DQ_ASM_MPY_BASE + 0xC)
+#include "mpy16.h"
 
 /*
  * uint32_t dq__msp430_unit_w(const int32_t *v, int32_t *w, unsigned n, unsigned s)

@@ -12,17 +12,7 @@
  * R12..R15, R11..R15 caller-saved, R4..R10 callee-saved (pushed/popped here).
  */
 
-#ifndef DQ_ASM_MPY_BASE
-#define DQ_ASM_MPY_BASE 0x0130
-#endif
-#define MPY    (DQ_ASM_MPY_BASE + 0x0)
-#define MPYS   (DQ_ASM_MPY_BASE + 0x2)
-#define MAC    (DQ_ASM_MPY_BASE + 0x4)
-#define MACS   (DQ_ASM_MPY_BASE + 0x6)
-#define OP2    (DQ_ASM_MPY_BASE + 0x8)
-#define RESLO  (DQ_ASM_MPY_BASE + 0xA)
-#define RESHI  (DQ_ASM_MPY_BASE + 0xC)
-#define SUMEXT (DQ_ASM_MPY_BASE + 0xE)
+#include "mpy16.h"
 
 /*
  * void dq__msp430_calib3(const dipahrs_sensor_cal_t *c, const int16_t counts[3], int32_t out[3])
@@ -42,13 +32,7 @@
     .global dq__msp430_calib3
     .type dq__msp430_calib3, @function
 dq__msp430_calib3:
-    push    r10
-    push    r9
-    push    r8
-    push    r7
-    push    r6
-    push    r5
-    push    r4
+    SAVE_R4_R10
     mov     @r13+, r4
     mov     @r13+, r5
     mov     @r13, r6
@@ -143,13 +127,7 @@ dq__msp430_calib3:
     cmp     @r1, r15
     jne     .Lcal_row
     add     #2, r1
-    pop     r4
-    pop     r5
-    pop     r6
-    pop     r7
-    pop     r8
-    pop     r9
-    pop     r10
+    RESTORE_R4_R10
     ret
     .size dq__msp430_calib3, . - dq__msp430_calib3
 
@@ -171,13 +149,7 @@ dq__msp430_calib3:
     .global dq__msp430_lowpass3
     .type dq__msp430_lowpass3, @function
 dq__msp430_lowpass3:
-    push    r10
-    push    r9
-    push    r8
-    push    r7
-    push    r6
-    push    r5
-    push    r4
+    SAVE_R4_R10
     mov     @r15+, r9               /* alpha */
     mov     @r15, r10
     mov     r12, r15
@@ -277,13 +249,7 @@ dq__msp430_lowpass3:
     cmp     @r1, r12
     jne     .Llp_next
     add     #2, r1
-    pop     r4
-    pop     r5
-    pop     r6
-    pop     r7
-    pop     r8
-    pop     r9
-    pop     r10
+    RESTORE_R4_R10
     ret
     .size dq__msp430_lowpass3, . - dq__msp430_lowpass3
 
@@ -329,13 +295,7 @@ dq__msp430_lowpass3:
     .global dq__msp430_quat_add_mul14
     .type dq__msp430_quat_add_mul14, @function
 dq__msp430_quat_add_mul14:
-    push    r10
-    push    r9
-    push    r8
-    push    r7
-    push    r6
-    push    r5
-    push    r4
+    SAVE_R4_R10
     sub     #36, r1
     mov     @r12+, r8               /* e_i = lo (signed), q14_i = hi + carry(lo + 0x8000) */
     mov     r8, 28(r1)
@@ -430,13 +390,7 @@ dq__msp430_quat_add_mul14:
     cmp     #.Lq14_tab_end, r15
     jne     .Lq14_row
     add     #36, r1
-    pop     r4
-    pop     r5
-    pop     r6
-    pop     r7
-    pop     r8
-    pop     r9
-    pop     r10
+    RESTORE_R4_R10
     ret
     .size dq__msp430_quat_add_mul14, . - dq__msp430_quat_add_mul14
 
@@ -690,13 +644,7 @@ dq__msp430_lag16:
     .global dq__msp430_norm_g
     .type dq__msp430_norm_g, @function
 dq__msp430_norm_g:
-    push    r10
-    push    r9
-    push    r8
-    push    r7
-    push    r6
-    push    r5
-    push    r4
+    SAVE_R4_R10
     NG_ABS  4, r4, r5
     NG_ABS  8, r6, r7
     NG_ABS  12, r8, r9
@@ -765,12 +713,6 @@ dq__msp430_norm_g:
     add     r8, r12
     addc    r9, r13
     sub     #0x4000, r13
-    pop     r4
-    pop     r5
-    pop     r6
-    pop     r7
-    pop     r8
-    pop     r9
-    pop     r10
+    RESTORE_R4_R10
     ret
     .size dq__msp430_norm_g, . - dq__msp430_norm_g

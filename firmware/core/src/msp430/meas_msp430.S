@@ -15,17 +15,7 @@
  * R4..R10 callee-saved (pushed here).
  */
 
-#ifndef DQ_ASM_MPY_BASE
-#define DQ_ASM_MPY_BASE 0x0130
-#endif
-#define MPY    (DQ_ASM_MPY_BASE + 0x0)
-#define MPYS   (DQ_ASM_MPY_BASE + 0x2)
-#define MAC    (DQ_ASM_MPY_BASE + 0x4)
-#define MACS   (DQ_ASM_MPY_BASE + 0x6)
-#define OP2    (DQ_ASM_MPY_BASE + 0x8)
-#define RESLO  (DQ_ASM_MPY_BASE + 0xA)
-#define RESHI  (DQ_ASM_MPY_BASE + 0xC)
-#define SUMEXT (DQ_ASM_MPY_BASE + 0xE)
+#include "mpy16.h"
 
 /* atan2's polynomial (qmath.c ATF_A0..A3, Q30) and 2/pi (qconst.h DQ_TWO_OVER_PI_Q31) */
 #define ATF_A0 (-357906014)
@@ -370,13 +360,7 @@ dq_atan2_fast_ba:
     .global quat_rot_z_mul
     .type quat_rot_z_mul, @function
 quat_rot_z_mul:
-    push    r10
-    push    r9
-    push    r8
-    push    r7
-    push    r6
-    push    r5
-    push    r4
+    SAVE_R4_R10
     mov     r14, r8
     mov     r15, r10
     rra     r13                     /* floor(angle / 2) */
@@ -501,13 +485,7 @@ quat_rot_z_mul:
     sub     r9, r11
     cmp     #20, r11
     jne     .Lrz_next
-    pop     r4
-    pop     r5
-    pop     r6
-    pop     r7
-    pop     r8
-    pop     r9
-    pop     r10
+    RESTORE_R4_R10
     ret
     .size quat_rot_z_mul, . - quat_rot_z_mul
 
@@ -562,13 +540,7 @@ quat_rot_z_mul:
     .global dq__msp430_tilt_mul16
     .type dq__msp430_tilt_mul16, @function
 dq__msp430_tilt_mul16:
-    push    r10
-    push    r9
-    push    r8
-    push    r7
-    push    r6
-    push    r5
-    push    r4
+    SAVE_R4_R10
     TILT_C  0, r9
     TILT_C  1, r8
     TILT_C  2, r7
@@ -610,12 +582,6 @@ dq__msp430_tilt_mul16:
     mov     r6, &MACS
     mov     r10, &OP2
     TILT_OUT 3
-    pop     r4
-    pop     r5
-    pop     r6
-    pop     r7
-    pop     r8
-    pop     r9
-    pop     r10
+    RESTORE_R4_R10
     ret
     .size dq__msp430_tilt_mul16, . - dq__msp430_tilt_mul16

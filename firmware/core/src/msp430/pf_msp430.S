@@ -35,15 +35,7 @@
 #define dq__pf_particles PF_XCAT(dq__pf_particles_m, DIPAHRS_MAX_PARTICLES)
 #define dq__pf_sums PF_XCAT(dq__pf_sums_m, DIPAHRS_MAX_PARTICLES)
 
-#ifndef DQ_ASM_MPY_BASE
-#define DQ_ASM_MPY_BASE 0x0130
-#endif
-#define MPY    (DQ_ASM_MPY_BASE + 0x0)
-#define MPYS   (DQ_ASM_MPY_BASE + 0x2)
-#define MACS   (DQ_ASM_MPY_BASE + 0x6)
-#define OP2    (DQ_ASM_MPY_BASE + 0x8)
-#define RESLO  (DQ_ASM_MPY_BASE + 0xA)
-#define RESHI  (DQ_ASM_MPY_BASE + 0xC)
+#include "mpy16.h"
 
 /* pf_loop_t (pf.c; its offsets are checked there at compile time) */
 #define C_G    0
@@ -264,13 +256,7 @@ pf_nrm_tab:
     .global dq__pf_particles
     .type dq__pf_particles, @function
 dq__pf_particles:
-    push    r10
-    push    r9
-    push    r8
-    push    r7
-    push    r6
-    push    r5
-    push    r4
+    SAVE_R4_R10
     mov     r12, r4
     mov     r13, r5
     mov     r14, r6
@@ -392,13 +378,7 @@ dq__pf_particles:
     jnz     .Lpf_part
 .Lpf_done:
     mov     C_XMAX(r4), r12
-    pop     r4
-    pop     r5
-    pop     r6
-    pop     r7
-    pop     r8
-    pop     r9
-    pop     r10
+    RESTORE_R4_R10
     ret
 .Lpf_inf:                           /* c = 0: L = infinity */
     mov     #0x7FFF, r10
@@ -446,13 +426,7 @@ pf_p2_tab:                          /* 2^(16 - k), k = 1..15: (l 2^(16-k)) >> 16
     .global dq__pf_sums
     .type dq__pf_sums, @function
 dq__pf_sums:
-    push    r10
-    push    r9
-    push    r8
-    push    r7
-    push    r6
-    push    r5
-    push    r4
+    SAVE_R4_R10
     push    r15                     /* 2(r1): xmax */
     push    r14                     /* 0(r1): n */
     clr     r4
@@ -505,13 +479,7 @@ dq__pf_sums:
     mov     r10, r12
     mov     r11, r13
     add     #4, r1
-    pop     r4
-    pop     r5
-    pop     r6
-    pop     r7
-    pop     r8
-    pop     r9
-    pop     r10
+    RESTORE_R4_R10
     ret
     .size dq__pf_sums, . - dq__pf_sums
 
@@ -529,13 +497,7 @@ dq__pf_sums:
     .global dq__pf_qconjmul16
     .type dq__pf_qconjmul16, @function
 dq__pf_qconjmul16:
-    push    r10
-    push    r9
-    push    r8
-    push    r7
-    push    r6
-    push    r5
-    push    r4
+    SAVE_R4_R10
     mov     @r12+, r8
     mov     @r12+, r9
     mov     @r12+, r10
@@ -592,13 +554,7 @@ dq__pf_qconjmul16:
     mov     r5, &OP2
     mov     &RESLO, 12(r14)
     mov     &RESHI, 14(r14)
-    pop     r4
-    pop     r5
-    pop     r6
-    pop     r7
-    pop     r8
-    pop     r9
-    pop     r10
+    RESTORE_R4_R10
     ret
     .size dq__pf_qconjmul16, . - dq__pf_qconjmul16
 

@@ -29,16 +29,7 @@
  * The product routine works modulo 2^64 (its result fits), where that last term vanishes.
  */
 
-#ifndef DQ_ASM_MPY_BASE
-#define DQ_ASM_MPY_BASE 0x0130
-#endif
-#define MPY    (DQ_ASM_MPY_BASE + 0x0)
-#define MPYS   (DQ_ASM_MPY_BASE + 0x2)
-#define MAC    (DQ_ASM_MPY_BASE + 0x4)
-#define OP2    (DQ_ASM_MPY_BASE + 0x8)
-#define RESLO  (DQ_ASM_MPY_BASE + 0xA)
-#define RESHI  (DQ_ASM_MPY_BASE + 0xC)
-#define SUMEXT (DQ_ASM_MPY_BASE + 0xE)
+#include "mpy16.h"
 
 /*
  * The term bodies: y (R10:R9:R8:R7) += / -= floor(a_i*b_i / 2^16) with R12 -> a_i,
@@ -214,13 +205,7 @@ dq__msp430_sum_q30:
     .global dq__msp430_quat_sums
     .type dq__msp430_quat_sums, @function
 dq__msp430_quat_sums:
-    push    r10
-    push    r9
-    push    r8
-    push    r7
-    push    r6
-    push    r5
-    push    r4
+    SAVE_R4_R10
     sub     #16, r1                 /* the four results */
     push    r15                     /* out */
     mov     r1, r4
@@ -282,13 +267,7 @@ dq__msp430_quat_sums:
     mov     22(r1), 12(r15)
     mov     24(r1), 14(r15)
     add     #26, r1
-    pop     r4
-    pop     r5
-    pop     r6
-    pop     r7
-    pop     r8
-    pop     r9
-    pop     r10
+    RESTORE_R4_R10
     ret
     .size dq__msp430_quat_sums, . - dq__msp430_quat_sums
 

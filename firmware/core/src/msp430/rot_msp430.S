@@ -11,15 +11,7 @@
  * Convention (clang 14): arguments R12..R15, R11..R15 caller-saved, R4..R10 callee-saved.
  */
 
-#ifndef DQ_ASM_MPY_BASE
-#define DQ_ASM_MPY_BASE 0x0130
-#endif
-#define MPY    (DQ_ASM_MPY_BASE + 0x0)
-#define MPYS   (DQ_ASM_MPY_BASE + 0x2)
-#define MACS   (DQ_ASM_MPY_BASE + 0x6)
-#define OP2    (DQ_ASM_MPY_BASE + 0x8)
-#define RESLO  (DQ_ASM_MPY_BASE + 0xA)
-#define RESHI  (DQ_ASM_MPY_BASE + 0xC)
+#include "mpy16.h"
 
 /*
  * Internal helpers (not ABI functions): .Lq15 converts R15:R14 to sat16(floor((x + 2^14) /
@@ -177,13 +169,7 @@ dq__msp430_rotmat14:
     .global dq__msp430_rot16
     .type dq__msp430_rot16, @function
 dq__msp430_rot16:
-    push    r10
-    push    r9
-    push    r8
-    push    r7
-    push    r6
-    push    r5
-    push    r4
+    SAVE_R4_R10
     clr     r10
     RANGE   0
     RANGE   4
@@ -280,13 +266,7 @@ dq__msp430_rot16:
     cmp     8(r1), r12
     jne     .Lrot_row
     add     #10, r1
-    pop     r4
-    pop     r5
-    pop     r6
-    pop     r7
-    pop     r8
-    pop     r9
-    pop     r10
+    RESTORE_R4_R10
     ret
     .size dq__msp430_rot16, . - dq__msp430_rot16
 
@@ -333,13 +313,7 @@ dq__msp430_rot16:
     .global dq__msp430_lpc16
     .type dq__msp430_lpc16, @function
 dq__msp430_lpc16:
-    push    r10
-    push    r9
-    push    r8
-    push    r7
-    push    r6
-    push    r5
-    push    r4
+    SAVE_R4_R10
     push    r14                     /* e at 2(SP), qm at 0(SP) */
     push    r13
     clr     r10                     /* |d_0| | ... | |d_3| in r11:r10 */
@@ -489,12 +463,6 @@ dq__msp430_lpc16:
     clr     r12
 .Llpc_ret:
     add     #4, r1
-    pop     r4
-    pop     r5
-    pop     r6
-    pop     r7
-    pop     r8
-    pop     r9
-    pop     r10
+    RESTORE_R4_R10
     ret
     .size dq__msp430_lpc16, . - dq__msp430_lpc16
