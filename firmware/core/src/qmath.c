@@ -94,7 +94,11 @@ int32_t dq_invsqrt_q30(int32_t x)
     return dq_mul_s32_s32_q30(z, 3 * ((int32_t)1 << 29) - 2 * t);
 }
 
+#if DQ_VEC_ASM   /* the F1611 (round 5, engineer E): msp430/vec_msp430.S, the same values */
+#define vec16(v, u, want_norm) dq__msp430_vec16((v), (u), (want_norm) ? 1u : 0u)
+#else
 static int32_t vec16(const int32_t v[3], int32_t *u, bool want_norm);
+#endif
 
 /* Shift helpers of unit_n and vec16 (round 3, engineer C): on the MSP430 one-bit steps in
  * inline assembly (clang 14 makes helper calls of variable 32-bit shifts and of dq_bitlen32's
@@ -666,6 +670,7 @@ unsigned dq_lpc16(const int32_t qp[4], const int32_t qm[4], int16_t e[9])
 
 /* ---- measurement chain, round 3 (engineer C, wip/meas3) ----------------------------------- */
 
+#if !DQ_VEC_ASM   /* (mant16 and vec16: vec_msp430.S's dq__msp430_vec16 on the F1611) */
 /* round(v / 2^(n+1)) for 0 <= n <= 16 and |v| < 2^(n+16): floor((floor(v / 2^n) + 1) / 2) (half
  * up, = dq_rshr32(v, n + 1)), clamped to ±(2^15 − 1). On the MSP430 the shift is a word move
  * (n = 16) or n one-bit RRA/RRC steps: no helper call. */
@@ -765,6 +770,8 @@ static int32_t vec16(const int32_t v[3], int32_t *u, bool want_norm)
     return dq_shift32((int32_t)s1, k);
 #endif
 }
+
+#endif /* !DQ_VEC_ASM */
 
 int32_t dq_vec3_norm16(const int32_t v[3], int32_t u[3]) { return vec16(v, u, true); }
 

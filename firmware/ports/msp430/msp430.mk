@@ -379,6 +379,16 @@ $(MCU_T)/det_kernel.o: $(MCU_TSRC)/det_kernel.c $(CORE_HDRS) firmware/core/src/i
 	$(call mcu_cc,$(MCU_F1),-pedantic $(MCU_CORE_OPT_msp430f1611))
 $(eval $(call mcu_test_image,det_helpers,$(MCU_T)/det_kernel.o $(patsubst firmware/core/src/%.c,$(MCU_OUT)/$(MCU_F1)/core/%.o,$(CORE_SRCS)),mul))
 mcu-test-images: $(MCU_T)/det_helpers.elf
+# engineer E (round 5, wip/vec5): qmath.c's vec16 (dq_vec3_norm16 / dq_vec3_dir) in
+# firmware/core/src/msp430/vec_msp430.S, the DQ_VEC_ASM path (F1611), an archive member of
+# libdqrt.a and of the test library
+define mcu_vec5_rules
+$(MCU_OUT)/$(1)/rt/vec_msp430.o: firmware/core/src/msp430/vec_msp430.S
+	$$(call mcu_cc,$(1),-DDQ_ASM_MPY_BASE=$(MCU_MPY_BASE_$(1)))
+$(MCU_OUT)/$(1)/libdqrt.a: $(MCU_OUT)/$(1)/rt/vec_msp430.o
+endef
+$(foreach m,$(MCUS),$(eval $(call mcu_vec5_rules,$(m))))
+$(MCU_T)/libdqrt_test.a: $(MCU_F1OUT)/rt/vec_msp430.o
 # every assembly kernel includes the multiplier's register file and the save/restore macros
-MCU_ASM_KERNELS := qmath in rot meas det pf
+MCU_ASM_KERNELS := qmath in rot meas det pf vec
 $(foreach m,$(MCUS),$(foreach k,$(MCU_ASM_KERNELS),$(eval $(MCU_OUT)/$(m)/rt/$(k)_msp430.o: firmware/core/src/msp430/mpy16.h)))

@@ -446,4 +446,17 @@ uint32_t dq__msp430_rest_d2(const int32_t g[3], const int32_t b[3], uint32_t rg)
 #define DQ_DET_ASM 0
 #endif
 
+/* ---- vec16, round 5 (engineer E, wip/vec5) ------------------------------------------------ */
+
+/* DQ_VEC_ASM (0/1): on the F1611 build (DIPAHRS_MUL_ASM, as DQ_MEAS_ASM) qmath.c's vec16
+ * (dq_vec3_norm16 / dq_vec3_dir, with mant16, bitlen_w, rshr_w and dq_invsqrt_u16 inline) is
+ * msp430/vec_msp430.S's dq__msp430_vec16: the same values as the portable C, which the host and
+ * the F5437A build. u may be NULL; returns 0 for v = 0, else |v| (want_norm != 0) or 1. */
+#if DIPAHRS_MUL_ASM
+#define DQ_VEC_ASM 1
+int32_t dq__msp430_vec16(const int32_t *v, int32_t *u, unsigned want_norm);
+#else
+#define DQ_VEC_ASM 0
+#endif
+
 #endif /* DIPAHRS_QMATH_H */
