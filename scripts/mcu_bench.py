@@ -153,6 +153,7 @@ HISTORY = [
     ("round 3 merged on main (wip/pf3, rot3, meas3, in3; SLAU049 45,118)", 47334),
     ("round 4 merged on main (wip/meas4, in4, det4, pf4; make mcu-bench, 600 updates; SLAU049 38,967, worst 39,559)", 40623),
     ("vec16 (dq_vec3_norm16 / dq_vec3_dir, dq_invsqrt_u16 inline) as MPY16 assembly, vec_msp430.S (wip/vec5; quick bench, 200 updates; SLAU049 38,983 -> 37,938)", 39480),
+    ("wip/vec5 merged on main (make mcu-bench, 600 updates; SLAU049 37,923, worst 38,516)", 39464),
 ]
 
 
