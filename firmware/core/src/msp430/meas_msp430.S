@@ -585,3 +585,122 @@ dq__msp430_tilt_mul16:
     RESTORE_R4_R10
     ret
     .size dq__msp430_tilt_mul16, . - dq__msp430_tilt_mul16
+
+/*
+ * int dq__msp430_tilt_th16(const int32_t up_e[3], int16_t th[3])   R12 -> up_e, R13 -> th
+ *   (round 5, engineer F) measure_tilt's small-tilt test and measure.c's tilt_th16 (its
+ *   comment has the formats), the same values: returns 1 and writes th = {h1, h2, d21}, or 0
+ *   (th untouched) when up_e[2] <= 0 or the C's bounds refuse. The bounds in one test per
+ *   component: a = u + 2^9 (32 bits), |u| < 2^25 and round(u/2^10) != -2^15 (0x8000) <=>
+ *   hi(a) + 0x200 < 0x400 (unsigned) and hi(a·2^6) != 0x8000 (for u in [2^25 - 2^9, 2^25)
+ *   the first refuses what the C's 0x8000 refuses; below -2^25 round(u/2^10) = -2^15).
+ *   rnd27(p) = (hi(p) + 0x400) >> 11 arithmetic (SWPB/SXT, three RRA); h = u16 + rnd27 in
+ *   16 bits: overflow (V, BIT #0x100 of SR) or 0x8000 refuses (|h| > 2^15 - 1).
+ *   x = (h1^2 + h2^2) >> 15 (MPYS/MACS, < 2^16); d = ((x + 1) >> 1) + ((x*x + 2^29) >> 30)
+ *   (= ((x*x >> 29) + 1) >> 1: (RESHI + 0x2000) >> 14 with the carry as bit 2), clamped to
+ *   2^15 - 1; d21 = (d + 32) >> 6. R14 = x16, R12 = y16 (up_e no longer needed), R11 = c.
+ */
+    .macro TH_U off, lo, hi
+    mov     \off(r12), \lo
+    mov     \off+2(r12), \hi
+    add     #512, \lo
+    adc     \hi
+    mov     \hi, r11
+    add     #0x200, r11
+    cmp     #0x400, r11
+    jhs     .Lth_no
+    .rept 6
+    rla     \lo
+    rlc     \hi
+    .endr
+    cmp     #0x8000, \hi
+    jeq     .Lth_no
+    .endm
+
+    .macro TH_RND27 reg
+    mov     &RESHI, \reg
+    add     #0x400, \reg
+    swpb    \reg
+    sxt     \reg
+    rra     \reg
+    rra     \reg
+    rra     \reg
+    .endm
+
+    .section .text.dq__msp430_tilt_th16, "ax", @progbits
+    .global dq__msp430_tilt_th16
+    .type dq__msp430_tilt_th16, @function
+dq__msp430_tilt_th16:
+    tst     10(r12)                 /* up_e[2] > 0 */
+    jl      .Lth_no
+    jnz     1f
+    tst     8(r12)
+    jz      .Lth_no
+1:
+    TH_U    0, r14, r15             /* x16 = r15 */
+    mov     r15, r14
+    TH_U    4, r15, r12             /* y16 = r12 */
+    mov     r14, &MPYS              /* c = hi(x16^2 + y16^2) */
+    mov     r14, &OP2
+    mov     r12, &MACS
+    mov     r12, &OP2
+    mov     &RESHI, r11
+    mov     r12, &MPYS              /* h1 = y16 + rnd27(y16·c) */
+    mov     r11, &OP2
+    TH_RND27 r15
+    add     r12, r15
+    bit     #0x100, r2
+    jnz     .Lth_no
+    cmp     #0x8000, r15
+    jeq     .Lth_no
+    mov     r14, &MPYS              /* s = x16 + rnd27(x16·c), h2 = -s */
+    mov     r11, &OP2
+    TH_RND27 r12
+    add     r14, r12
+    bit     #0x100, r2
+    jnz     .Lth_no
+    cmp     #0x8000, r12
+    jeq     .Lth_no
+    inv     r12
+    inc     r12
+    mov     r15, 0(r13)
+    mov     r12, 2(r13)
+    mov     r15, &MPYS              /* x = (h1^2 + h2^2) >> 15 */
+    mov     r15, &OP2
+    mov     r12, &MACS
+    mov     r12, &OP2
+    mov     &RESLO, r14
+    mov     &RESHI, r15
+    rla     r14
+    rlc     r15
+    mov     r15, &MPY               /* x*x (unsigned) */
+    mov     r15, &OP2
+    add     #1, r15                 /* (x + 1) >> 1: x <= 65534, no carry */
+    rrc     r15
+    mov     &RESHI, r14
+    clr     r12
+    add     #0x2000, r14
+    rlc     r12
+    rla     r14
+    rlc     r12
+    rla     r14
+    rlc     r12
+    add     r12, r15                /* d <= 2^15 + 3 */
+    cmp     #0x8000, r15
+    jlo     2f
+    mov     #0x7FFF, r15
+2:
+    add     #32, r15                /* (d + 32) >> 6: no carry */
+    rrc     r15
+    rra     r15
+    rra     r15
+    rra     r15
+    rra     r15
+    rra     r15
+    mov     r15, 4(r13)
+    mov     #1, r12
+    ret
+.Lth_no:
+    clr     r12
+    ret
+    .size dq__msp430_tilt_th16, . - dq__msp430_tilt_th16
