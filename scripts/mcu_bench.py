@@ -152,6 +152,7 @@ HISTORY = [
     # the integrator: round 3 merged (four branches; quick bench, 200 updates), then round 4 (make mcu-bench)
     ("round 3 merged on main (wip/pf3, rot3, meas3, in3; SLAU049 45,118)", 47334),
     ("round 4 merged on main (wip/meas4, in4, det4, pf4; make mcu-bench, 600 updates; SLAU049 38,967, worst 39,559)", 40623),
+    ("wip/tilt5: measure_tilt's small-tilt path (bound tests, tilt_th16, tilt_mul16's body) as one MPY16 assembly routine (same values; quick bench, 200 updates: main 40,639 there; SLAU049 38,983 -> 38,685)", 40299),
 ]
 
 

@@ -127,8 +127,8 @@ static void tilt_mul16(const int16_t th[3], const int32_t q[4], int32_t out[4])
 
 /* floor((p + 2^26) / 2^27) of a 16×16 product p (|p| <= 2^30 + 2^15): the high word of
  * p + 2^26 shifted 11 more as a 16-bit word (sign folded: floor for negatives too). */
-#if !DQ_MEAS_ASM      /* rnd27, tilt_th16: the F1611 (round 5, engineer F): msp430/meas_msp430.S's
-                         dq__msp430_tilt_th16 (with measure_tilt's bound tests), the same values */
+#if !DQ_MEAS_ASM      /* rnd27, tilt_th16: the F1611 (round 5, engineer F): in msp430/meas_msp430.S's
+                         measure_tilt (with the bound tests and tilt_mul16), the same values */
 static int16_t rnd27(int32_t p)
 {
     uint16_t hu = (uint16_t)(((uint32_t)p + 0x4000000u) >> 16);
@@ -176,16 +176,22 @@ static bool tilt_th16(int32_t ux, int32_t uy, int16_t th[3])
 }
 #endif
 
+#if DQ_MEAS_ASM
+/* MSP430 F1611 (round 5, engineer F): measure_tilt is msp430/meas_msp430.S's (the small-tilt
+ * test, tilt_th16 and tilt_mul16 there, the same values as the C below); the rest of the
+ * range comes here (a tail jump, th untouched) */
+bool dq__measure_tilt_exact(const int32_t q_prior[4], const int32_t up_e[3], int32_t q_tilt[4], int16_t th[3])
+{
+    int32_t t[4];
+    (void)th;
+    quat_from_up_to_z(up_e, t);
+    dq_quat_mul(t, q_prior, q_tilt);
+    return false;
+}
+#else
 bool measure_tilt(const int32_t q_prior[4], const int32_t up_e[3], int32_t q_tilt[4], int16_t th[3])
 {
     int32_t t[4];
-#if DQ_MEAS_ASM
-    /* the bound tests and tilt_th16 in one assembly routine (round 5, engineer F) */
-    if (dq__msp430_tilt_th16(up_e, th)) {
-        tilt_mul16(th, q_prior, q_tilt);
-        return true;
-    }
-#else
     const int32_t ux = up_e[0], uy = up_e[1];
     /* small tilt, 16-bit T (engineer G; replaces engineer C's Q30 series, same bound): the
      * rest of the range (|u_x| or |u_y| within ~2^-15 of 2^-5, or up_e[2] <= 0) takes the
@@ -195,11 +201,11 @@ bool measure_tilt(const int32_t q_prior[4], const int32_t up_e[3], int32_t q_til
         tilt_mul16(th, q_prior, q_tilt);
         return true;
     }
-#endif
     quat_from_up_to_z(up_e, t);
     dq_quat_mul(t, q_prior, q_tilt);
     return false;
 }
+#endif
 
 int32_t measure_heading_ba(const int32_t m_e[3])
 {

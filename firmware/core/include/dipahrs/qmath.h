@@ -419,9 +419,10 @@ int32_t dq_vec3_norm16(const int32_t v[3], int32_t u[3]);
 #define DQ_MEAS_ASM 1
 /* measure.c's tilt_mul16 (T ⊗ q from the 16-bit T and Q15 mantissas of q; formats there) */
 void dq__msp430_tilt_mul16(const int16_t th[3], const int32_t q[4], int32_t out[4]);
-/* round 5 (engineer F): measure_tilt's small-tilt test (u_z > 0, |u_x|, |u_y| < 2^-5) and
- * measure.c's tilt_th16 in one routine (the same values; th written only when it returns 1) */
-int dq__msp430_tilt_th16(const int32_t up_e[3], int16_t th[3]);
+/* round 5 (engineer F): measure.c's measure_tilt is msp430/meas_msp430.S's (the small-tilt
+ * test, tilt_th16 and tilt_mul16's body, the same values); the exact normalisation of the
+ * rest of the range stays in measure.c, reached by a tail jump */
+bool dq__measure_tilt_exact(const int32_t q_prior[4], const int32_t up_e[3], int32_t q_tilt[4], int16_t th[3]);
 #else
 #define DQ_MEAS_ASM 0
 #endif

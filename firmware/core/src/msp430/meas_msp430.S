@@ -541,6 +541,7 @@ quat_rot_z_mul:
     .type dq__msp430_tilt_mul16, @function
 dq__msp430_tilt_mul16:
     SAVE_R4_R10
+.Ltm16_body:                        /* round 5: measure_tilt's small-tilt path enters here */
     TILT_C  0, r9
     TILT_C  1, r8
     TILT_C  2, r7
@@ -582,39 +583,43 @@ dq__msp430_tilt_mul16:
     mov     r6, &MACS
     mov     r10, &OP2
     TILT_OUT 3
+    mov     #1, r12                 /* measure_tilt's 'true' (void for the C's tilt_mul16) */
     RESTORE_R4_R10
     ret
     .size dq__msp430_tilt_mul16, . - dq__msp430_tilt_mul16
 
 /*
- * int dq__msp430_tilt_th16(const int32_t up_e[3], int16_t th[3])   R12 -> up_e, R13 -> th
- *   (round 5, engineer F) measure_tilt's small-tilt test and measure.c's tilt_th16 (its
- *   comment has the formats), the same values: returns 1 and writes th = {h1, h2, d21}, or 0
- *   (th untouched) when up_e[2] <= 0 or the C's bounds refuse. The bounds in one test per
- *   component: a = u + 2^9 (32 bits), |u| < 2^25 and round(u/2^10) != -2^15 (0x8000) <=>
- *   hi(a) + 0x200 < 0x400 (unsigned) and hi(a·2^6) != 0x8000 (for u in [2^25 - 2^9, 2^25)
- *   the first refuses what the C's 0x8000 refuses; below -2^25 round(u/2^10) = -2^15).
- *   rnd27(p) = (hi(p) + 0x400) >> 11 arithmetic (SWPB/SXT, three RRA); h = u16 + rnd27 in
- *   16 bits: overflow (V, BIT #0x100 of SR) or 0x8000 refuses (|h| > 2^15 - 1).
- *   x = (h1^2 + h2^2) >> 15 (MPYS/MACS, < 2^16); d = ((x + 1) >> 1) + ((x*x + 2^29) >> 30)
- *   (= ((x*x >> 29) + 1) >> 1: (RESHI + 0x2000) >> 14 with the carry as bit 2), clamped to
- *   2^15 - 1; d21 = (d + 32) >> 6. R14 = x16, R12 = y16 (up_e no longer needed), R11 = c.
+ * bool measure_tilt(const int32_t q_prior[4], const int32_t up_e[3], int32_t q_tilt[4],
+ *                   int16_t th[3])   R12 -> q_prior, R13 -> up_e, R14 -> q_tilt, R15 -> th
+ *   (round 5, engineer F) measure.c's measure_tilt, the same values: the small-tilt test
+ *   (u_z > 0, |u_x|, |u_y| < 2^-5) and tilt_th16 (its comment has the formats) here, then
+ *   tilt_mul16's body above (same section, entered after its SAVE_R4_R10; it returns 1);
+ *   otherwise (th untouched) a tail jump to measure.c's dq__measure_tilt_exact (the exact
+ *   normalisation, returns 0) with the arguments as they came.
+ *   The bounds in one test per component: a = u + 2^9 (32 bits), |u| < 2^25 and
+ *   round(u/2^10) != -2^15 <=> hi(a) + 0x200 < 0x400 (unsigned) and hi(a·2^6) != 0x8000
+ *   (u in [2^25 - 2^9, 2^25): the first refuses what the C's 0x8000 refuses; below -2^25
+ *   round(u/2^10) = -2^15). rnd27(p) = (hi(p) + 0x400) >> 11 arithmetic (SWPB/SXT, three
+ *   RRA); h = u16 + rnd27 in 16 bits: overflow (V: BIT #0x100 of SR) or 0x8000 refuses
+ *   (|h| > 2^15 - 1). x = (h1^2 + h2^2) >> 15 (MPYS/MACS, < 2^16); d = ((x + 1) >> 1)
+ *   + ((x*x >> 29) + 1) >> 1 (= (RESHI + 0x2000) >> 14, the carry as bit 2), clamped to
+ *   2^15 - 1; d21 = (d + 32) >> 6. R5 = x16, R7 = y16, R11 = c, R8 = h1, R9 = h2.
  */
     .macro TH_U off, lo, hi
-    mov     \off(r12), \lo
-    mov     \off+2(r12), \hi
+    mov     \off(r13), \lo
+    mov     \off+2(r13), \hi
     add     #512, \lo
     adc     \hi
     mov     \hi, r11
     add     #0x200, r11
     cmp     #0x400, r11
-    jhs     .Lth_no
+    jhs     .Lmt_exact
     .rept 6
     rla     \lo
     rlc     \hi
     .endr
     cmp     #0x8000, \hi
-    jeq     .Lth_no
+    jeq     .Lmt_exact
     .endm
 
     .macro TH_RND27 reg
@@ -627,80 +632,81 @@ dq__msp430_tilt_mul16:
     rra     \reg
     .endm
 
-    .section .text.dq__msp430_tilt_th16, "ax", @progbits
-    .global dq__msp430_tilt_th16
-    .type dq__msp430_tilt_th16, @function
-dq__msp430_tilt_th16:
-    tst     10(r12)                 /* up_e[2] > 0 */
-    jl      .Lth_no
+    .section .text.dq__msp430_tilt_mul16, "ax", @progbits
+    .global measure_tilt
+    .type measure_tilt, @function
+measure_tilt:
+    SAVE_R4_R10
+    tst     10(r13)                 /* up_e[2] > 0 */
+    jl      .Lmt_exact
     jnz     1f
-    tst     8(r12)
-    jz      .Lth_no
+    tst     8(r13)
+    jz      .Lmt_exact
 1:
-    TH_U    0, r14, r15             /* x16 = r15 */
-    mov     r15, r14
-    TH_U    4, r15, r12             /* y16 = r12 */
-    mov     r14, &MPYS              /* c = hi(x16^2 + y16^2) */
-    mov     r14, &OP2
-    mov     r12, &MACS
-    mov     r12, &OP2
+    TH_U    0, r4, r5               /* x16 = r5 */
+    TH_U    4, r6, r7               /* y16 = r7 */
+    mov     r5, &MPYS               /* c = hi(x16^2 + y16^2) */
+    mov     r5, &OP2
+    mov     r7, &MACS
+    mov     r7, &OP2
     mov     &RESHI, r11
-    mov     r12, &MPYS              /* h1 = y16 + rnd27(y16·c) */
+    mov     r7, &MPYS               /* h1 = y16 + rnd27(y16·c) */
     mov     r11, &OP2
-    TH_RND27 r15
-    add     r12, r15
+    TH_RND27 r8
+    add     r7, r8
     bit     #0x100, r2
-    jnz     .Lth_no
-    cmp     #0x8000, r15
-    jeq     .Lth_no
-    mov     r14, &MPYS              /* s = x16 + rnd27(x16·c), h2 = -s */
+    jnz     .Lmt_exact
+    cmp     #0x8000, r8
+    jeq     .Lmt_exact
+    mov     r5, &MPYS               /* s = x16 + rnd27(x16·c), h2 = -s */
     mov     r11, &OP2
-    TH_RND27 r12
-    add     r14, r12
+    TH_RND27 r9
+    add     r5, r9
     bit     #0x100, r2
-    jnz     .Lth_no
-    cmp     #0x8000, r12
-    jeq     .Lth_no
-    inv     r12
-    inc     r12
-    mov     r15, 0(r13)
-    mov     r12, 2(r13)
-    mov     r15, &MPYS              /* x = (h1^2 + h2^2) >> 15 */
-    mov     r15, &OP2
-    mov     r12, &MACS
-    mov     r12, &OP2
-    mov     &RESLO, r14
-    mov     &RESHI, r15
-    rla     r14
-    rlc     r15
-    mov     r15, &MPY               /* x*x (unsigned) */
-    mov     r15, &OP2
-    add     #1, r15                 /* (x + 1) >> 1: x <= 65534, no carry */
-    rrc     r15
-    mov     &RESHI, r14
-    clr     r12
-    add     #0x2000, r14
-    rlc     r12
-    rla     r14
-    rlc     r12
-    rla     r14
-    rlc     r12
-    add     r12, r15                /* d <= 2^15 + 3 */
-    cmp     #0x8000, r15
+    jnz     .Lmt_exact
+    cmp     #0x8000, r9
+    jeq     .Lmt_exact
+    inv     r9
+    inc     r9
+    mov     r8, 0(r15)
+    mov     r9, 2(r15)
+    mov     r8, &MPYS               /* x = (h1^2 + h2^2) >> 15 */
+    mov     r8, &OP2
+    mov     r9, &MACS
+    mov     r9, &OP2
+    mov     &RESLO, r4
+    mov     &RESHI, r5
+    rla     r4
+    rlc     r5
+    mov     r5, &MPY                /* x*x (unsigned) */
+    mov     r5, &OP2
+    add     #1, r5                  /* (x + 1) >> 1: x <= 65534, no carry */
+    rrc     r5
+    mov     &RESHI, r4
+    clr     r6
+    add     #0x2000, r4
+    rlc     r6
+    rla     r4
+    rlc     r6
+    rla     r4
+    rlc     r6
+    add     r6, r5                  /* d <= 2^15 + 3 */
+    cmp     #0x8000, r5
     jlo     2f
-    mov     #0x7FFF, r15
+    mov     #0x7FFF, r5
 2:
-    add     #32, r15                /* (d + 32) >> 6: no carry */
-    rrc     r15
-    rra     r15
-    rra     r15
-    rra     r15
-    rra     r15
-    rra     r15
-    mov     r15, 4(r13)
-    mov     #1, r12
-    ret
-.Lth_no:
-    clr     r12
-    ret
-    .size dq__msp430_tilt_th16, . - dq__msp430_tilt_th16
+    add     #32, r5                 /* (d + 32) >> 6: no carry */
+    rrc     r5
+    rra     r5
+    rra     r5
+    rra     r5
+    rra     r5
+    rra     r5
+    mov     r5, 4(r15)
+    mov     r12, r13                /* tilt_mul16(th, q_prior, q_tilt) */
+    mov     r15, r12
+    jmp     .Ltm16_body
+.Lmt_exact:
+    RESTORE_R4_R10
+    br      #dq__measure_tilt_exact
+    .size measure_tilt, . - measure_tilt
