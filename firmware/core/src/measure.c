@@ -127,6 +127,8 @@ static void tilt_mul16(const int16_t th[3], const int32_t q[4], int32_t out[4])
 
 /* floor((p + 2^26) / 2^27) of a 16×16 product p (|p| <= 2^30 + 2^15): the high word of
  * p + 2^26 shifted 11 more as a 16-bit word (sign folded: floor for negatives too). */
+#if !DQ_MEAS_ASM      /* rnd27, tilt_th16: the F1611 (round 5, engineer F): in msp430/meas_msp430.S's
+                         measure_tilt (with the bound tests and tilt_mul16), the same values */
 static int16_t rnd27(int32_t p)
 {
     uint16_t hu = (uint16_t)(((uint32_t)p + 0x4000000u) >> 16);
@@ -172,7 +174,21 @@ static bool tilt_th16(int32_t ux, int32_t uy, int16_t th[3])
     }
     return true;
 }
+#endif
 
+#if DQ_MEAS_ASM
+/* MSP430 F1611 (round 5, engineer F): measure_tilt is msp430/meas_msp430.S's (the small-tilt
+ * test, tilt_th16 and tilt_mul16 there, the same values as the C below); the rest of the
+ * range comes here (a tail jump, th untouched) */
+bool dq__measure_tilt_exact(const int32_t q_prior[4], const int32_t up_e[3], int32_t q_tilt[4], int16_t th[3])
+{
+    int32_t t[4];
+    (void)th;
+    quat_from_up_to_z(up_e, t);
+    dq_quat_mul(t, q_prior, q_tilt);
+    return false;
+}
+#else
 bool measure_tilt(const int32_t q_prior[4], const int32_t up_e[3], int32_t q_tilt[4], int16_t th[3])
 {
     int32_t t[4];
@@ -189,6 +205,7 @@ bool measure_tilt(const int32_t q_prior[4], const int32_t up_e[3], int32_t q_til
     dq_quat_mul(t, q_prior, q_tilt);
     return false;
 }
+#endif
 
 int32_t measure_heading_ba(const int32_t m_e[3])
 {
