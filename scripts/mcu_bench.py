@@ -155,6 +155,7 @@ HISTORY = [
     ("vec16 (dq_vec3_norm16 / dq_vec3_dir, dq_invsqrt_u16 inline) as MPY16 assembly, vec_msp430.S (wip/vec5; quick bench, 200 updates; SLAU049 38,983 -> 37,938)", 39480),
     ("wip/vec5 merged on main (make mcu-bench, 600 updates; SLAU049 37,923, worst 38,516)", 39464),
     ("wip/tilt5: measure_tilt's small-tilt path (bound tests, tilt_th16, tilt_mul16's body) as one MPY16 assembly routine (same values; quick bench, 200 updates: main 40,639 there; SLAU049 38,983 -> 38,685)", 40299),
+    ("wip/tilt5 merged on main (make mcu-bench, 600 updates; SLAU049 37,626, worst 38,219; mspdebug worst 39,762)", 39123),
 ]
 
 
