@@ -392,3 +392,9 @@ $(MCU_T)/libdqrt_test.a: $(MCU_F1OUT)/rt/vec_msp430.o
 # every assembly kernel includes the multiplier's register file and the save/restore macros
 MCU_ASM_KERNELS := qmath in rot meas det pf vec
 $(foreach m,$(MCUS),$(foreach k,$(MCU_ASM_KERNELS),$(eval $(MCU_OUT)/$(m)/rt/$(k)_msp430.o: firmware/core/src/msp430/mpy16.h)))
+# engineer D (round 7, wip/asmtidy): the multiplier's register layout is defined once, in
+# dipahrs/mpy_regs.h (mpy16.h includes it): the assembly kernels and the run-time helpers
+# (mspabi_hw.c) rebuild when it changes; the core objects have it through CORE_HDRS
+$(foreach m,$(MCUS),$(foreach k,$(MCU_ASM_KERNELS),$(eval $(MCU_OUT)/$(m)/rt/$(k)_msp430.o: firmware/core/include/dipahrs/mpy_regs.h)))
+$(foreach m,$(MCUS),$(eval $(MCU_OUT)/$(m)/rt/mspabi_hw.o $(MCU_OUT)/$(m)/rt/mspabi_f5hw.o: firmware/core/include/dipahrs/mpy_regs.h))
+$(MCU_T)/rt/mspabi_f5hw_at130.o: firmware/core/include/dipahrs/mpy_regs.h

@@ -9,13 +9,13 @@
  *                             undefined and implementation-defined behaviour: no signed
  *                             overflow, no shift of a negative value, no right shift of
  *                             a negative value, no out-of-range signed conversion.
- *   DIPAHRS_MUL_MSP430_MPY16  the MSP430x1xx 16x16 hardware multiplier (MSP430F1611:
- *                             MPY 0x130, MPYS 0x132, MAC 0x134, MACS 0x136, OP2 0x138,
- *                             RESLO 0x13A, RESHI 0x13C, SUMEXT 0x13E; SLAU049 ch. 7).
+ *   DIPAHRS_MUL_MSP430_MPY16  the MSP430x1xx 16x16 hardware multiplier (MSP430F1611: base
+ *                             DQ_MPY16_BASE = 0x0130, register offsets in dipahrs/mpy_regs.h,
+ *                             the layout's one definition; SLAU049 ch. 7).
  *                             Operands go through volatile pointers; no 64-bit
  *                             arithmetic at all (wider products are built from 16x16
  *                             partial products and a 32-bit accumulator).
- *   DIPAHRS_MUL_MSP430_MPY32  the MSP430F5xx MPY32 block (base 0x04C0 on the
+ *   DIPAHRS_MUL_MSP430_MPY32  the MSP430F5xx MPY32 block (DQ_MPY32_BASE = 0x04C0 on the
  *                             MSP430F5437A, SLAU208 ch. "32-Bit Hardware Multiplier"),
  *                             driven through its 16-bit-compatible registers, which sit
  *                             at the same offsets from the base as on the F1xx. So this
@@ -56,7 +56,7 @@
 #define DIPAHRS_MUL_H
 
 #include <stdint.h>
-
+#include "dipahrs/mpy_regs.h" /* DQ_MPY16_BASE, DQ_MPY32_BASE, DQ_MPY_ADDR */
 #define DIPAHRS_MUL_PORTABLE 1
 #define DIPAHRS_MUL_MSP430_MPY16 2
 #define DIPAHRS_MUL_MSP430_MPY32 3
@@ -76,12 +76,12 @@
 #elif DIPAHRS_MUL_IMPL == DIPAHRS_MUL_MSP430_MPY16
 #define DIPAHRS_MUL_IMPL_NAME "msp430-mpy16"
 #ifndef DIPAHRS_MUL_MPY_BASE
-#define DIPAHRS_MUL_MPY_BASE 0x0130u
+#define DIPAHRS_MUL_MPY_BASE DQ_MPY16_BASE
 #endif
 #elif DIPAHRS_MUL_IMPL == DIPAHRS_MUL_MSP430_MPY32
 #define DIPAHRS_MUL_IMPL_NAME "msp430-mpy32"
 #ifndef DIPAHRS_MUL_MPY_BASE
-#define DIPAHRS_MUL_MPY_BASE 0x04C0u
+#define DIPAHRS_MUL_MPY_BASE DQ_MPY32_BASE
 #endif
 #else
 #error "DIPAHRS_MUL_IMPL must be DIPAHRS_MUL_PORTABLE, DIPAHRS_MUL_MSP430_MPY16 or DIPAHRS_MUL_MSP430_MPY32"
@@ -206,14 +206,14 @@ static inline int32_t dq_sum_q30(const int32_t *a, const int32_t *b, unsigned n,
 /* The code below relies on what this target's compilers (clang, msp430-elf-gcc) define:
  * two's-complement conversions and arithmetic right shifts of signed values. */
 
-#define DQ__MPY (*(volatile uint16_t *)(DIPAHRS_MUL_MPY_BASE + 0x0u))     /* OP1, unsigned */
-#define DQ__MPYS (*(volatile uint16_t *)(DIPAHRS_MUL_MPY_BASE + 0x2u))    /* OP1, signed */
-#define DQ__MAC (*(volatile uint16_t *)(DIPAHRS_MUL_MPY_BASE + 0x4u))     /* OP1, unsigned MAC */
-#define DQ__MACS (*(volatile uint16_t *)(DIPAHRS_MUL_MPY_BASE + 0x6u))    /* OP1, signed MAC */
-#define DQ__OP2 (*(volatile uint16_t *)(DIPAHRS_MUL_MPY_BASE + 0x8u))     /* write starts it */
-#define DQ__RESLO (*(volatile uint16_t *)(DIPAHRS_MUL_MPY_BASE + 0xAu))
-#define DQ__RESHI (*(volatile uint16_t *)(DIPAHRS_MUL_MPY_BASE + 0xCu))
-#define DQ__SUMEXT (*(volatile uint16_t *)(DIPAHRS_MUL_MPY_BASE + 0xEu))
+#define DQ__MPY (*(volatile uint16_t *)DQ_MPY_ADDR(DIPAHRS_MUL_MPY_BASE, MPY)) /* OP1, unsigned */
+#define DQ__MPYS (*(volatile uint16_t *)DQ_MPY_ADDR(DIPAHRS_MUL_MPY_BASE, MPYS)) /* OP1, signed */
+#define DQ__MAC (*(volatile uint16_t *)DQ_MPY_ADDR(DIPAHRS_MUL_MPY_BASE, MAC)) /* OP1, unsigned MAC */
+#define DQ__MACS (*(volatile uint16_t *)DQ_MPY_ADDR(DIPAHRS_MUL_MPY_BASE, MACS)) /* OP1, signed MAC */
+#define DQ__OP2 (*(volatile uint16_t *)DQ_MPY_ADDR(DIPAHRS_MUL_MPY_BASE, OP2)) /* write starts it */
+#define DQ__RESLO (*(volatile uint16_t *)DQ_MPY_ADDR(DIPAHRS_MUL_MPY_BASE, RESLO))
+#define DQ__RESHI (*(volatile uint16_t *)DQ_MPY_ADDR(DIPAHRS_MUL_MPY_BASE, RESHI))
+#define DQ__SUMEXT (*(volatile uint16_t *)DQ_MPY_ADDR(DIPAHRS_MUL_MPY_BASE, SUMEXT))
 
 /* Results are read with absolute addressing (&RESLO), which SLAU049 allows right after
  * the OP2 write; never through a pointer held in a register (indirect mode needs one

@@ -5,7 +5,8 @@
  *
  * One source for both: compiled with -DDQ_RT_SUFFIX=_hw -DDQ_RT_MPY_BASE=0x0130 (F1xx
  * MPY) and with -DDQ_RT_SUFFIX=_f5hw -DDQ_RT_MPY_BASE=0x04C0 (the F5xx MPY32, through
- * its 16-bit-compatible registers at the same offsets; MPY32CTL0 must stay at its
+ * its 16-bit-compatible registers at the same offsets -- the layout is
+ * dipahrs/mpy_regs.h's, shared with mul.h and the assembly kernels; MPY32CTL0 must stay at its
  * reset value: no saturation, no fractional mode). The tests also build the _f5hw
  * code at base 0x0130 to run it on mspdebug's simulated F1xx multiplier.
  *
@@ -21,11 +22,13 @@
  */
 #include <stdint.h>
 
+#include "dipahrs/mpy_regs.h"
+
 #ifndef DQ_RT_SUFFIX
 #error "define DQ_RT_SUFFIX (_hw or _f5hw)"
 #endif
 #ifndef DQ_RT_MPY_BASE
-#error "define DQ_RT_MPY_BASE (0x0130 or 0x04C0)"
+#error "define DQ_RT_MPY_BASE (DQ_MPY16_BASE 0x0130 or DQ_MPY32_BASE 0x04C0)"
 #endif
 
 #define DQ_CAT2(a, b) a##b
@@ -34,12 +37,14 @@
 #define DQ_MPYL DQ_CAT(__mspabi_mpyl, DQ_RT_SUFFIX)
 #define DQ_MPYLL DQ_CAT(__mspabi_mpyll, DQ_RT_SUFFIX)
 
-#define MPY (*(volatile uint16_t *)(DQ_RT_MPY_BASE + 0x0u))
-#define MAC (*(volatile uint16_t *)(DQ_RT_MPY_BASE + 0x4u))
-#define OP2 (*(volatile uint16_t *)(DQ_RT_MPY_BASE + 0x8u))
-#define RESLO (*(volatile uint16_t *)(DQ_RT_MPY_BASE + 0xAu))
-#define RESHI (*(volatile uint16_t *)(DQ_RT_MPY_BASE + 0xCu))
-#define SUMEXT (*(volatile uint16_t *)(DQ_RT_MPY_BASE + 0xEu))
+/* the registers used here, at DQ_RT_MPY_BASE (layout: dipahrs/mpy_regs.h) */
+#define DQ_RT_REG(reg) (*(volatile uint16_t *)DQ_MPY_ADDR(DQ_RT_MPY_BASE, reg))
+#define MPY DQ_RT_REG(MPY)
+#define MAC DQ_RT_REG(MAC)
+#define OP2 DQ_RT_REG(OP2)
+#define RESLO DQ_RT_REG(RESLO)
+#define RESHI DQ_RT_REG(RESHI)
+#define SUMEXT DQ_RT_REG(SUMEXT)
 
 static inline uint16_t irq_save(void)
 {
