@@ -30,13 +30,7 @@
     .global dq__msp430_unit_w
     .type   dq__msp430_unit_w, @function
 dq__msp430_unit_w:
-    push    r4
-    push    r5
-    push    r6
-    push    r7
-    push    r8
-    push    r9
-    push    r10
+    PUSH_REGS r4, r5, r6, r7, r8, r9, r10
     clr     r4                      /* word move flag */
     cmp     #16, r15
     jlo     1f
@@ -57,64 +51,19 @@ dq__msp430_unit_w:
     jz      2f
     mov     r5, r6
     clr     r5
-2:  add     r7, r0                  /* the last (s mod 16) steps of fifteen */
-    rla     r5
-    rlc     r6
-    rla     r5
-    rlc     r6
-    rla     r5
-    rlc     r6
-    rla     r5
-    rlc     r6
-    rla     r5
-    rlc     r6
-    rla     r5
-    rlc     r6
-    rla     r5
-    rlc     r6
-    rla     r5
-    rlc     r6
-    rla     r5
-    rlc     r6
-    rla     r5
-    rlc     r6
-    rla     r5
-    rlc     r6
-    rla     r5
-    rlc     r6
-    rla     r5
-    rlc     r6
-    rla     r5
-    rlc     r6
-    rla     r5
-    rlc     r6
+2:  add     r7, r0                  /* the last (s mod 16) steps of fifteen (4 bytes each) */
+    SHL32   r5, r6, 15
     mov     r5, 0(r13)
     mov     r6, 2(r13)
     add     #4, r13
-    tst     r6
-    jge     3f
-    inv     r5                      /* |w| */
-    inv     r6
-    inc     r5
-    adc     r6
-3:  mov     r5, &MPY                /* L^2 at bit 0 */
-    mov     r5, &OP2
-    add     &RESLO, r11
-    addc    &RESHI, r10
-    adc     r9
-    adc     r8
-    mov     r6, &MPY                /* 2*H*L at bit 16 */
-    mov     r5, &OP2
-    add     &RESLO, r10
-    addc    &RESHI, r9
-    adc     r8
-    add     &RESLO, r10
-    addc    &RESHI, r9
-    adc     r8
-    mov     r6, &MPY                /* H^2 at bit 32 */
-    mov     r6, &OP2
-    add     &RESLO, r9
-    addc    &RESHI, r8
+    ABS32   r5, r6                  /* |w| */
+    MULT    MPY, r5, r5             /* L^2 at bit 0 */
+    RES_ADD r11, r10, r9, r8
+    MULT    MPY, r6, r5             /* 2*H*L at bit 16 */
+    RES_ADD r10, r9, r8
+    RES_ADD r10, r9, r8
+    MULT    MPY, r6, r6             /* H^2 at bit 32 */
+    RES_ADD r9, r8
     dec     r14
     jnz     .Luw_loop
     /* R8:R9:R10 = bits 16..63 of S -> R12:R13 = the rounded value (k flag in bit 31) */
@@ -123,38 +72,16 @@ dq__msp430_unit_w:
     add     #0x2000, r10            /* + 2^29 */
     adc     r9
     adc     r8
-    rla     r10                     /* bits 30..61 = (R8:R9:R10 << 2) >> 16 */
-    rlc     r9
-    rlc     r8
-    rla     r10
-    rlc     r9
-    rlc     r8
+    SHL48   r10, r9, r8, 2          /* bits 30..61 = (R8:R9:R10 << 2) >> 16 */
     bis     #0x8000, r8
     jmp     4f
 3:  add     #0x0800, r10            /* + 2^27 */
     adc     r9
     adc     r8
-    rla     r10                     /* bits 28..59 = (R8:R9:R10 << 4) >> 16 */
-    rlc     r9
-    rlc     r8
-    rla     r10
-    rlc     r9
-    rlc     r8
-    rla     r10
-    rlc     r9
-    rlc     r8
-    rla     r10
-    rlc     r9
-    rlc     r8
+    SHL48   r10, r9, r8, 4          /* bits 28..59 = (R8:R9:R10 << 4) >> 16 */
 4:  mov     r9, r12
     mov     r8, r13
-    pop     r10
-    pop     r9
-    pop     r8
-    pop     r7
-    pop     r6
-    pop     r5
-    pop     r4
+    POP_REGS r10, r9, r8, r7, r6, r5, r4
     ret
     .size   dq__msp430_unit_w, .-dq__msp430_unit_w
 
@@ -170,11 +97,7 @@ dq__msp430_unit_w:
     .global dq__msp430_rest_d2
     .type   dq__msp430_rest_d2, @function
 dq__msp430_rest_d2:
-    push    r5
-    push    r6
-    push    r8
-    push    r9
-    push    r10
+    PUSH_REGS r5, r6, r8, r9, r10
     clr     r8                      /* d2 (lo) */
     clr     r9                      /* d2 (hi) */
     mov     #3, r5
@@ -182,19 +105,13 @@ dq__msp430_rest_d2:
     mov     @r12+, r11
     sub     @r13+, r10
     subc    @r13+, r11
-    tst     r11
-    jge     2f
-    inv     r10                     /* a = |d| */
-    inv     r11
-    inc     r10
-    adc     r11
-2:  cmp     r15, r11                /* a >= rg: not at rest */
+    ABS32   r10, r11                /* a = |d| */
+    cmp     r15, r11                /* a >= rg: not at rest */
     jlo     3f
     jne     5f
     cmp     r14, r10
     jhs     5f
-3:  mov     r10, &MPY               /* floor((l^2 + 2^15) / 2^16) */
-    mov     r10, &OP2
+3:  MULT    MPY, r10, r10           /* floor((l^2 + 2^15) / 2^16) */
     mov     &RESLO, r6
     add     #0x8000, r6             /* the rounding's carry (MOV keeps the flags) */
     mov     &RESHI, r6
@@ -203,14 +120,10 @@ dq__msp430_rest_d2:
     adc     r9
     tst     r11
     jz      4f
-    mov     r11, &MPY               /* 2*h*l */
-    mov     r10, &OP2
-    add     &RESLO, r8
-    addc    &RESHI, r9
-    add     &RESLO, r8
-    addc    &RESHI, r9
-    mov     r11, &MPY               /* h^2 * 2^16 */
-    mov     r11, &OP2
+    MULT    MPY, r11, r10           /* 2*h*l */
+    RES_ADD r8, r9
+    RES_ADD r8, r9
+    MULT    MPY, r11, r11           /* h^2 * 2^16 */
     add     &RESLO, r9
 4:  dec     r5
     jnz     1b
@@ -219,10 +132,6 @@ dq__msp430_rest_d2:
     jmp     6f
 5:  mov     #-1, r12
     mov     #-1, r13
-6:  pop     r10
-    pop     r9
-    pop     r8
-    pop     r6
-    pop     r5
+6:  POP_REGS r10, r9, r8, r6, r5
     ret
     .size   dq__msp430_rest_d2, .-dq__msp430_rest_d2

@@ -44,35 +44,21 @@ dq__msp430_calib3:
     add     #48, r13
     push    r13                     /* end of b */
 .Lcal_row:
-    mov     0(r12), &MPYS           /* A = sum mh c */
-    mov     r4, &OP2
-    mov     2(r12), &MACS
-    mov     r5, &OP2
-    mov     4(r12), &MACS
-    mov     r6, &OP2
+    MULT    MPYS, 0(r12), r4        /* A = sum mh c */
+    MULT    MACS, 2(r12), r5
+    MULT    MACS, 4(r12), r6
     mov     &RESLO, r8
     mov     &RESHI, r9
-    mov     18(r12), &MPYS          /* B = sum ml c */
-    mov     r4, &OP2
-    mov     20(r12), &MACS
-    mov     r5, &OP2
-    mov     22(r12), &MACS
-    mov     r6, &OP2
+    MULT    MPYS, 18(r12), r4       /* B = sum ml c */
+    MULT    MACS, 20(r12), r5
+    MULT    MACS, 22(r12), r6
     mov     &RESLO, r10
     mov     &RESHI, r11
     add     #6, r12
     add     #0x4000, r10            /* B + 2^14 (fits: |B| < 3*2^29) */
     adc     r11
-    clr     r13                     /* r13:r11 = floor((B + 2^14) / 2^14): the 48-bit */
-    tst     r11                     /* sign-extended value shifted left by 2, top words */
-    jge     1f
-    mov     #-1, r13
-1:  rla     r10
-    rlc     r11
-    rlc     r13
-    rla     r10
-    rlc     r11
-    rlc     r13
+    SEXT32  r11, r13                /* r13:r11 = floor((B + 2^14) / 2^14): the 48-bit */
+    SHL48   r10, r11, r13, 2        /* sign-extended value shifted left by 2, top words */
     add     r11, r8                 /* A + ... */
     addc    r13, r9
     rra     r9                      /* floor(/ 2) */
@@ -170,18 +156,8 @@ dq__msp430_lowpass3:
 1:  mov     #-1, r7                 /* x >= 0, wrapped to < 0: INT32_MAX */
     mov     #0x7FFF, r8
 .Llp_dok:
-    mov     r7, &MPY                /* dl * al */
-    mov     r9, &OP2
-    mov     &RESLO, r11             /* w0 */
-    mov     &RESHI, &RESLO
-    mov     #0, &RESHI
-    mov     r7, &MAC                /* + dl * ah */
-    mov     r10, &OP2
-    mov     r8, &MAC                /* + dh * al (SUMEXT = carry) */
-    mov     r9, &OP2
-    mov     &RESLO, r6              /* w1 */
-    mov     &RESHI, &RESLO
-    mov     &SUMEXT, &RESHI
+    MUL32_COL1 r7, r8, r9, r10, r11 /* hi(dl * al) + dl * ah + dh * al (SUMEXT = carry), w0 */
+    MUL32_COL2 r6                   /* w1 */
     tst     r8                      /* dh < 0: - alpha at w2 */
     jge     3f
     sub     r9, &RESLO
@@ -190,8 +166,7 @@ dq__msp430_lowpass3:
     jge     4f
     sub     r7, &RESLO
     subc    r8, &RESHI
-4:  mov     r8, &MAC                /* + dh * ah */
-    mov     r10, &OP2
+4:  MULT    MAC, r8, r10            /* + dh * ah */
     mov     &RESLO, r5              /* w2 */
     mov     &RESHI, r4              /* w3 */
     add     @r13, r11               /* L = w1:w0 + lo */
@@ -204,36 +179,19 @@ dq__msp430_lowpass3:
     mov     r11, 2(r13)
     add     #4, r13
     clr     r7                      /* r7 = L >> 30 */
-    rla     r6
-    rlc     r7
-    rla     r6
-    rlc     r7
-    clr     r8                      /* r8:r4:r5 = 4 H (48-bit, sign-extended) */
-    tst     r4
-    jge     5f
-    mov     #-1, r8
-5:  rla     r5
-    rlc     r4
-    rlc     r8
-    rla     r5
-    rlc     r4
-    rlc     r8
+    SHL32   r6, r7, 2
+    SEXT32  r4, r8                  /* r8:r4:r5 = 4 H (48-bit, sign-extended) */
+    SHL48   r5, r4, r8, 2
     add     r7, r5                  /* + (L >> 30) */
     adc     r4
     adc     r8
     mov     2(r12), r7              /* + hi (sign-extended into r11) */
-    clr     r11
-    tst     r7
-    jge     6f
-    mov     #-1, r11
-6:  add     0(r12), r5
+    SEXT32  r7, r11
+    add     0(r12), r5
     addc    r7, r4
     addc    r11, r8
-    clr     r7                      /* saturate: fits iff r8 = the sign word of r4 */
-    tst     r4
-    jge     7f
-    mov     #-1, r7
-7:  cmp     r7, r8
+    SEXT32  r4, r7                  /* saturate: fits iff r8 = the sign word of r4 */
+    cmp     r7, r8
     jeq     .Llp_store
     tst     r8
     jn      8f
@@ -281,6 +239,16 @@ dq__msp430_lowpass3:
     mov     @r10, &OP2
     .endm
 
+    /* q_i (R12 -> it, advanced): e_i = its low word to off(r1), q14 = its high word + the
+     * carry of lo + 0x8000 */
+    .macro Q14_SPLIT off, q14
+    mov     @r12+, r8
+    mov     r8, \off(r1)
+    add     #0x8000, r8
+    mov     @r12+, \q14
+    adc     \q14
+    .endm
+
 
     .section .rodata.dq__msp430_quat_add_mul14, "a", @progbits
     .p2align 1
@@ -297,26 +265,10 @@ dq__msp430_lowpass3:
 dq__msp430_quat_add_mul14:
     SAVE_R4_R10
     sub     #36, r1
-    mov     @r12+, r8               /* e_i = lo (signed), q14_i = hi + carry(lo + 0x8000) */
-    mov     r8, 28(r1)
-    add     #0x8000, r8
-    mov     @r12+, r4
-    adc     r4
-    mov     @r12+, r8
-    mov     r8, 30(r1)
-    add     #0x8000, r8
-    mov     @r12+, r5
-    adc     r5
-    mov     @r12+, r8
-    mov     r8, 32(r1)
-    add     #0x8000, r8
-    mov     @r12+, r6
-    adc     r6
-    mov     @r12+, r8
-    mov     r8, 34(r1)
-    add     #0x8000, r8
-    mov     @r12+, r7
-    adc     r7
+    Q14_SPLIT 28, r4                /* e_i = lo (signed), q14_i = hi + carry(lo + 0x8000) */
+    Q14_SPLIT 30, r5
+    Q14_SPLIT 32, r6
+    Q14_SPLIT 34, r7
     sub     #16, r12
     mov     r1, r11                 /* rh_j at 2j, rl_j at 8 + 2j, -rh_j at 14 + 2j, -rl_j */
     mov     #4, r15                 /* at 20 + 2j (j = 0's negatives land on rl_3 and -rh_3, */
@@ -325,10 +277,7 @@ dq__msp430_quat_add_mul14:
     mov     @r13+, r9
     mov     r8, r10
     and     #0x3FFF, r10            /* rl */
-    rla     r8
-    rlc     r9
-    rla     r8
-    rlc     r9                      /* rh = bits 14..29 */
+    SHL32   r8, r9, 2               /* rh = bits 14..29 */
     mov     r9, 0(r11)
     mov     r10, 8(r11)
     inv     r9
@@ -351,11 +300,8 @@ dq__msp430_quat_add_mul14:
     adc     &RESHI
     mov     &RESHI, r8
     mov     r8, &RESLO
-    clr     r9
-    tst     r8
-    jge     2f
-    mov     #-1, r9
-2:  mov     r9, &RESHI
+    SEXT32  r8, r9
+    mov     r9, &RESHI
     QTERM   r4, MACS                /* + A = sum +-q14_i rh_j */
     QTERM   r5, MACS
     QTERM   r6, MACS
@@ -370,16 +316,8 @@ dq__msp430_quat_add_mul14:
     mov     &RESHI, r11
     add     #0x2000, r10            /* floor((B + 2^13) / 2^14) into r13:r11 */
     adc     r11
-    clr     r13
-    tst     r11
-    jge     1f
-    mov     #-1, r13
-1:  rla     r10
-    rlc     r11
-    rlc     r13
-    rla     r10
-    rlc     r11
-    rlc     r13
+    SEXT32  r11, r13
+    SHL48   r10, r11, r13, 2
     add     r11, r8
     addc    r13, r9
     add     @r12+, r8               /* + q_k */
@@ -417,16 +355,8 @@ dq__msp430_quat_add_mul14:
     .macro LAG_PHI
     mov     @r13+, r10              /* w */
     mov     @r13+, r11
-    mov     r10, &MPY               /* wl * nl */
-    mov     r14, &OP2
-    mov     &RESHI, &RESLO
-    mov     #0, &RESHI
-    mov     r10, &MAC               /* + wl * nh */
-    mov     r15, &OP2
-    mov     r11, &MAC               /* + wh * nl (SUMEXT = carry) */
-    mov     r14, &OP2
-    mov     &RESHI, &RESLO
-    mov     &SUMEXT, &RESHI
+    MUL32_COL1 r10, r11, r14, r15   /* hi(wl * nl) + wl * nh + wh * nl (SUMEXT = carry) */
+    MUL32_COL2                      /* (the low pair never read) */
     tst     r11                     /* wh < 0: - nlag at the high pair */
     jge     1f
     sub     r14, &RESLO
@@ -435,22 +365,12 @@ dq__msp430_quat_add_mul14:
     jge     2f
     sub     r10, &RESLO
     subc    r11, &RESHI
-2:  mov     r11, &MAC               /* + wh * nh */
-    mov     r15, &OP2
+2:  MULT    MAC, r11, r15           /* + wh * nh */
     add     #0x10, &RESLO           /* + 2^36 */
     adc     &RESHI
     mov     &RESLO, r10
     mov     &RESHI, r11
-    rra     r11                     /* floor(/ 2^5) */
-    rrc     r10
-    rra     r11
-    rrc     r10
-    rra     r11
-    rrc     r10
-    rra     r11
-    rrc     r10
-    rra     r11
-    rrc     r10
+    SAR32   r10, r11, 5             /* floor(/ 2^5) */
     tst     r11                     /* |f| <= 32766 */
     jz      3f
     inv     r11
@@ -466,16 +386,12 @@ dq__msp430_quat_add_mul14:
     /* r11:r10 = A_k + floor((C_k + rnd) / 2^16), r13 = the frame + 2k; t = 0: rnd = 2^15,
      * t = 1: rnd = 2^16 (the C chain's rounded high word added to A, sign-extended) */
     .macro LAG_X t
-    mov     22(r13), &MPYS          /* A = f_i h_j - f_j h_i */
-    mov     4(r13), &OP2
-    mov     34(r13), &MACS
-    mov     2(r13), &OP2
+    MULT    MPYS, 22(r13), 4(r13)   /* A = f_i h_j - f_j h_i */
+    MULT    MACS, 34(r13), 2(r13)
     mov     &RESLO, r10
     mov     &RESHI, r11
-    mov     22(r13), &MPYS          /* C = f_i e_j - f_j e_i */
-    mov     14(r13), &OP2
-    mov     34(r13), &MACS
-    mov     12(r13), &OP2
+    MULT    MPYS, 22(r13), 14(r13)  /* C = f_i e_j - f_j e_i */
+    MULT    MACS, 34(r13), 12(r13)
     .if \t
     mov     &RESHI, r14
     inc     r14                     /* floor(C / 2^16) + 1 <= 2^15 - 2 */
@@ -511,13 +427,8 @@ dq__msp430_lag16:
     jnz     3f
 2:  mov     #1, r12
     ret
-3:  inv     r14                     /* nlag = -lag_dt */
-    inv     r15
-    inc     r14
-    adc     r15
-    push    r10
-    push    r9
-    push    r8
+3:  NEG32   r14, r15                /* nlag = -lag_dt */
+    PUSH_REGS r10, r9, r8
     sub     #52, r1
     mov     r1, r9
     add     #20, r9                 /* -> f_0 */
@@ -586,9 +497,7 @@ dq__msp430_lag16:
     clr     r12
 .Llag_ret:
     add     #52, r1
-    pop     r8
-    pop     r9
-    pop     r10
+    POP_REGS r8, r9, r10
     ret
 .Llag_fail:                         /* mag untouched */
     mov     #1, r12
@@ -631,13 +540,7 @@ dq__msp430_lag16:
     .macro NG_ABS off, lo, hi
     mov     \off(r12), \lo
     mov     \off+2(r12), \hi
-    tst     \hi
-    jge     9f
-    inv     \lo
-    inv     \hi
-    inc     \lo
-    adc     \hi
-9:
+    ABS32   \lo, \hi
     .endm
 
     .section .text.dq__msp430_norm_g, "ax", @progbits
@@ -648,55 +551,36 @@ dq__msp430_norm_g:
     NG_ABS  4, r4, r5
     NG_ABS  8, r6, r7
     NG_ABS  12, r8, r9
-    mov     r4, &MPY                /* T1 = sum floor(ul^2 / 2^16) */
-    mov     r4, &OP2
+    MULT    MPY, r4, r4             /* T1 = sum floor(ul^2 / 2^16) */
     mov     &RESHI, r10
     clr     r11
-    mov     r6, &MPY
-    mov     r6, &OP2
+    MULT    MPY, r6, r6
     add     &RESHI, r10
     adc     r11
-    mov     r8, &MPY
-    mov     r8, &OP2
+    MULT    MPY, r8, r8
     add     &RESHI, r10
     adc     r11
     clr     r15                     /* T2 = sum ul uh, the carries in r15 */
-    mov     r4, &MPY
-    mov     r5, &OP2
-    mov     r6, &MAC
-    mov     r7, &OP2
+    MULT    MPY, r4, r5
+    MULT    MAC, r6, r7
     add     &SUMEXT, r15
-    mov     r8, &MAC
-    mov     r9, &OP2
+    MULT    MAC, r8, r9
     add     &SUMEXT, r15
     mov     &RESLO, r13
     mov     &RESHI, r14
-    rla     r13                     /* S = 2 T2 + T1 + 2^13 + T3 2^16 */
-    rlc     r14
-    rlc     r15
+    SHL48   r13, r14, r15           /* S = 2 T2 + T1 + 2^13 + T3 2^16 */
     add     r10, r13
     addc    r11, r14
     adc     r15
     add     #0x2000, r13
     adc     r14
     adc     r15
-    mov     r5, &MPY                /* T3 = sum uh^2 */
-    mov     r5, &OP2
-    mov     r7, &MAC
-    mov     r7, &OP2
-    mov     r9, &MAC
-    mov     r9, &OP2
-    add     &RESLO, r14
-    addc    &RESHI, r15
+    MULT    MPY, r5, r5             /* T3 = sum uh^2 */
+    MULT    MAC, r7, r7
+    MULT    MAC, r9, r9
+    RES_ADD r14, r15
     clr     r10                     /* floor(S / 2^14): (S << 2) >> 16 */
-    rla     r13
-    rlc     r14
-    rlc     r15
-    rlc     r10
-    rla     r13
-    rlc     r14
-    rlc     r15
-    rlc     r10
+    SHL64   r13, r14, r15, r10, 2
     tst     r10
     jnz     1f
     tst     r15

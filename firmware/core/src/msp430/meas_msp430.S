@@ -32,13 +32,11 @@
  * Y = (H + 1)*2^16 + (l + 2^14) and the result is floor(H' / 2), H' = H + 1 + carry.
  */
     .macro MUL_U17
-    mov     r12, &MPY
-    mov     r7, &OP2
+    MULT    MPY, r12, r7
     mov     &RESLO, r14
     mov     &RESHI, &RESLO
     mov     #0, &RESHI
-    mov     r13, &MACS
-    mov     r7, &OP2
+    MULT    MACS, r13, r7
     mov     &RESLO, r12
     mov     &RESHI, r13
     add     #0x4000, r14
@@ -58,25 +56,16 @@
     .global dq_atan2_fast_ba
     .type dq_atan2_fast_ba, @function
 dq_atan2_fast_ba:
-    push    r10
-    push    r9
-    push    r8
-    push    r7
+    PUSH_REGS r10, r9, r8, r7
     clr     r10
     tst     r13                     /* ay = |y| (uint32: 2^31 for INT32_MIN) */
     jge     1f
     bis     #8, r10
-    inv     r12
-    inv     r13
-    inc     r12
-    adc     r13
+    NEG32   r12, r13
 1:  tst     r15                     /* ax = |x| */
     jge     2f
     bis     #4, r10
-    inv     r14
-    inv     r15
-    inc     r14
-    adc     r15
+    NEG32   r14, r15
 2:  cmp     r15, r13                /* swap = ay > ax (unsigned) */
     jlo     4f
     jne     3f
@@ -107,10 +96,7 @@ dq_atan2_fast_ba:
     jhs     5b
     mov     r12, r8                 /* t = 5 num (< 2^31) */
     mov     r13, r9
-    rla     r8
-    rlc     r9
-    rla     r8
-    rlc     r9
+    SHL32   r8, r9, 2
     add     r12, r8
     addc    r13, r9
     mov     r14, r11                /* 2 den - t: no borrow (C) iff t <= 2 den */
@@ -170,8 +156,7 @@ dq_atan2_fast_ba:
     mov.b   r11, r11
     swpb    r7
     bis     r7, r11
-    mov     r11, &MPY
-    mov     r11, &OP2
+    MULT    MPY, r11, r11
     mov     &RESHI, r7
     clrc
     rrc     r7
@@ -191,106 +176,53 @@ dq_atan2_fast_ba:
     /* r30 = t30 + dq_mul_s32_s32_q30(t30, p), t30 = t << 6 (< 2^29) */
     mov     r12, r14
     mov     r13, r15
-    rla     r8
-    rlc     r9
-    rla     r8
-    rlc     r9
-    rla     r8
-    rlc     r9
-    rla     r8
-    rlc     r9
-    rla     r8
-    rlc     r9
-    rla     r8
-    rlc     r9
+    SHL32   r8, r9, 6
     /* dq_mul_s32_s32_q30(t30, p) inline (dq__msp430_mul_q30's sequence): t30 = R9:R8 >= 0
      * (no correction for it), |t30·p| < 2^58 (no saturation) */
-    mov     r8, &MPY
-    mov     r14, &OP2
-    mov     &RESHI, &RESLO
-    mov     #0, &RESHI
-    mov     r8, &MAC
-    mov     r15, &OP2
-    mov     r9, &MAC
-    mov     r14, &OP2
-    mov     &RESLO, r11
-    mov     &RESHI, &RESLO
-    mov     &SUMEXT, &RESHI
+    MUL32_COL1 r8, r9, r14, r15
+    MUL32_COL2 r11
     tst     r15                     /* p < 0: - t30 at bit 32 */
     jge     11f
     sub     r8, &RESLO
     subc    r9, &RESHI
-11: mov     r9, &MAC
-    mov     r15, &OP2
+11: MULT    MAC, r9, r15
     mov     &RESLO, r12
     mov     &RESHI, r13
     add     #0x2000, r11
     adc     r12
     adc     r13
-    rla     r11
-    rlc     r12
-    rlc     r13
-    rla     r11
-    rlc     r12
-    rlc     r13
+    SHL48   r11, r12, r13, 2
     add     r8, r12                 /* r30 = t30 + that */
     addc    r9, r13
     /* th = dq_mul_s32_s32_q31(r30, 2/pi): both operands in [0, 2^31): the unsigned product,
      * floor((p + 2^30) / 2^31) = bits 31..62 of p + 2^30 (lo(al*bl) cannot carry into them) */
-    mov     r12, &MPY
-    mov     #TWO_OVER_PI_L, &OP2
-    mov     &RESHI, &RESLO
-    mov     #0, &RESHI
-    mov     r12, &MAC
-    mov     #TWO_OVER_PI_H, &OP2
-    mov     r13, &MAC
-    mov     #TWO_OVER_PI_L, &OP2
-    mov     &RESLO, r14
-    mov     &RESHI, &RESLO
-    mov     &SUMEXT, &RESHI
-    mov     r13, &MAC
-    mov     #TWO_OVER_PI_H, &OP2
+    MUL32_COL1 r12, r13, #TWO_OVER_PI_L, #TWO_OVER_PI_H
+    MUL32_COL2 r14
+    MULT    MAC, r13, #TWO_OVER_PI_H
     mov     &RESLO, r12
     mov     &RESHI, r13
     add     #0x4000, r14
     adc     r12
     adc     r13
-    rla     r14
-    rlc     r12
-    rlc     r13
+    SHL48   r14, r12, r13
     /* unfold: rot th = 2^29 - th, swap 2^30 - th, x < 0 2^31 - th, y < 0 -th (mod 2^32) */
     bit     #1, r10
     jz      8f
-    inv     r12
-    inv     r13
-    inc     r12
-    adc     r13
+    NEG32   r12, r13
     add     #0x2000, r13
 8:  bit     #2, r10
     jz      9f
-    inv     r12
-    inv     r13
-    inc     r12
-    adc     r13
+    NEG32   r12, r13
     add     #0x4000, r13
 9:  bit     #4, r10
     jz      10f
-    inv     r12
-    inv     r13
-    inc     r12
-    adc     r13
+    NEG32   r12, r13
     add     #0x8000, r13
 10: bit     #8, r10
     jz      .Latan_ret
-    inv     r12
-    inv     r13
-    inc     r12
-    adc     r13
+    NEG32   r12, r13
 .Latan_ret:
-    pop     r7
-    pop     r8
-    pop     r9
-    pop     r10
+    POP_REGS r7, r8, r9, r10
     ret
     .size dq_atan2_fast_ba, . - dq_atan2_fast_ba
 
@@ -300,17 +232,8 @@ dq_atan2_fast_ba:
  * scratch register; the result in rh:rl.
  */
     .macro MULQ30 al, ah, bl, bh, w, rl, rh
-    mov     \al, &MPY
-    mov     \bl, &OP2
-    mov     &RESHI, &RESLO
-    mov     #0, &RESHI
-    mov     \al, &MAC
-    mov     \bh, &OP2
-    mov     \ah, &MAC
-    mov     \bl, &OP2
-    mov     &RESLO, \w
-    mov     &RESHI, &RESLO
-    mov     &SUMEXT, &RESHI
+    MUL32_COL1 \al, \ah, \bl, \bh
+    MUL32_COL2 \w
     tst     \ah
     jge     1f
     sub     \bl, &RESLO
@@ -319,8 +242,7 @@ dq_atan2_fast_ba:
     jge     2f
     sub     \al, &RESLO
     subc    \ah, &RESHI
-2:  mov     \ah, &MAC
-    mov     \bh, &OP2
+2:  MULT    MAC, \ah, \bh
     mov     &RESLO, \rl
     mov     &RESHI, \rh
     add     #0x2000, \w
@@ -330,12 +252,7 @@ dq_atan2_fast_ba:
     jge     3f
     cmp     #0xE000, \rh
     jl      4f
-    rla     \w
-    rlc     \rl
-    rlc     \rh
-    rla     \w
-    rlc     \rl
-    rlc     \rh
+    SHL48   \w, \rl, \rh, 2
     jmp     5f
 3:  mov     #-1, \rl
     mov     #0x7FFF, \rh
@@ -374,10 +291,7 @@ quat_rot_z_mul:
     tst     r13
     jge     1f
     mov     r12, r15
-    inv     r15
-    inv     r14
-    inc     r15
-    adc     r14
+    NEG32   r15, r14
 1:  cmp     #0x0200, r14
     jlo     .Lrz_series
     add     #1, r12                 /* a = floor((a + 1) / 2) (= dq_shift32(a, -1), no overflow) */
@@ -406,10 +320,7 @@ quat_rot_z_mul:
     call    #dq__msp430_mul_q30     /* p = R(a2*a2s) */
     add     #2, r12                 /* floor((p + 2) / 4) */
     adc     r13
-    rra     r13
-    rrc     r12
-    rra     r13
-    rrc     r12
+    SAR32   r12, r13, 2
     add     #1, r4                  /* floor((a2 + 1) / 2) */
     adc     r5
     rra     r5
@@ -513,23 +424,19 @@ quat_rot_z_mul:
 1:
     .endm
 
+    /* RES = a*b + c*d + e*f (signed) */
+    .macro TILT_SUM a, b, c, d, e, f
+    MULT    MPYS, \a, \b
+    MULT    MACS, \c, \d
+    MULT    MACS, \e, \f
+    .endm
+
     .macro TILT_OUT i
     mov     &RESLO, r4
     mov     &RESHI, r5
     add     #32, r4
     adc     r5
-    rra     r5
-    rrc     r4
-    rra     r5
-    rrc     r4
-    rra     r5
-    rrc     r4
-    rra     r5
-    rrc     r4
-    rra     r5
-    rrc     r4
-    rra     r5
-    rrc     r4
+    SAR32   r4, r5, 6
     add     4*\i(r13), r4
     addc    4*\i+2(r13), r5
     mov     r4, 4*\i(r14)
@@ -555,33 +462,13 @@ dq__msp430_tilt_mul16:
     mov     4(r12), r10
     inv     r10
     inc     r10
-    mov     r8, &MPYS               /* s0 = c1·(-h1) + c2·(-h2) + c0·(-d) */
-    mov     r15, &OP2
-    mov     r7, &MACS
-    mov     r11, &OP2
-    mov     r9, &MACS
-    mov     r10, &OP2
+    TILT_SUM r8, r15, r7, r11, r9, r10      /* s0 = c1·(-h1) + c2·(-h2) + c0·(-d) */
     TILT_OUT 0
-    mov     r9, &MPYS               /* s1 = c0·h1 + c3·h2 + c1·(-d) */
-    mov     @r12, &OP2
-    mov     r6, &MACS
-    mov     2(r12), &OP2
-    mov     r8, &MACS
-    mov     r10, &OP2
+    TILT_SUM r9, @r12, r6, 2(r12), r8, r10  /* s1 = c0·h1 + c3·h2 + c1·(-d) */
     TILT_OUT 1
-    mov     r9, &MPYS               /* s2 = c0·h2 + c3·(-h1) + c2·(-d) */
-    mov     2(r12), &OP2
-    mov     r6, &MACS
-    mov     r15, &OP2
-    mov     r7, &MACS
-    mov     r10, &OP2
+    TILT_SUM r9, 2(r12), r6, r15, r7, r10   /* s2 = c0·h2 + c3·(-h1) + c2·(-d) */
     TILT_OUT 2
-    mov     r7, &MPYS               /* s3 = c2·h1 + c1·(-h2) + c3·(-d) */
-    mov     @r12, &OP2
-    mov     r8, &MACS
-    mov     r11, &OP2
-    mov     r6, &MACS
-    mov     r10, &OP2
+    TILT_SUM r7, @r12, r8, r11, r6, r10     /* s3 = c2·h1 + c1·(-h2) + c3·(-d) */
     TILT_OUT 3
     mov     #1, r12                 /* measure_tilt's 'true' (void for the C's tilt_mul16) */
     RESTORE_R4_R10
@@ -614,10 +501,7 @@ dq__msp430_tilt_mul16:
     add     #0x200, r11
     cmp     #0x400, r11
     jhs     .Lmt_exact
-    .rept 6
-    rla     \lo
-    rlc     \hi
-    .endr
+    SHL32   \lo, \hi, 6
     cmp     #0x8000, \hi
     jeq     .Lmt_exact
     .endm
@@ -645,21 +529,17 @@ measure_tilt:
 1:
     TH_U    0, r4, r5               /* x16 = r5 */
     TH_U    4, r6, r7               /* y16 = r7 */
-    mov     r5, &MPYS               /* c = hi(x16^2 + y16^2) */
-    mov     r5, &OP2
-    mov     r7, &MACS
-    mov     r7, &OP2
+    MULT    MPYS, r5, r5            /* c = hi(x16^2 + y16^2) */
+    MULT    MACS, r7, r7
     mov     &RESHI, r11
-    mov     r7, &MPYS               /* h1 = y16 + rnd27(y16·c) */
-    mov     r11, &OP2
+    MULT    MPYS, r7, r11           /* h1 = y16 + rnd27(y16·c) */
     TH_RND27 r8
     add     r7, r8
     bit     #0x100, r2
     jnz     .Lmt_exact
     cmp     #0x8000, r8
     jeq     .Lmt_exact
-    mov     r5, &MPYS               /* s = x16 + rnd27(x16·c), h2 = -s */
-    mov     r11, &OP2
+    MULT    MPYS, r5, r11           /* s = x16 + rnd27(x16·c), h2 = -s */
     TH_RND27 r9
     add     r5, r9
     bit     #0x100, r2
@@ -670,26 +550,20 @@ measure_tilt:
     inc     r9
     mov     r8, 0(r15)
     mov     r9, 2(r15)
-    mov     r8, &MPYS               /* x = (h1^2 + h2^2) >> 15 */
-    mov     r8, &OP2
-    mov     r9, &MACS
-    mov     r9, &OP2
+    MULT    MPYS, r8, r8            /* x = (h1^2 + h2^2) >> 15 */
+    MULT    MACS, r9, r9
     mov     &RESLO, r4
     mov     &RESHI, r5
     rla     r4
     rlc     r5
-    mov     r5, &MPY                /* x*x (unsigned) */
-    mov     r5, &OP2
+    MULT    MPY, r5, r5             /* x*x (unsigned) */
     add     #1, r5                  /* (x + 1) >> 1: x <= 65534, no carry */
     rrc     r5
     mov     &RESHI, r4
     clr     r6
     add     #0x2000, r4
     rlc     r6
-    rla     r4
-    rlc     r6
-    rla     r4
-    rlc     r6
+    SHL32   r4, r6, 2
     add     r6, r5                  /* d <= 2^15 + 3 */
     cmp     #0x8000, r5
     jlo     2f
@@ -697,11 +571,9 @@ measure_tilt:
 2:
     add     #32, r5                 /* (d + 32) >> 6: no carry */
     rrc     r5
+    .rept   5
     rra     r5
-    rra     r5
-    rra     r5
-    rra     r5
-    rra     r5
+    .endr
     mov     r5, 4(r15)
     mov     r12, r13                /* tilt_mul16(th, q_prior, q_tilt) */
     mov     r15, r12

@@ -36,25 +36,19 @@
  * R13 -> b_i, R15 = ah, R11 = bh already loaded. Local labels 1, 2 only.
  */
     .macro TERM_ADD
-    mov     @r12, &MPY              /* al * bl: its high word at y0 */
-    mov     @r13, &OP2
+    MULT    MPY, @r12, @r13         /* al * bl: its high word at y0 */
     add     &RESHI, r7
     adc     r8
     adc     r9
     adc     r10
-    mov     @r12, &MPY              /* al * bh + ah * bl (SUMEXT = carry) at y0 */
-    mov     r11, &OP2
-    mov     r15, &MAC
-    mov     @r13, &OP2
+    MULT    MPY, @r12, r11          /* al * bh + ah * bl (SUMEXT = carry) at y0 */
+    MULT    MAC, r15, @r13
     add     &RESLO, r7
     addc    &RESHI, r8
     addc    &SUMEXT, r9
     adc     r10
-    mov     r15, &MPY               /* ah * bh at y1 */
-    mov     r11, &OP2
-    add     &RESLO, r8
-    addc    &RESHI, r9
-    adc     r10
+    MULT    MPY, r15, r11           /* ah * bh at y1 */
+    RES_ADD r8, r9, r10
     tst     r15                     /* ah < 0: - b at y1 */
     jge     1f
     sub     @r13, r8
@@ -72,25 +66,19 @@
     .endm
 
     .macro TERM_SUB
-    mov     @r12, &MPY
-    mov     @r13, &OP2
+    MULT    MPY, @r12, @r13
     sub     &RESHI, r7
     sbc     r8
     sbc     r9
     sbc     r10
-    mov     @r12, &MPY
-    mov     r11, &OP2
-    mov     r15, &MAC
-    mov     @r13, &OP2
+    MULT    MPY, @r12, r11
+    MULT    MAC, r15, @r13
     sub     &RESLO, r7
     subc    &RESHI, r8
     subc    &SUMEXT, r9
     sbc     r10
-    mov     r15, &MPY
-    mov     r11, &OP2
-    sub     &RESLO, r8
-    subc    &RESHI, r9
-    sbc     r10
+    MULT    MPY, r15, r11
+    RES_SUB r8, r9, r10
     tst     r15                     /* ah < 0: + b at y1 */
     jge     1f
     add     @r13, r8
@@ -114,12 +102,7 @@
     jnz     3f
     cmp     #0x2000, r9
     jhs     5f
-4:  rla     r7
-    rlc     r8
-    rlc     r9
-    rla     r7
-    rlc     r8
-    rlc     r9
+4:  SHL48   r7, r8, r9, 2
     mov     r8, r12
     mov     r9, r13
     jmp     7f
@@ -149,10 +132,7 @@
     .global dq__msp430_sum_q30
     .type dq__msp430_sum_q30, @function
 dq__msp430_sum_q30:
-    push    r10
-    push    r9
-    push    r8
-    push    r7
+    PUSH_REGS r10, r9, r8, r7
     mov     #0x2000, r7             /* y = 2^13 */
     clr     r8
     clr     r9
@@ -176,10 +156,7 @@ dq__msp430_sum_q30:
     jne     .Lsum_next
 .Lsum_fin:
     SUM_FINISH
-    pop     r7
-    pop     r8
-    pop     r9
-    pop     r10
+    POP_REGS r7, r8, r9, r10
     ret
     .size dq__msp430_sum_q30, . - dq__msp430_sum_q30
 
@@ -258,14 +235,9 @@ dq__msp430_quat_sums:
     cmp     #.Lqtab_end, r4
     jne     .Lq_next
     mov     8(r1), r15              /* out[] = the results */
-    mov     10(r1), 0(r15)
-    mov     12(r1), 2(r15)
-    mov     14(r1), 4(r15)
-    mov     16(r1), 6(r15)
-    mov     18(r1), 8(r15)
-    mov     20(r1), 10(r15)
-    mov     22(r1), 12(r15)
-    mov     24(r1), 14(r15)
+    .irp    k, 0, 2, 4, 6, 8, 10, 12, 14
+    mov     10+\k(r1), \k(r15)
+    .endr
     add     #26, r1
     RESTORE_R4_R10
     ret
@@ -282,17 +254,8 @@ dq__msp430_quat_sums:
     .global dq__msp430_mul_q30
     .type dq__msp430_mul_q30, @function
 dq__msp430_mul_q30:
-    mov     r12, &MPY               /* al * bl, its high word */
-    mov     r14, &OP2
-    mov     &RESHI, &RESLO
-    mov     #0, &RESHI
-    mov     r12, &MAC               /* + al * bh */
-    mov     r15, &OP2
-    mov     r13, &MAC               /* + ah * bl (SUMEXT = carry) */
-    mov     r14, &OP2
-    mov     &RESLO, r11             /* w1 = bits 16..31 */
-    mov     &RESHI, &RESLO          /* column 2: carry word + SUMEXT * 2^16 ... */
-    mov     &SUMEXT, &RESHI
+    MUL32_COL1 r12, r13, r14, r15   /* hi(al * bl) + al * bh + ah * bl (SUMEXT = carry) */
+    MUL32_COL2 r11                  /* w1 = bits 16..31; column 2: carry word + SUMEXT * 2^16 ... */
     tst     r13                     /* ... - (ah < 0 ? b : 0) ... */
     jge     1f
     sub     r14, &RESLO
@@ -301,8 +264,7 @@ dq__msp430_mul_q30:
     jge     2f
     sub     r12, &RESLO
     subc    r13, &RESHI
-2:  mov     r13, &MAC               /* ... + ah * bh = w3:w2 */
-    mov     r15, &OP2
+2:  MULT    MAC, r13, r15           /* ... + ah * bh = w3:w2 */
     mov     &RESLO, r12
     mov     &RESHI, r13
     add     #0x2000, r11            /* Y = p + 2^29 */
@@ -312,12 +274,7 @@ dq__msp430_mul_q30:
     jge     .Lmul_max
     cmp     #0xE000, r13
     jl      .Lmul_min
-    rla     r11
-    rlc     r12
-    rlc     r13
-    rla     r11
-    rlc     r12
-    rlc     r13
+    SHL48   r11, r12, r13, 2
     ret
 .Lmul_max:
     mov     #-1, r12

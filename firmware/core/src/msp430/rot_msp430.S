@@ -59,19 +59,15 @@
 
 /* a pair of off-diagonal entries: P = a*b, Q = c*d; offm(r13) <- P - Q, offp(r13) <- P + Q */
     .macro PAIR a, b, c, d, offm, offp
-    mov     \a, &MPYS
-    mov     \b, &OP2
+    MULT    MPYS, \a, \b
     mov     &RESLO, r8
     mov     &RESHI, r9
-    mov     \c, &MPYS
-    mov     \d, &OP2
+    MULT    MPYS, \c, \d
     mov     r8, r14
     mov     r9, r15
-    sub     &RESLO, r14
-    subc    &RESHI, r15
+    RES_SUB r14, r15
     FIN14   \offm
-    add     &RESLO, r8
-    addc    &RESHI, r9
+    RES_ADD r8, r9
     mov     r8, r14
     mov     r9, r15
     FIN14   \offp
@@ -79,14 +75,11 @@
 
 /* a diagonal entry: off(r13) <- 2^29 - (a*a + b*b) */
     .macro DIAG a, b, off
-    mov     \a, &MPYS
-    mov     \a, &OP2
-    mov     \b, &MACS
-    mov     \b, &OP2
+    MULT    MPYS, \a, \a
+    MULT    MACS, \b, \b
     clr     r14
     mov     #0x2000, r15
-    sub     &RESLO, r14
-    subc    &RESHI, r15
+    RES_SUB r14, r15
     FIN14   \off
     .endm
 
@@ -98,12 +91,7 @@
     .global dq__msp430_rotmat14
     .type dq__msp430_rotmat14, @function
 dq__msp430_rotmat14:
-    push    r9
-    push    r8
-    push    r7
-    push    r6
-    push    r5
-    push    r4
+    PUSH_REGS r9, r8, r7, r6, r5, r4
     call    #.Lq15x4
     PAIR    r5, r6, r4, r7, 2, 6    /* r01 = xy - wz, r10 = xy + wz */
     PAIR    r5, r7, r4, r6, 12, 4   /* r20 = xz - wy, r02 = xz + wy */
@@ -111,12 +99,7 @@ dq__msp430_rotmat14:
     DIAG    r6, r7, 0               /* r00 = 1 - 2(yy + zz) */
     DIAG    r5, r7, 8               /* r11 = 1 - 2(xx + zz) */
     DIAG    r5, r6, 16              /* r22 = 1 - 2(xx + yy) */
-    pop     r4
-    pop     r5
-    pop     r6
-    pop     r7
-    pop     r8
-    pop     r9
+    POP_REGS r4, r5, r6, r7, r8, r9
     ret
     .size dq__msp430_rotmat14, . - dq__msp430_rotmat14
 
@@ -137,10 +120,7 @@ dq__msp430_rotmat14:
     rra     \vh
     rrc     \vl
 1:  mov     \vl, r11
-    rla     r11
-    rlc     \vh
-    rla     r11
-    rlc     \vh
+    SHL32   r11, \vh, 2
     and     #0x3FFF, \vl
     .endm
 
@@ -209,20 +189,14 @@ dq__msp430_rot16:
     jnz     .Lrot_row
     mov     #.Lzero32, r13
 .Lrot_row:
-    mov     @r12, &MPYS
-    mov     r4, &OP2
-    mov     2(r12), &MACS
-    mov     r5, &OP2
-    mov     4(r12), &MACS
-    mov     r6, &OP2
+    MULT    MPYS, @r12, r4          /* A = sum m vl */
+    MULT    MACS, 2(r12), r5
+    MULT    MACS, 4(r12), r6
     mov     &RESLO, r10
     mov     &RESHI, r11
-    mov     @r12, &MPYS
-    mov     r7, &OP2
-    mov     2(r12), &MACS
-    mov     r8, &OP2
-    mov     4(r12), &MACS
-    mov     r9, &OP2
+    MULT    MPYS, @r12, r7          /* B = sum m vh */
+    MULT    MACS, 2(r12), r8
+    MULT    MACS, 4(r12), r9
     add     #6, r12
     add     @r1, r10                /* A + 2^(q-1), then its bits 14.. (sign-extended) */
     addc    2(r1), r11
@@ -230,14 +204,8 @@ dq__msp430_rot16:
     rla     r15
     subc    r15, r15
     inv     r15
-    rla     r10
-    rlc     r11
-    rlc     r15
-    rla     r10
-    rlc     r11
-    rlc     r15
-    add     &RESLO, r11             /* G */
-    addc    &RESHI, r15
+    SHL48   r10, r11, r15, 2
+    RES_ADD r11, r15                /* G */
     mov     6(r1), r10              /* floor(G / 2^k) */
     tst     r10
     jz      2f
@@ -246,12 +214,10 @@ dq__msp430_rot16:
     rra     r15
     rrc     r11
     jmp     2f
-5:  mov     r11, &MPY               /* k >= 2: G 2^(16-k) / 2^16 as (lo(G) m >> 16) + hi(G) m */
-    mov     r10, &OP2
+5:  MULT    MPY, r11, r10           /* k >= 2: G 2^(16-k) / 2^16 as (lo(G) m >> 16) + hi(G) m */
     mov     &RESHI, &RESLO
     clr     &RESHI
-    mov     r15, &MACS
-    mov     r10, &OP2
+    MULT    MACS, r15, r10
     mov     &RESLO, r11
     mov     &RESHI, r15
 2:  tst     4(r1)
@@ -273,18 +239,13 @@ dq__msp430_rot16:
 /* C = a1*b1 + a2*b2 - a3*b3 - a4*b4 (exact int32), reg <- floor((C + 2^15) / 2^16);
  * uses r12, r13 */
     .macro CMAC a1, b1, a2, b2, a3, b3, a4, b4, reg
-    mov     \a1, &MPYS
-    mov     \b1, &OP2
-    mov     \a2, &MACS
-    mov     \b2, &OP2
+    MULT    MPYS, \a1, \b1
+    MULT    MACS, \a2, \b2
     mov     &RESLO, r12
     mov     &RESHI, r13
-    mov     \a3, &MPYS
-    mov     \b3, &OP2
-    mov     \a4, &MACS
-    mov     \b4, &OP2
-    sub     &RESLO, r12
-    subc    &RESHI, r13
+    MULT    MPYS, \a3, \b3
+    MULT    MACS, \a4, \b4
+    RES_SUB r12, r13
     rla     r12
     adc     r13
     push    r13
@@ -297,8 +258,7 @@ dq__msp430_rot16:
 .Lso2:
     mov     &RESHI, r8
     add     r14, r8
-    mov     r8, &MPYS
-    mov     r15, &OP2
+    MULT    MPYS, r8, r15
     mov     &RESHI, r8
     ret
 
@@ -326,13 +286,8 @@ dq__msp430_lpc16:
     mov     r6, 0(r14)
     mov     r7, 2(r14)
     add     #4, r14
-    tst     r7
-    jge     2f
-    inv     r6
-    inv     r7
-    inc     r6
-    adc     r7
-2:  bis     r6, r10
+    ABS32   r6, r7
+    bis     r6, r10
     bis     r7, r11
     dec     r9
     jnz     1b
@@ -406,48 +361,39 @@ dq__msp430_lpc16:
     add     #3, r15
     rla     r15
     mov     .Lpow2(r15), r15
-    mov     r5, &MPYS               /* E00 = -rshr(yy + zz, K) */
-    mov     r5, &OP2
-    mov     r6, &MACS
-    mov     r6, &OP2
+    MULT    MPYS, r5, r5            /* E00 = -rshr(yy + zz, K) */
+    MULT    MACS, r6, r6
     call    #.Lso2
     inv     r8
     inc     r8
     mov     r8, 0(r7)
-    mov     r4, &MPYS               /* E11 = -rshr(xx + zz, K) */
-    mov     r4, &OP2
-    mov     r6, &MACS
-    mov     r6, &OP2
+    MULT    MPYS, r4, r4            /* E11 = -rshr(xx + zz, K) */
+    MULT    MACS, r6, r6
     call    #.Lso2
     inv     r8
     inc     r8
     mov     r8, 8(r7)
-    mov     r4, &MPYS               /* E22 = -rshr(xx + yy, K) */
-    mov     r4, &OP2
-    mov     r5, &MACS
-    mov     r5, &OP2
+    MULT    MPYS, r4, r4            /* E22 = -rshr(xx + yy, K) */
+    MULT    MACS, r5, r5
     call    #.Lso2
     inv     r8
     inc     r8
     mov     r8, 16(r7)
-    mov     r4, &MPYS               /* E01 = rshr(xy, K) - mc_z, E10 = + mc_z */
-    mov     r5, &OP2
+    MULT    MPYS, r4, r5            /* E01 = rshr(xy, K) - mc_z, E10 = + mc_z */
     call    #.Lso2
     mov     r8, r9
     sub     r6, r8
     mov     r8, 2(r7)
     add     r6, r9
     mov     r9, 6(r7)
-    mov     r4, &MPYS               /* E02 = rshr(xz, K) + mc_y, E20 = - mc_y */
-    mov     r6, &OP2
+    MULT    MPYS, r4, r6            /* E02 = rshr(xz, K) + mc_y, E20 = - mc_y */
     call    #.Lso2
     mov     r8, r9
     add     r5, r8
     mov     r8, 4(r7)
     sub     r5, r9
     mov     r9, 12(r7)
-    mov     r5, &MPYS               /* E12 = rshr(yz, K) - mc_x, E21 = + mc_x */
-    mov     r6, &OP2
+    MULT    MPYS, r5, r6            /* E12 = rshr(yz, K) - mc_x, E21 = + mc_x */
     call    #.Lso2
     mov     r8, r9
     sub     r4, r8

@@ -29,8 +29,7 @@
 
 /* u_i = h_i * z * 2^e (z <= 2^15 unsigned: MPYS sees 0x8000 as -2^15, corrected) */
     .macro UOUT h, off
-    mov     \h, &MPYS
-    mov     r5, &OP2
+    MULT    MPYS, \h, r5
     mov     &RESLO, r12
     mov     &RESHI, r7
     tst     r5
@@ -47,13 +46,8 @@
     .macro ABSOR lo, hi
     mov     \lo, r12
     mov     \hi, r15
-    tst     r15
-    jge     94f
-    inv     r12
-    inv     r15
-    inc     r12
-    adc     r15
-94: bis     r12, r10
+    ABS32   r12, r15
+    bis     r12, r10
     bis     r15, r11
     .endm
 
@@ -122,21 +116,15 @@ dq__msp430_vec16:
     jnz     4b
 .Lv_sq:
     /* n2 = sum h_i^2 (< 2^32: the accumulator's low 32 bits) -> r10:r11 */
-    mov     r4, &MPYS
-    mov     r4, &OP2
-    mov     r6, &MACS
-    mov     r6, &OP2
-    mov     r8, &MACS
-    mov     r8, &OP2
+    MULT    MPYS, r4, r4
+    MULT    MACS, r6, r6
+    MULT    MACS, r8, r8
     mov     &RESLO, r10
     mov     &RESHI, r11
     clr     r9                      /* e */
     cmp     #0x4000, r11
     jhs     5f
-    rla     r10
-    rlc     r11
-    rla     r10
-    rlc     r11
+    SHL32   r10, r11, 2
     mov     #1, r9
 5:  /* z = dq_invsqrt_u16(m16 = r11 >= 2^14) -> r5 */
     mov     r11, r12
@@ -144,16 +132,14 @@ dq__msp430_vec16:
     and     #0xFF, r12
     rla     r12
     mov     dq_invsqrt_seed-128(r12), r5    /* z0 */
-    mov     r5, &MPY
-    mov     r5, &OP2
+    MULT    MPY, r5, r5
     mov     &RESLO, r12
     mov     &RESHI, r7
     add     #0x4000, r12
     adc     r7
     rla     r12
     rlc     r7                      /* zz */
-    mov     r11, &MPY
-    mov     r7, &OP2
+    MULT    MPY, r11, r7
     mov     &RESLO, r12
     mov     &RESHI, r7
     add     #0x8000, r12
@@ -163,8 +149,7 @@ dq__msp430_vec16:
     sub     r7, r12                 /* h = 3*2^14 - 2*xzz, 0 if negative */
     jc      6f
     clr     r12
-6:  mov     r5, &MPY
-    mov     r12, &OP2
+6:  MULT    MPY, r5, r12
     mov     &RESLO, r7
     mov     &RESHI, r5
     add     #0x4000, r7
@@ -187,58 +172,31 @@ dq__msp430_vec16:
     jmp     .Lv_ret
 .Lv_norm:
     /* s0 = min(2^16 - 1, floor(m16 * z / 2^14)) -> r6 */
-    mov     r11, &MPY
-    mov     r5, &OP2
+    MULT    MPY, r11, r5
     mov     &RESLO, r12
     mov     &RESHI, r7
     mov     #-1, r6
     cmp     #0x4000, r7
     jhs     1f
-    rla     r12
-    rlc     r7
-    rla     r12
-    rlc     r7
+    SHL32   r12, r7, 2
     mov     r7, r6
-1:  mov     r6, &MPY
-    mov     r6, &OP2
-    sub     &RESLO, r10
-    subc    &RESHI, r11             /* en = n2 - s0^2 */
-    rra     r11
-    rrc     r10
-    rra     r11
-    rrc     r10
-    rra     r11
-    rrc     r10
-    rra     r11
-    rrc     r10
-    rra     r11
-    rrc     r10
-    rra     r11
-    rrc     r10                     /* e16 = floor(en / 2^6) */
-    mov     r10, &MPYS
-    mov     r5, &OP2
+1:  MULT    MPY, r6, r6
+    RES_SUB r10, r11                /* en = n2 - s0^2 */
+    SAR32   r10, r11, 6             /* e16 = floor(en / 2^6) */
+    MULT    MPYS, r10, r5
     mov     &RESHI, r12             /* ph */
     tst     r5
     jge     2f
     add     r10, r12
-2:  rra     r12
+2:  .rept   6
     rra     r12
-    rra     r12
-    rra     r12
-    rra     r12
-    rra     r12
+    .endr
     inc     r12
     rra     r12                     /* d = mant16(ph, 6) */
     clr     r7
-    rla     r6
-    rlc     r7
-    rla     r6
-    rlc     r7                      /* 4 * s0 */
-    clr     r11
-    tst     r12
-    jge     3f
-    mov     #-1, r11
-3:  add     r12, r6
+    SHL32   r6, r7, 2               /* 4 * s0 */
+    SEXT32  r12, r11
+    add     r12, r6
     addc    r11, r7                 /* s1 = r6:r7 */
     sub     #17, r15
     sub     r9, r15                 /* k = bl - 17 - e */
@@ -276,12 +234,9 @@ dq__msp430_vec16:
 .Lv_zero:
     tst     r13
     jz      1f
-    clr     0(r13)
-    clr     2(r13)
-    clr     4(r13)
-    clr     6(r13)
-    clr     8(r13)
-    clr     10(r13)
+    .irp    k, 0, 2, 4, 6, 8, 10
+    clr     \k(r13)
+    .endr
 1:  clr     r12
     clr     r13
 .Lv_ret:
