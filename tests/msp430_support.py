@@ -181,3 +181,35 @@ def mspabi_operands(rec: Tuple[int, ...]) -> Tuple[int, int, int]:
     a = sum(rec[1 + k] << (16 * k) for k in range(4))
     b = sum(rec[5 + k] << (16 * k) for k in range(4))
     return op, a, b
+
+
+# ------------------------------------------------------- helper test images --
+def slot_blocks(elf: Path, records, words: int) -> List[bytes]:
+    """``records`` (each ``words`` 16-bit words) split into input blocks that fit the image's
+    flash slot (header included), in order."""
+    per = (mspsim.bench_slot_bytes(elf) - 2 * mspsim.BENCH_HEADER_WORDS) // (2 * words)
+    if per < 1:
+        raise ValueError(f"{elf}: a record of {words} words does not fit its input slot")
+    return [mspsim.bench_block(records[i:i + per], words) for i in range(0, len(records), per)]
+
+
+def int32s(raw: bytes) -> Tuple[int, ...]:
+    """A record of the console output as little-endian signed 32-bit words."""
+    if len(raw) % 4:
+        raise ValueError(f"a record of {len(raw)} bytes is not a whole number of int32 words")
+    return tuple(int.from_bytes(raw[i:i + 4], "little", signed=True) for i in range(0, len(raw), 4))
+
+
+def run_records(elf: Path, records, words: int, out_words: int, *, runner=None,
+                info: str = None) -> List[Tuple[int, ...]]:
+    """Runs a helper test image over ``records`` (streamed through its slot in blocks) and
+    returns its output, one tuple of ``out_words`` int32 per input record. ``runner``:
+    ``mspsim.run_bench_blocks`` (mspdebug, the default) or ``msp430iss.run_bench_blocks``;
+    ``info``: the one info line every block must print (the image's name), checked."""
+    res = (runner or mspsim.run_bench_blocks)(elf, slot_blocks(elf, records, words))
+    if info is not None:
+        assert res.info and set(res.info) == {info}, res.info
+    assert len(res.records) == len(records)
+    got = [int32s(r) for r in res.records]
+    assert all(len(g) == out_words for g in got), {len(g) for g in got}
+    return got

@@ -376,19 +376,12 @@ def test_calib_split_and_model_are_the_exact_sum_rounded_once():
 @pytest.mark.usefixtures("mcu_build")
 def test_input_asm_kernels_bit_exact_on_the_msp430():
     from dipahrs import msp430iss, mspsim
+    from msp430_support import run_records
     cases = _in_cases()
-    elf = image("in")
-    per = (mspsim.bench_slot_bytes(elf) - 8) // (2 * _IN_WORDS)
     recs = [_in_record(*c) for c in cases]
-    blocks = [mspsim.bench_block(recs[i:i + per], _IN_WORDS) for i in range(0, len(recs), per)]
     want = [_in_expected(*c) for c in cases]
-
-    def dec(r):
-        return tuple(int.from_bytes(r[i:i + 4], "little", signed=True) for i in range(0, 72, 4))
     for run in (mspsim.run_bench_blocks, msp430iss.run_bench_blocks):
-        res = run(elf, blocks)
-        got = [dec(r) for r in res.records]
-        assert len(got) == len(cases)
+        got = run_records(image("in"), recs, _IN_WORDS, 18, runner=run)
         bad = [(c, g, w) for c, g, w in zip(cases, got, want) if g != w]
         assert bad == [], bad[:3]
     # the cases reach the clamps, both shift directions and the low-pass saturation

@@ -126,18 +126,11 @@ def test_det_unit_w_rest_d2_and_unit_z_bit_exact_on_the_msp430(mcu_build):
     boundary, |w_i| = 2^29, n = 1..4) and
     dq_vec3_unit_z / dq_vec3_unit (which run it on this build) in the simulated MSP430F1611
     (mspdebug) give the Python models' values; dq_vec3_unit_z's (|v|, u_z) are dq_vec3_unit's."""
-    from dipahrs import mspsim
-    from msp430_support import image
-    elf = image("det_helpers")
+    from msp430_support import image, run_records
     cases = _det_cases()
-    recs = [_det_record(*c) for c in cases]
-    per = (mspsim.bench_slot_bytes(elf) - 8) // (2 * DET_WORDS)
-    blocks = [mspsim.bench_block(recs[i:i + per], DET_WORDS) for i in range(0, len(recs), per)]
-    res = mspsim.run_bench_blocks(elf, blocks)
-    assert res.info and set(res.info) == {"det helpers"}
-    assert len(res.records) == len(cases)
-    got = [[int.from_bytes(r[i:i + 4], "little", signed=True) for i in range(0, 48, 4)] for r in res.records]
-    bad = [(c, g, e) for c, g, e in zip(cases, got, (_det_expected(*c) for c in cases)) if g != e]
+    got = run_records(image("det_helpers"), [_det_record(*c) for c in cases], DET_WORDS, 12,
+                      info="det helpers")
+    bad = [(c, g, e) for c, g, e in zip(cases, got, (_det_expected(*c) for c in cases)) if g != tuple(e)]
     assert bad == []
     # both k branches and both sides of the boundary were reached
     flags = {(g[0] >> 31) & 1 for g in got}

@@ -506,18 +506,11 @@ def test_meas_chain_bit_exact_on_the_msp430(mcu_build):
     saturation), dq_vec3_unit (unit_n's shift loops), dq_atan2_fast_ba, dq_asin_ba and measure_tilt (both paths) run in the simulated
     MSP430F1611 (mspdebug) give the Python models' values (measure_tilt's exact path: the
     host build's)."""
-    from dipahrs import mspsim
-    from msp430_support import image
-    elf = image("meas_helpers")
+    from msp430_support import image, run_records
     cases = _meas_cases()
-    recs = [_meas_record(*c) for c in cases]
-    per = (mspsim.bench_slot_bytes(elf) - 8) // (2 * MEAS_WORDS)
-    blocks = [mspsim.bench_block(recs[i:i + per], MEAS_WORDS) for i in range(0, len(recs), per)]
-    res = mspsim.run_bench_blocks(elf, blocks)
-    assert res.info and set(res.info) == {"meas helpers"}
-    assert len(res.records) == len(cases)
-    got = [[int.from_bytes(r[i:i + 4], "little", signed=True) for i in range(0, 112, 4)] for r in res.records]
-    bad = [(c, g, w) for c, g, w in zip(cases, got, (_meas_expected(*c) for c in cases)) if g != w]
+    got = run_records(image("meas_helpers"), [_meas_record(*c) for c in cases], MEAS_WORDS, 28,
+                      info="meas helpers")
+    bad = [(c, g, w) for c, g, w in zip(cases, got, (_meas_expected(*c) for c in cases)) if g != tuple(w)]
     assert bad == []
     # the cases reach the rare paths: zero, tiny (bl < 16), k < 0 (bl = 16, 17), saturation,
     # and both tilt paths

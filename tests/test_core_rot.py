@@ -285,13 +285,10 @@ def test_rot_asm_kernels_bit_exact_msp430(mcu_build):  # noqa: F811
     (dipahrs.msp430iss) against the Python models (seeded cases: saturating quaternions, any
     int16 matrix and q in 14..30, vectors beyond ±2^29 (halved), aliased output, lp_follow pairs
     with steps from 1 LSB to 2^22 and every dq_lpc16 outcome)."""
-    from dipahrs import msp430iss, mspsim
-    from msp430_support import image
+    from dipahrs import msp430iss
+    from msp430_support import image, slot_blocks
     elf = image("rot")
-    per = (mspsim.bench_slot_bytes(elf) - 8) // (2 * ROT_WORDS)
-    recs = [_rot_record(*c) for c in ROT_CASES]
-    blocks = [mspsim.bench_block(recs[i:i + per], ROT_WORDS) for i in range(0, len(recs), per)]
-    res = msp430iss.run_bench_blocks(elf, blocks)
+    res = msp430iss.run_bench_blocks(elf, slot_blocks(elf, [_rot_record(*c) for c in ROT_CASES], ROT_WORDS))
     assert len(res.records) == len(ROT_CASES)
     bad = [(c, _rot_decode(r), _rot_expected(*c)) for c, r in zip(ROT_CASES, res.records)
            if _rot_decode(r) != _rot_expected(*c)]

@@ -11,7 +11,7 @@ import pytest
 
 from dipahrs import fixedpoint as fp
 from dipahrs import msp430iss, mspsim
-from msp430_support import image, mcu_build  # noqa: F401
+from msp430_support import image, mcu_build, run_records  # noqa: F401
 
 WORDS = 33
 EDGE = [0, 1, -1, 2, -2, 0x7FFF, 0x8000, -0x8000, -0x8001, 0xFFFF, 0x10000, 0x1FFFF,
@@ -60,14 +60,8 @@ def _expected(a, b, n, neg):
             *quat, *quat)
 
 
-def _decode(rec: bytes):
-    return tuple(int.from_bytes(rec[i:i + 4], "little", signed=True) for i in range(0, 44, 4))
-
-
-def _blocks(elf):
-    per = (mspsim.bench_slot_bytes(elf) - 8) // (2 * WORDS)
-    recs = [_record(*c) for c in CASES]
-    return [mspsim.bench_block(recs[i:i + per], WORDS) for i in range(0, len(recs), per)]
+def _run(runner, info=None):
+    return run_records(image("asm"), [_record(*c) for c in CASES], WORDS, 11, runner=runner, info=info)
 
 
 def test_models_see_the_corners():
@@ -79,18 +73,12 @@ def test_models_see_the_corners():
 
 
 def test_asm_kernels_bit_exact_mspdebug(mcu_build):
-    elf = image("asm")
-    res = mspsim.run_bench_blocks(elf, _blocks(elf))
-    assert res.info and set(res.info) == {"asm 1"}     # one line per block
-    assert len(res.records) == len(CASES)
-    bad = [(c, _decode(r), _expected(*c)) for c, r in zip(CASES, res.records)
-           if _decode(r) != _expected(*c)]
+    got = _run(mspsim.run_bench_blocks, info="asm 1")     # one info line per block
+    bad = [(c, g, _expected(*c)) for c, g in zip(CASES, got) if g != _expected(*c)]
     assert bad == []
 
 
 def test_asm_kernels_bit_exact_iss(mcu_build):
     """The same in dipahrs.msp430iss (the cycle-counting simulator used by the benchmarks)."""
-    elf = image("asm")
-    res = msp430iss.run_bench_blocks(elf, _blocks(elf))
-    got = [_decode(r) for r in res.records]
+    got = _run(msp430iss.run_bench_blocks)
     assert got == [_expected(*c) for c in CASES]
