@@ -107,128 +107,68 @@ static uint16_t udivmod16(uint16_t n, uint16_t d, uint16_t *rem)
     return q;
 }
 
-static uint32_t udivmod32(uint32_t n, uint32_t d, uint32_t *rem)
-{
-    uint32_t q = 0, r = 0;
-    uint16_t i;
-    if (d != 0u && n < d) {
-        *rem = n;
-        return 0;
+/* udivmod32 / udivmod64: the same restoring division as udivmod16 on W-bit words (the
+ * n < d shortcut first); d == 0 gives q = all ones, r = n. */
+#define DQ_DEFINE_UDIVMOD(NAME, T, W)                     \
+    static T NAME(T n, T d, T *rem)                       \
+    {                                                     \
+        T q = 0, r = 0;                                   \
+        uint16_t i;                                       \
+        if (d != 0u && n < d) {                           \
+            *rem = n;                                     \
+            return 0;                                     \
+        }                                                 \
+        for (i = 0; i < (W); i++) {                       \
+            r = (r << 1) | (n >> ((W) - 1u));             \
+            n <<= 1;                                      \
+            q <<= 1;                                      \
+            if (r >= d) {                                 \
+                r -= d;                                   \
+                q |= 1u;                                  \
+            }                                             \
+        }                                                 \
+        *rem = r;                                         \
+        return q;                                         \
     }
-    for (i = 0; i < 32u; i++) {
-        r = (r << 1) | (n >> 31);
-        n <<= 1;
-        q <<= 1;
-        if (r >= d) {
-            r -= d;
-            q |= 1u;
-        }
-    }
-    *rem = r;
-    return q;
-}
-
-static uint64_t udivmod64(uint64_t n, uint64_t d, uint64_t *rem)
-{
-    uint64_t q = 0, r = 0;
-    uint16_t i;
-    if (d != 0u && n < d) {
-        *rem = n;
-        return 0;
-    }
-    for (i = 0; i < 64u; i++) {
-        r = (r << 1) | (n >> 63);
-        n <<= 1;
-        q <<= 1;
-        if (r >= d) {
-            r -= d;
-            q |= 1u;
-        }
-    }
-    *rem = r;
-    return q;
-}
+DQ_DEFINE_UDIVMOD(udivmod32, uint32_t, 32u)
+DQ_DEFINE_UDIVMOD(udivmod64, uint64_t, 64u)
 
 /* magnitude of a two's-complement value, as unsigned (INT_MIN -> 2^(w-1)) */
 #define DQ_ABS_U(T, x) ((x) < 0 ? (T)(0u - (T)(x)) : (T)(x))
 
-int16_t __mspabi_divi(int16_t a, int16_t b)
-{
-    uint16_t r, q = udivmod16(DQ_ABS_U(uint16_t, a), DQ_ABS_U(uint16_t, b), &r);
-    return (int16_t)(((a < 0) != (b < 0)) ? (uint16_t)(0u - q) : q);
-}
-
-int16_t __mspabi_remi(int16_t a, int16_t b)
-{
-    uint16_t r;
-    (void)udivmod16(DQ_ABS_U(uint16_t, a), DQ_ABS_U(uint16_t, b), &r);
-    return (int16_t)((a < 0) ? (uint16_t)(0u - r) : r);
-}
-
-uint16_t __mspabi_divu(uint16_t a, uint16_t b)
-{
-    uint16_t r;
-    return udivmod16(a, b, &r);
-}
-
-uint16_t __mspabi_remu(uint16_t a, uint16_t b)
-{
-    uint16_t r;
-    (void)udivmod16(a, b, &r);
-    return r;
-}
-
-int32_t __mspabi_divli(int32_t a, int32_t b)
-{
-    uint32_t r, q = udivmod32(DQ_ABS_U(uint32_t, a), DQ_ABS_U(uint32_t, b), &r);
-    return (int32_t)(((a < 0) != (b < 0)) ? (0u - q) : q);
-}
-
-int32_t __mspabi_remli(int32_t a, int32_t b)
-{
-    uint32_t r;
-    (void)udivmod32(DQ_ABS_U(uint32_t, a), DQ_ABS_U(uint32_t, b), &r);
-    return (int32_t)((a < 0) ? (0u - r) : r);
-}
-
-uint32_t __mspabi_divul(uint32_t a, uint32_t b)
-{
-    uint32_t r;
-    return udivmod32(a, b, &r);
-}
-
-uint32_t __mspabi_remul(uint32_t a, uint32_t b)
-{
-    uint32_t r;
-    (void)udivmod32(a, b, &r);
-    return r;
-}
-
-int64_t __dq_rt_divlli(int64_t divisor, int64_t dividend)
-{
-    uint64_t r, q = udivmod64(DQ_ABS_U(uint64_t, dividend), DQ_ABS_U(uint64_t, divisor), &r);
-    return (int64_t)(((dividend < 0) != (divisor < 0)) ? (0u - q) : q);
-}
-
-int64_t __dq_rt_remlli(int64_t divisor, int64_t dividend)
-{
-    uint64_t r;
-    (void)udivmod64(DQ_ABS_U(uint64_t, dividend), DQ_ABS_U(uint64_t, divisor), &r);
-    return (int64_t)((dividend < 0) ? (0u - r) : r);
-}
-
-uint64_t __dq_rt_divull(uint64_t divisor, uint64_t dividend)
-{
-    uint64_t r;
-    return udivmod64(dividend, divisor, &r);
-}
-
-uint64_t __dq_rt_remull(uint64_t divisor, uint64_t dividend)
-{
-    uint64_t r;
-    (void)udivmod64(dividend, divisor, &r);
-    return r;
-}
+/* The four division helpers of one width: signed quotient (truncating, C99), signed remainder
+ * (the dividend's sign), unsigned quotient and remainder, all from UDIVMOD. SARGS / UARGS name
+ * the parameters a (dividend) and b (divisor) in the ABI's order: (a, b) for the 16- and
+ * 32-bit helpers, (b, a) for the 64-bit ones that mspabi_ll.S's shims call. */
+#define DQ_DEFINE_DIVISION(S, U, UDIVMOD, DIVS, REMS, DIVU, REMU, SARGS, UARGS) \
+    S DIVS SARGS                                                             \
+    {                                                                        \
+        U r, q = UDIVMOD(DQ_ABS_U(U, a), DQ_ABS_U(U, b), &r);               \
+        return (S)(((a < 0) != (b < 0)) ? (U)(0u - q) : q);                 \
+    }                                                                        \
+    S REMS SARGS                                                             \
+    {                                                                        \
+        U r;                                                                 \
+        (void)UDIVMOD(DQ_ABS_U(U, a), DQ_ABS_U(U, b), &r);                  \
+        return (S)((a < 0) ? (U)(0u - r) : r);                               \
+    }                                                                        \
+    U DIVU UARGS                                                             \
+    {                                                                        \
+        U r;                                                                 \
+        return UDIVMOD(a, b, &r);                                            \
+    }                                                                        \
+    U REMU UARGS                                                             \
+    {                                                                        \
+        U r;                                                                 \
+        (void)UDIVMOD(a, b, &r);                                             \
+        return r;                                                            \
+    }
+DQ_DEFINE_DIVISION(int16_t, uint16_t, udivmod16, __mspabi_divi, __mspabi_remi, __mspabi_divu,
+                   __mspabi_remu, (int16_t a, int16_t b), (uint16_t a, uint16_t b))
+DQ_DEFINE_DIVISION(int32_t, uint32_t, udivmod32, __mspabi_divli, __mspabi_remli, __mspabi_divul,
+                   __mspabi_remul, (int32_t a, int32_t b), (uint32_t a, uint32_t b))
+DQ_DEFINE_DIVISION(int64_t, uint64_t, udivmod64, __dq_rt_divlli, __dq_rt_remlli, __dq_rt_divull,
+                   __dq_rt_remull, (int64_t b, int64_t a), (uint64_t b, uint64_t a))
 
 /* ---- shifts: whole words first, then single bits -------------------------------- */
 typedef union {
