@@ -398,3 +398,25 @@ def test_corrupted_intel_hex_is_refused(tmp_path, capsys):
     f.write_text(bad)
     assert run_cli("--port", "/dev/null", f) == 2
     assert "checksum error" in capsys.readouterr().err
+
+
+def test_write_and_verify_reports_the_first_differing_byte():
+    """flash.write_and_verify (both BSL paths): every block written in order with progress,
+    then read back; the first byte that differs (or is missing) is named with its address."""
+    from dipahrs import flash
+    from dipahrs.errors import DipahrsError
+    mem, said = {}, []
+
+    def write(a, d):
+        mem[a] = bytes(d)
+
+    def say(msg, progress=False):
+        said.append(msg)
+    blocks = [(0x4000, b"\x01\x02\x03\x04"), (0x10000, b"\xaa\xbb")]
+    assert flash.write_and_verify(blocks, write, lambda a, n: mem[a][:n], say, 5) == 6
+    assert mem == dict(blocks) and said[:2] == ["written 4/6 bytes", "written 6/6 bytes"]
+    assert said[-1].startswith("verified 6 bytes")
+    with pytest.raises(DipahrsError, match=r"verify failed at 0x10001: wrote 0xbb, read 0xbf"):
+        flash.write_and_verify(blocks, write, lambda a, n: mem[a][:1] + b"\xbf" if a == 0x10000 else mem[a], say, 5)
+    with pytest.raises(DipahrsError, match=r"verify failed at 0x4003: wrote 0x04, read nothing"):
+        flash.write_and_verify(blocks, write, lambda a, n: mem[a][:3], say, 4)

@@ -255,13 +255,9 @@ class BslPeer:
 
 
 # --- F5xx UART BSL ------------------------------------------------------------------------------
-F5_RX_DATA_BLOCK = 0x10
-F5_RX_PASSWORD = 0x11
-F5_ERASE_SEGMENT = 0x12
-F5_MASS_ERASE = 0x15
-F5_LOAD_PC = 0x17
-F5_TX_DATA_BLOCK = 0x18
-F5_TX_VERSION = 0x19
+# the command codes are the flasher's (one source); the peer's buffer size is its own
+from .flash import (F5_ERASE_SEGMENT, F5_LOAD_PC, F5_MASS_ERASE, F5_RX_DATA_BLOCK,  # noqa: E402
+                    F5_RX_PASSWORD, F5_TX_DATA_BLOCK, F5_TX_VERSION)
 F5_MAX_CORE = 260
 
 

@@ -182,6 +182,28 @@ def check_image(img: Image, mcu: McuSpec, allow_unmarked: bool = False) -> None:
         raise DipahrsError(f"image {img.path}: reset vector 0x{reset:04x} is not in the {mcu.name}'s main flash")
 
 
+def write_and_verify(blocks: List[Tuple[int, bytes]], write, read, say, digits: int) -> int:
+    """Writes every (address, data) block with ``write(a, d)`` (progress through ``say``),
+    then reads each back with ``read(a, n)`` and compares: the first differing byte raises
+    DipahrsError with its address (``digits`` hex digits) and both values. Returns the bytes
+    written."""
+    total = sum(len(d) for _, d in blocks)
+    done = 0
+    t0 = time.monotonic()
+    for a, d in blocks:
+        write(a, d)
+        done += len(d)
+        say(f"written {done}/{total} bytes", progress=True)
+    for a, d in blocks:
+        back = read(a, len(d))
+        if back != d:
+            bad = next((i for i in range(len(d)) if i >= len(back) or back[i] != d[i]))
+            got = f"0x{back[bad]:02x}" if bad < len(back) else "nothing"
+            raise DipahrsError(f"verify failed at 0x{a + bad:0{digits}x}: wrote 0x{d[bad]:02x}, read {got}")
+    say(f"verified {total} bytes in {time.monotonic() - t0:.1f} s")
+    return total
+
+
 def even_blocks(img: Image) -> List[Tuple[int, bytes]]:
     """Segments padded with 0xFF to even start and length (the BSL writes words)."""
     out = []
@@ -305,20 +327,7 @@ def flash_f1xx(port: str, mcu: McuSpec, img: Image, *, password: Optional[Path],
             if password is not None:                 # erase only what the image touches
                 for seg in sorted({_segment_of(mcu, a + i) for a, d in blocks for i in range(0, len(d), 2)}):
                     dev.BSL_ERASE(seg)
-            total = sum(len(d) for _, d in blocks)
-            done = 0
-            t0 = time.monotonic()
-            for a, d in blocks:
-                dev.memory_write(a, d)
-                done += len(d)
-                say(f"written {done}/{total} bytes", progress=True)
-            for a, d in blocks:
-                back = dev.memory_read(a, len(d))
-                if back != d:
-                    bad = next(i for i in range(len(d)) if back[i] != d[i])
-                    raise DipahrsError(f"verify failed at 0x{a + bad:04x}: wrote 0x{d[bad]:02x}, "
-                                       f"read 0x{back[bad]:02x}")
-            say(f"verified {total} bytes in {time.monotonic() - t0:.1f} s")
+            total = write_and_verify(blocks, dev.memory_write, dev.memory_read, say, 4)
             pc = reset_vector(img)
             if run:
                 dev.BSL_LOADPC(pc)
@@ -510,18 +519,7 @@ def flash_f5xx(port: str, mcu: McuSpec, img: Image, *, password: Optional[Path],
             for seg in sorted(touched):
                 if password is not None or mcu.info[0] <= seg <= mcu.info[1]:
                     dev.erase_segment(seg)
-            total = sum(len(d) for _, d in blocks)
-            done = 0
-            for a, d in blocks:
-                dev.write(a, d)
-                done += len(d)
-                say(f"written {done}/{total} bytes", progress=True)
-            for a, d in blocks:
-                back = dev.read(a, len(d))
-                if back != d:
-                    bad = next(i for i in range(len(d)) if back[i] != d[i])
-                    raise DipahrsError(f"verify failed at 0x{a + bad:05x}")
-            say(f"verified {total} bytes")
+            total = write_and_verify(blocks, dev.write, dev.read, say, 5)
             pc = reset_vector(img)
             if run:
                 dev.load_pc(pc)

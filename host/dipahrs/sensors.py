@@ -29,7 +29,7 @@ from typing import Dict, Optional, Union
 import numpy as np
 
 from .errors import SettingsError, TraceError
-from .traces import Trace
+from .traces import Trace, time_steps
 
 G_MPS2 = 9.80665          # standard gravity, used to express ranges in g
 UT_PER_GAUSS = 100.0      # 1 G = 100 µT
@@ -366,10 +366,8 @@ class RawTrace:
 
     @property
     def dt(self) -> np.ndarray:
-        d = np.empty_like(self.t)
-        d[0] = 1.0 / self.rate
-        d[1:] = np.diff(self.t)
-        return d
+        """Per-sample time step (s); the first sample uses the nominal 1/rate."""
+        return time_steps(self.t, self.rate)
 
     def counts(self, kind: str) -> np.ndarray:
         if kind not in KINDS:

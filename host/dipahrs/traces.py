@@ -31,6 +31,15 @@ from .errors import TraceError
 PathLike = Union[str, "os.PathLike[str]"]
 
 
+def time_steps(t: np.ndarray, rate: float) -> np.ndarray:
+    """Per-sample time steps (s) of the time stamps ``t``: the differences, the first sample
+    the nominal 1/``rate``."""
+    d = np.empty_like(t)
+    d[0] = 1.0 / rate
+    d[1:] = np.diff(t)
+    return d
+
+
 @dataclass
 class Trace:
     """One IMU recording (or generated trace), all arrays of the same length ``N``."""
@@ -52,10 +61,7 @@ class Trace:
     @property
     def dt(self) -> np.ndarray:
         """Per-sample time step (s); the first sample uses the nominal 1/rate."""
-        d = np.empty_like(self.t)
-        d[0] = 1.0 / self.rate
-        d[1:] = np.diff(self.t)
-        return d
+        return time_steps(self.t, self.rate)
 
     def slice(self, start: int, stop: int) -> "Trace":
         """A sub-trace of samples ``start:stop`` (time keeps its origin)."""
