@@ -115,7 +115,9 @@ def test_no_64bit_division_in_the_update(mcu_build):  # noqa: F811
     of the rest calibration), and no division helper of the run-time library at all."""
     g = _call_graph(ELF)
     every = _reachable(g, "dipahrs_update")
-    assert "calib_finish" in every and "pf_update" in every and "dq_mul_s32_s32_rshr" in str(every)
+    # (dq_mul_s32_s32_shr: the general-shift product, since wip/fset its own code on the MSP430,
+    # a leaf two calls deep: the graph sees through the calls)
+    assert "calib_finish" in every and "pf_update" in every and "dq_mul_s32_s32_shr" in every
     assert not {f for f in every if f.startswith("__mspabi_div") or f.startswith("__mspabi_rem")}
     per_sample = _reachable(g, "dipahrs_update", stop=("calib_finish",))
     divs = {f for f in per_sample if "div" in f}

@@ -10,67 +10,124 @@ static const unsigned SENSOR_Q[3] = {23u, 16u, 16u};   /* gyr rad/s Q23, acc m/s
 
 /* ------------------------------------------------------------------ settings → configuration */
 
-static int32_t deg_q16_to_ba(int32_t deg_q16)
+/* sat32(round(x·2^k / d)) (rounded half away from zero, dq_sdiv64_32_round), 1 <= k <= 31, d > 0;
+ * x·2^k assembled from its two 32-bit words (round 6: no 64-bit shift code, the same value) */
+DQ_COLD static int32_t shl_div_round(int32_t x, unsigned k, uint32_t d)
 {
-    return dq_sat32(dq_sdiv64_32_round((int64_t)deg_q16 * 32768, 180u));
+    uint32_t hi = (uint32_t)dq_asr32(x, 32u - k), lo = (uint32_t)x << k;
+    uint64_t u = ((uint64_t)hi << 32) | lo;
+    int64_t v = ((hi & 0x80000000u) != 0u) ? -(int64_t)(~u) - 1 : (int64_t)u;   /* two's complement */
+    return dq_sat32(dq_sdiv64_32_round(v, d));
 }
 
-/* 1/tau as inv = 2^(30+sh) / tau_us with sh = bitlen(tau_us) − 1 (inv in (2^29, 2^30]). */
+/* degrees Q16 → binary angle: round(deg·2^15 / 180), saturated */
+static int32_t deg_q16_to_ba(int32_t deg_q16)
+{
+    return shl_div_round(deg_q16, 15u, 180u);
+}
+
+/* a − b when a > b, else 0 */
+DQ_COLD static int32_t sub_pos(int32_t a, int32_t b)
+{
+    return (a > b) ? a - b : 0;
+}
+
+/* 1/tau as inv = 2^(30+sh) / tau_us with sh = bitlen(tau_us) − 1 (inv in (2^29, 2^30]),
+ * rounded to nearest (+ tau_us/2 before the floor division). The dividend 2^(30+sh) + tau_us/2
+ * is assembled from its two 32-bit words (round 6: no 64-bit variable shift, the same value). */
 DQ_COLD static void recip_tau(uint32_t tau_us, uint32_t *inv, uint8_t *sh)
 {
     unsigned b;
+    uint32_t nh, nl;
     if (tau_us == 0u) { *inv = 0u; *sh = 0u; return; }
     b = dq_bitlen32(tau_us) - 1u;
-    *inv = (uint32_t)dq_udiv64_32(((uint64_t)1 << (30u + b)) + (tau_us >> 1), tau_us);
+    nh = (b >= 2u) ? ((uint32_t)1 << (b - 2u)) : 0u;
+    nl = ((b >= 2u) ? 0u : ((uint32_t)1 << (30u + b))) + (tau_us >> 1);   /* no carry: b < 2 → tau_us < 4 */
+    *inv = (uint32_t)dq_udiv64_32(((uint64_t)nh << 32) | nl, tau_us);
     *sh = (uint8_t)b;
 }
 
+/* alpha = min(2^30, floor((dt_us·inv + 2^(sh−1)) / 2^sh)) (Q30; inv = 0: 0). Round 6: the
+ * rounded shift is dq_mul_s32_s32_shr's (dt_us <= 10^6 and inv <= 2^30 fit int32; its int32
+ * saturation is above the 2^30 cap: the same values); sh = 0 only for tau_us = 1 (inv = 2^30),
+ * where dt_us >= 1 gives the cap. */
 DQ_COLD static int32_t alpha_q30(uint32_t dt_us, uint32_t inv, uint8_t sh)
 {
-    uint64_t a;
+    int32_t a;
     if (inv == 0u) return 0;
-    a = ((uint64_t)dt_us * inv + (((uint64_t)1 << sh) >> 1)) >> sh;
-    return (a >= ((uint64_t)1 << 30)) ? DQ_ONE_Q30 : (int32_t)a;
+    if (sh == 0u) return (dt_us != 0u) ? DQ_ONE_Q30 : 0;
+    a = dq_mul_s32_s32_shr((int32_t)dt_us, (int32_t)inv, sh);
+    return (a >= DQ_ONE_Q30) ? DQ_ONE_Q30 : a;
 }
+
+/* (round 6, engineer B: the ms → µs conversions and the four time constants as one loop over
+ * member offsets instead of code per member; the same values) */
+#define DQ_U32_AT(base, off) (*(uint32_t *)(void *)((unsigned char *)(base) + (off)))
+#define DQ_CU32_AT(base, off) (*(const uint32_t *)(const void *)((const unsigned char *)(base) + (off)))
+static const uint8_t DQ_MS_OFF[7] = {
+    (uint8_t)offsetof(dipahrs_settings_t, calib_ms), (uint8_t)offsetof(dipahrs_settings_t, rest_min_ms),
+    (uint8_t)offsetof(dipahrs_settings_t, max_reject_ms), (uint8_t)offsetof(dipahrs_settings_t, acc_tau_ms),
+    (uint8_t)offsetof(dipahrs_settings_t, heading_tau_ms), (uint8_t)offsetof(dipahrs_settings_t, mag_tau_ms),
+    (uint8_t)offsetof(dipahrs_settings_t, bias_tau_ms)};
+/* the first three: µs stored; the last four: inv_tau_* (and sh_tau_* in DQ_SH_OFF) */
+static const uint8_t DQ_US_OFF[7] = {
+    (uint8_t)offsetof(dipahrs_config_t, calib_us), (uint8_t)offsetof(dipahrs_config_t, rest_min_us),
+    (uint8_t)offsetof(dipahrs_config_t, max_reject_us), (uint8_t)offsetof(dipahrs_config_t, inv_tau_acc),
+    (uint8_t)offsetof(dipahrs_config_t, inv_tau_psi), (uint8_t)offsetof(dipahrs_config_t, inv_tau_mag),
+    (uint8_t)offsetof(dipahrs_config_t, inv_tau_bias)};
+static const uint8_t DQ_SH_OFF[4] = {
+    (uint8_t)offsetof(dipahrs_config_t, sh_tau_acc), (uint8_t)offsetof(dipahrs_config_t, sh_tau_psi),
+    (uint8_t)offsetof(dipahrs_config_t, sh_tau_mag), (uint8_t)offsetof(dipahrs_config_t, sh_tau_bias)};
+typedef char dq_cfg_off_fits_[(sizeof(dipahrs_config_t) <= 255u) ? 1 : -1];
 
 DQ_COLD static void derive(dipahrs_config_t *c, const dipahrs_settings_t *s)
 {
     int32_t rg;
-    c->calib_us = s->calib_ms * 1000u;
-    c->qs_lo_q16 = (s->gravity_q16 > s->acc_tol_q16) ? s->gravity_q16 - s->acc_tol_q16 : 0;
+    unsigned i;
+    c->qs_lo_q16 = sub_pos(s->gravity_q16, s->acc_tol_q16);
     c->qs_hi_q16 = s->gravity_q16 + s->acc_tol_q16;
-    c->rest_lo_q16 = (s->gravity_q16 > s->rest_acc_q16) ? s->gravity_q16 - s->rest_acc_q16 : 0;
+    c->rest_lo_q16 = sub_pos(s->gravity_q16, s->rest_acc_q16);
     c->rest_hi_q16 = s->gravity_q16 + s->rest_acc_q16;
     rg = dq_rshr32(s->rest_gyr_q24, 1u);
     c->rest_gyr_q23 = rg;
     c->rest_gyr2_q30 = (uint32_t)dq_mul_s32_s32_q30(rg * 128, rg * 128);
-    c->rest_min_us = s->rest_min_ms * 1000u;
     c->dip_floor_ba = deg_q16_to_ba(s->dip_floor_deg_q16);
     c->dip_ref_ba = deg_q16_to_ba(s->dip_ref_deg_q16);
     c->gate_ba = deg_q16_to_ba(s->heading_gate_deg_q16);
-    c->gate_unit_ba = dq_sat32(dq_sdiv64_32_round((int64_t)c->gate_ba * 16777216,
-                                                       (uint32_t)s->n_sigma_q24));
-    c->max_reject_us = s->max_reject_ms * 1000u;
-    /* acc_order = 2: two stages of acc_tau/2 (µs: exact, acc_tau_ms·1000 is even) */
-    recip_tau(s->acc_tau_ms * 1000u / (s->acc_order == 2u ? 2u : 1u), &c->inv_tau_acc, &c->sh_tau_acc);
-    recip_tau(s->heading_tau_ms * 1000u, &c->inv_tau_psi, &c->sh_tau_psi);
-    recip_tau(s->mag_tau_ms * 1000u, &c->inv_tau_mag, &c->sh_tau_mag);
-    recip_tau(s->bias_tau_ms * 1000u, &c->inv_tau_bias, &c->sh_tau_bias);
+    c->gate_unit_ba = shl_div_round(c->gate_ba, 24u, (uint32_t)s->n_sigma_q24);
+    /* calib_us, rest_min_us, max_reject_us = ms·1000; then the reciprocals of acc_tau (acc_order
+     * = 2: two stages of acc_tau/2, µs: exact, acc_tau_ms·1000 is even), heading_tau, mag_tau,
+     * bias_tau */
+    for (i = 0; i < 7u; i++) {
+        /* (ms·1000/2 = ms·500: acc_tau_ms <= 60000, no wrap) */
+        uint32_t us = DQ_CU32_AT(s, DQ_MS_OFF[i]) * ((i == 3u && s->acc_order == 2u) ? 500u : 1000u);
+        if (i < 3u) {
+            DQ_U32_AT(c, DQ_US_OFF[i]) = us;
+        } else {
+            recip_tau(us, &DQ_U32_AT(c, DQ_US_OFF[i]), (uint8_t *)c + DQ_SH_OFF[i - 3u]);
+        }
+    }
 }
 
-/* per-dt coefficients (recomputed only when dt changes) */
+/* per-dt coefficients (recomputed only when dt changes; round 6: without 64-bit variable
+ * shifts, the same values) */
 static void set_dt(dipahrs_state_t *st, uint32_t dt_us)
 {
+    static const uint16_t alpha_off[4] = {
+        (uint16_t)offsetof(dipahrs_state_t, alpha_acc), (uint16_t)offsetof(dipahrs_state_t, alpha_psi),
+        (uint16_t)offsetof(dipahrs_state_t, beta_mag), (uint16_t)offsetof(dipahrs_state_t, a_bias)};
     const dipahrs_settings_t *s = &st->settings;
     const dipahrs_config_t *c = &st->cfg;
     uint64_t p;
+    unsigned i;
     st->dt_us = dt_us;
-    st->dt_q30 = (int32_t)(((uint64_t)dt_us * (uint32_t)DQ_US_TO_Q30_Q20 + ((uint64_t)1 << 19)) >> 20);
-    st->half_dt_q30 = (int32_t)(((uint64_t)dt_us * (uint32_t)DQ_US_TO_Q30_Q20 + ((uint64_t)1 << 20)) >> 21);
-    st->alpha_acc = alpha_q30(dt_us, c->inv_tau_acc, c->sh_tau_acc);
-    st->alpha_psi = alpha_q30(dt_us, c->inv_tau_psi, c->sh_tau_psi);
-    st->beta_mag = alpha_q30(dt_us, c->inv_tau_mag, c->sh_tau_mag);
-    st->a_bias = alpha_q30(dt_us, c->inv_tau_bias, c->sh_tau_bias);
+    /* floor((dt·K + 2^19) / 2^20), floor((dt·K + 2^20) / 2^21): < 2^31 for dt_us <= 10^6 */
+    st->dt_q30 = dq_mul_s32_s32_shr((int32_t)dt_us, DQ_US_TO_Q30_Q20, 20u);
+    st->half_dt_q30 = dq_mul_s32_s32_shr((int32_t)dt_us, DQ_US_TO_Q30_Q20, 21u);
+    for (i = 0; i < 4u; i++) {
+        *(int32_t *)(void *)((unsigned char *)st + alpha_off[i]) =
+            alpha_q30(dt_us, DQ_CU32_AT(c, DQ_US_OFF[3u + i]), ((const uint8_t *)c)[DQ_SH_OFF[i]]);
+    }
     st->lag_dt_q30 = dq_mul_s32_s32_shr(s->mag_lag_q24, st->dt_q30, 24u);
     st->s_t_q30 = dq_mul_s32_s32_shr(s->sigma_tilt_q24, st->dt_q30, 24u);
     st->s_h_q30 = dq_mul_s32_s32_shr(s->sigma_heading_q24, st->dt_q30, 24u);
@@ -80,10 +137,13 @@ static void set_dt(dipahrs_state_t *st, uint32_t dt_us)
         st->eps_m = 0u;
         st->eps_x = 0;
     } else {
-        uint32_t ph = (uint32_t)(p >> 32), m, m2;
-        unsigned nb = (ph != 0u) ? 32u + dq_bitlen32(ph) : dq_bitlen32((uint32_t)p);   /* bit length */
+        uint32_t ph = (uint32_t)(p >> 32), pl = (uint32_t)p, m, m2;
+        unsigned nb = (ph != 0u) ? 32u + dq_bitlen32(ph) : dq_bitlen32(pl);   /* bit length */
         int x, x2;
-        m = (uint32_t)((nb >= 16u) ? (p >> (nb - 16u)) : (p << (16u - nb)));
+        /* m = floor(p / 2^(nb−16)) or p·2^(16−nb): p's top 16 bits, from the two words */
+        if (nb <= 16u) m = pl << (16u - nb);
+        else if (nb < 48u) m = (ph << (48u - nb)) | (pl >> (nb - 16u));
+        else m = ph >> (nb - 48u);
         x = (int)nb - 16 - 55;
         m2 = dq_mul_u16((uint16_t)m, (uint16_t)m);
         x2 = 2 * x;

@@ -24,6 +24,28 @@ static uint32_t dq__shsub32(uint32_t r, uint32_t n, uint32_t d, uint32_t *rem)
     } else {
         i = 0;
     }
+#if defined(__MSP430__)
+    {
+        /* round 6 (engineer B, wip/fset): the steps in assembly (~100 B instead of ~300, ~13
+         * cycles a step): (r:n) shifted left as one 64-bit word (RLA/RLC; the carry out is the
+         * 33-bit remainder's top bit), the quotient bits shifted into n's low end (after 32 − i
+         * steps n holds the quotient: the same values as the C below) */
+        uint16_t nl = (uint16_t)n, nh = (uint16_t)(n >> 16), rl = (uint16_t)r, rh = (uint16_t)(r >> 16);
+        uint16_t cnt = (uint16_t)(32u - i);
+        const uint16_t dl = (uint16_t)d, dh = (uint16_t)(d >> 16);
+        (void)q;
+        __asm__("1:\n\t"
+                "rla %0\n\trlc %1\n\trlc %2\n\trlc %3\n\t"
+                "jc 2f\n\t"
+                "cmp %6, %3\n\tjlo 3f\n\tjne 2f\n\tcmp %5, %2\n\tjlo 3f\n"
+                "2:\n\tsub %5, %2\n\tsubc %6, %3\n\tbis #1, %0\n"
+                "3:\n\tdec %4\n\tjnz 1b"
+                : "+r"(nl), "+r"(nh), "+r"(rl), "+r"(rh), "+r"(cnt)
+                : "r"(dl), "r"(dh));
+        *rem = ((uint32_t)rh << 16) | rl;
+        return ((uint32_t)nh << 16) | nl;
+    }
+#else
     for (; i < 32u; i++) {
         bool carry = (r & 0x80000000u) != 0u;
         r = (r << 1) | (n >> 31);
@@ -33,6 +55,7 @@ static uint32_t dq__shsub32(uint32_t r, uint32_t n, uint32_t d, uint32_t *rem)
     }
     *rem = r;
     return q;
+#endif
 }
 
 uint32_t dq_udiv32(uint32_t n, uint32_t d)
@@ -54,9 +77,19 @@ DQ_COLD uint64_t dq_udiv64_32(uint64_t n, uint32_t d)
 
 DQ_COLD int64_t dq_sdiv64_32_round(int64_t n, uint32_t d)
 {
-    uint64_t a = (n < 0) ? (0u - (uint64_t)n) : (uint64_t)n;
-    uint64_t q = dq_udiv64_32(a + (uint64_t)(d >> 1), d);
-    return (n < 0) ? -(int64_t)q : (int64_t)q;
+    /* round 6: |n| + d/2 on the two 32-bit words (carry by compare), the same values as the
+     * 64-bit form (|n| + d/2 < 2^64: no wrap for |n| <= 2^63) */
+    uint64_t u = (uint64_t)n, q;
+    uint32_t lo = (uint32_t)u, hi = (uint32_t)(u >> 32), h = d >> 1;
+    bool neg = (hi & 0x80000000u) != 0u;
+    if (neg) {                                    /* 0 − u: ~u + 1 */
+        lo = 0u - lo;
+        hi = ~hi + ((lo == 0u) ? 1u : 0u);
+    }
+    lo += h;
+    if (lo < h) hi++;
+    q = dq_udiv64_32(((uint64_t)hi << 32) | lo, d);
+    return neg ? -(int64_t)q : (int64_t)q;
 }
 
 /* floor(sqrt(x)) bit by bit on the 32-bit root: r | b is kept when (r | b)² <= x. The square
@@ -196,7 +229,7 @@ static int32_t unit_n(const int32_t *v, int32_t *u, unsigned n, unsigned i0)
     if (k == 29u) {
         for (i = i0; i < n; i++) u[i] = dq_mul_s32_s32_q30(dq_u2s32((uint32_t)w[i] << 1), z);
         /* norm = floor((n2x·z + 2^28) / 2^29); 2·n2x fits unless n2x = 2^30 (then general) */
-        norm = (n2x < DQ_ONE_Q30) ? dq_mul_s32_s32_q30(n2x * 2, z) : dq_mul_s32_s32_rshr(n2x, z, 29u);
+        norm = (n2x < DQ_ONE_Q30) ? dq_mul_s32_s32_q30(n2x * 2, z) : dq_mul_s32_s32_shr(n2x, z, 29u);
     } else {
         for (i = i0; i < n; i++) u[i] = dq_mul_s32_s32_q30(dq_u2s32((uint32_t)w[i] << 2), z);
         norm = dq_mul_s32_s32_q30(n2x, z);
@@ -289,24 +322,31 @@ void dq_quat_mul_conj(const int32_t a[4], const int32_t b[4], int32_t out[4])
 /* The nine Q30 products, then the entries in int64 saturated to int32. For a unit q (|q|² < 1.5)
  * every entry is within int32 and the saturation never acts: computed modulo 2^32 (uint32,
  * two's complement) the entries are the same bits, without the int64 sums (2.2 KB of MSP430
- * flash and ~1,500 cycles). */
+ * flash and ~1,500 cycles). Round 6 (engineer B, wip/fset): the nine products and the nine
+ * entries as two table-driven loops (the same products, the same sums modulo 2^32, the same
+ * bits): 1,026 -> ~200 B of MSP430 flash; dq_rotmat is off the per-sample path (calibration
+ * finish, TRIAD near upside down, lp_follow's large-step fallback). */
 void dq_rotmat(const int32_t q[4], int32_t r[9])
 {
-#define U30(a, b) ((uint32_t)dq_mul_s32_s32_q30((a), (b)))
-    uint32_t xx = U30(q[1], q[1]), yy = U30(q[2], q[2]), zz = U30(q[3], q[3]);
-    uint32_t xy = U30(q[1], q[2]), xz = U30(q[1], q[3]), yz = U30(q[2], q[3]);
-    uint32_t wx = U30(q[0], q[1]), wy = U30(q[0], q[2]), wz = U30(q[0], q[3]);
-#undef U30
-    const uint32_t one = (uint32_t)DQ_ONE_Q30;
-    r[0] = dq_u2s32(one - 2u * (yy + zz));
-    r[1] = dq_u2s32(2u * (xy - wz));
-    r[2] = dq_u2s32(2u * (xz + wy));
-    r[3] = dq_u2s32(2u * (xy + wz));
-    r[4] = dq_u2s32(one - 2u * (xx + zz));
-    r[5] = dq_u2s32(2u * (yz - wx));
-    r[6] = dq_u2s32(2u * (xz - wy));
-    r[7] = dq_u2s32(2u * (yz + wx));
-    r[8] = dq_u2s32(one - 2u * (xx + yy));
+    /* P_k = q_i·q_j (Q30, rounded half up), i = pq[k] >> 4, j = pq[k] & 15:
+     * xx yy zz xy xz yz wx wy wz */
+    static const uint8_t pq[9] = {0x11u, 0x22u, 0x33u, 0x12u, 0x13u, 0x23u, 0x01u, 0x02u, 0x03u};
+    /* entry k from P_a and P_b (a = ab[k] & 15, b = ab[k] >> 4): t = P_a + P_b, or P_a − P_b
+     * when bit k of DQ_ROTMAT_SUB is set; r_k = 2t off the diagonal, 2^30 − 2t on it (k = 0, 4, 8):
+     * r0 = 1 − 2(yy + zz), r1 = 2(xy − wz), r2 = 2(xz + wy), r3 = 2(xy + wz), r4 = 1 − 2(xx + zz),
+     * r5 = 2(yz − wx), r6 = 2(xz − wy), r7 = 2(yz + wx), r8 = 1 − 2(xx + yy) */
+    static const uint8_t ab[9] = {0x21u, 0x83u, 0x74u, 0x83u, 0x20u, 0x65u, 0x74u, 0x65u, 0x10u};
+#define DQ_ROTMAT_SUB 0x62u
+    uint32_t p[9];
+    unsigned k;
+    for (k = 0; k < 9u; k++) p[k] = (uint32_t)dq_mul_s32_s32_q30(q[pq[k] >> 4], q[pq[k] & 15u]);
+    for (k = 0; k < 9u; k++) {
+        uint32_t a = p[ab[k] & 15u], b = p[ab[k] >> 4];
+        uint32_t t = (((DQ_ROTMAT_SUB >> k) & 1u) != 0u) ? a - b : a + b;
+        t += t;
+        r[k] = dq_u2s32(((k & 3u) == 0u) ? (uint32_t)DQ_ONE_Q30 - t : t);
+    }
+#undef DQ_ROTMAT_SUB
 }
 
 void dq_rotate(const int32_t r[9], const int32_t v[3], int32_t out[3])
@@ -784,3 +824,11 @@ int32_t dq_vec3_unit_z(const int32_t v[3], int32_t *uz)
     *uz = u[2];
     return n;
 }
+
+/* ---- set-up flash, round 6 (engineer B, wip/fset) ----------------------------------------- */
+
+#if DQ_MUL_SHARED
+/* the one MSP430 copy of these mul.h products (qmath.h's DQ_MUL_SHARED): aliases of this file's */
+int32_t dq__shared_mul_s32_s32_q31(int32_t a, int32_t b) __attribute__((alias("dq_mul_s32_s32_q31")));
+int32_t dq__shared_mul_s32_s16_q15(int32_t a, int16_t b) __attribute__((alias("dq_mul_s32_s16_q15")));
+#endif

@@ -57,7 +57,25 @@ int32_t dq_sat32(int64_t x);
 #if DQ_SHARED_DEFINE
 DQ_SHARED int64_t dq_floor_shr64(int64_t x, unsigned n)
 {
+#if defined(__MSP430__)
+    /* round 6 (engineer B, wip/fset): on the two 32-bit words, the high one shifted
+     * arithmetically (m = its sign mask, (hi ^ m) >> k ^ m), the low one taking the high word's
+     * bits: the same values with 32-bit shifts only (no __lshrdi3 in the image) */
+    uint64_t u = (uint64_t)x;
+    uint32_t lo = (uint32_t)u, hi = (uint32_t)(u >> 32);
+    uint32_t m = 0u - (hi >> 31);
+    if (n >= 32u) {
+        lo = ((hi ^ m) >> (n - 32u)) ^ m;
+        hi = m;
+    } else if (n != 0u) {
+        lo = (lo >> n) | (hi << (32u - n));
+        hi = ((hi ^ m) >> n) ^ m;
+    }
+    u = ((uint64_t)hi << 32) | lo;
+    return (m != 0u) ? -(int64_t)(~u) - 1 : (int64_t)u;      /* two's complement, no UB */
+#else
     return (x >= 0) ? (x >> n) : -(int64_t)((((uint64_t)(-(x + 1))) >> n) + 1u);
+#endif
 }
 #else
 int64_t dq_floor_shr64(int64_t x, unsigned n);
@@ -140,6 +158,18 @@ DQ_FORCE_INLINE int32_t dq_rshr32(int32_t x, unsigned n)
 #if DQ_SHARED_DEFINE
 DQ_SHARED int32_t dq_asl32_sat(int32_t x, unsigned n)
 {
+#if defined(__MSP430__)
+    /* round 6 (engineer B, wip/fset): n doublings, each checked (2x fits iff −2^30 <= x < 2^30):
+     * x·2^n fits iff every partial x·2^k does, so the same values (n >= 31: the sign's limit, 0
+     * for 0) in ~60 B instead of 222 (the variable 32-bit shifts and their compares); ~14
+     * cycles a step, off the F1611's per-sample path */
+    for (; n != 0u && x != 0; n--) {
+        if (x >= ((int32_t)1 << 30)) return INT32_MAX;
+        if (x < -((int32_t)1 << 30)) return INT32_MIN;
+        x = dq_u2s32((uint32_t)x << 1);
+    }
+    return x;
+#else
     int32_t lim;
     if (n == 0u) return x;
     if (n >= 31u) return (x > 0) ? INT32_MAX : ((x < 0) ? INT32_MIN : 0);
@@ -147,6 +177,7 @@ DQ_SHARED int32_t dq_asl32_sat(int32_t x, unsigned n)
     if (x > lim) return INT32_MAX;
     if (x < -lim - 1) return INT32_MIN;
     return dq_u2s32((uint32_t)x << n);
+#endif
 }
 #else
 int32_t dq_asl32_sat(int32_t x, unsigned n);
@@ -183,7 +214,57 @@ static inline int16_t dq_q30_to_q15(int32_t x)
 #if DQ_SHARED_DEFINE
 DQ_SHARED int32_t dq_mul_s32_s32_shr(int32_t a, int32_t b, unsigned n)
 {
-    return dq_mul_s32_s32_rshr(a, b, n);     /* mul.h: portable int64, or the MPY's 48-bit top */
+#if defined(__MSP430__) && DIPAHRS_MUL_IMPL != DIPAHRS_MUL_PORTABLE
+    /* round 6 (engineer B, wip/fset): off the per-sample path (set-up, calibration finish, rare
+     * branches), so in sign-magnitude form for flash (~200 B instead of mul.h's 544-byte
+     * dq_mul_s32_s32_rshr): P = |a|·|b| exact as four 16-bit words w3:w2:w1:w0 (MPY, MAC
+     * columns); the negative sign rounds −P half up: floor((−P + 2^(n−1)) / 2^n) = −R with
+     * R = floor((P − 1 + 2^(n−1)) / 2^n) (P > 0), so P' = P − [−]; then R =
+     * floor((floor(P' / 2^(n−1)) + 1) / 2) (word moves for 16 bits, one-bit RRC steps, the +1 and
+     * the last halving as an ADD/ADC and RRC chain); R saturated to INT32_MAX (+) or 2^31 (−).
+     * The same values. */
+    const uint32_t ua = dq_abs32(a), ub = dq_abs32(b);
+    const uint16_t al = (uint16_t)ua, ah = (uint16_t)(ua >> 16), bl = (uint16_t)ub, bh = (uint16_t)(ub >> 16);
+    const bool ng = (a < 0) != (b < 0);
+    uint16_t w0, w1, w2, w3;
+    unsigned k = n - 1u;
+    uint32_t r;
+    DQ__IRQ_SAVE();
+    DQ__MPY = al;
+    DQ__OP2 = bl;
+    w0 = DQ__RESLO;
+    DQ__RESLO = DQ__RESHI;
+    DQ__RESHI = 0;
+    DQ__MAC = al;
+    DQ__OP2 = bh;
+    DQ__MAC = ah;
+    DQ__OP2 = bl;
+    w1 = DQ__RESLO;
+    DQ__RESLO = DQ__RESHI;
+    DQ__RESHI = DQ__SUMEXT;
+    DQ__MAC = ah;
+    DQ__OP2 = bh;
+    w2 = DQ__RESLO;
+    w3 = DQ__RESHI;
+    DQ__IRQ_RESTORE();
+    if (ng) {
+        if ((w0 | w1 | w2 | w3) == 0u) return 0;
+        __asm__("sub #1, %0\n\tsubc #0, %1\n\tsubc #0, %2\n\tsubc #0, %3"
+                : "+r"(w0), "+r"(w1), "+r"(w2), "+r"(w3));
+    }
+    for (; k >= 16u; k -= 16u) { w0 = w1; w1 = w2; w2 = w3; w3 = 0u; }
+    for (; k != 0u; k--) {
+        __asm__("clrc\n\trrc %3\n\trrc %2\n\trrc %1\n\trrc %0" : "+r"(w0), "+r"(w1), "+r"(w2), "+r"(w3));
+    }
+    __asm__("add #1, %0\n\tadc %1\n\tadc %2\n\tadc %3\n\tclrc\n\trrc %3\n\trrc %2\n\trrc %1\n\trrc %0"
+            : "+r"(w0), "+r"(w1), "+r"(w2), "+r"(w3));
+    if ((w2 | w3) != 0u) return ng ? INT32_MIN : INT32_MAX;
+    r = ((uint32_t)w1 << 16) | w0;
+    if (!ng) return (w1 >= 0x8000u) ? INT32_MAX : (int32_t)r;
+    return (r >= 0x80000000u) ? INT32_MIN : -(int32_t)r;
+#else
+    return dq_mul_s32_s32_rshr(a, b, n);     /* mul.h: portable int64 (or the MPY's 48-bit top) */
+#endif
 }
 #else
 int32_t dq_mul_s32_s32_shr(int32_t a, int32_t b, unsigned n);
@@ -203,6 +284,17 @@ int32_t dq_add_sat32(int32_t a, int32_t b);
 #if DQ_SHARED_DEFINE
 DQ_SHARED unsigned dq_bitlen32(uint32_t x)
 {
+#if defined(__MSP430__)
+    /* round 6 (engineer B, wip/fset): the nonzero high or low word shifted out one bit at a
+     * time (RRC loop, as qmath.c's bitlen_w): the same values, 282 -> ~30 B of flash, at most
+     * 16 iterations of 5 cycles (set-up, calibration and rare paths only) */
+    uint16_t w = (uint16_t)(x >> 16);
+    unsigned n = 16u;
+    if (w == 0u) { w = (uint16_t)x; n = 0u; }
+    if (w == 0u) return 0u;
+    __asm__("1:\n\tinc %0\n\tclrc\n\trrc %1\n\tjnz 1b" : "+r"(n), "+r"(w));
+    return n;
+#else
     unsigned n = 0;
     if (x >= 0x10000u) { x >>= 16; n = 16u; }
     if (x >= 0x100u) { x >>= 8; n += 8u; }
@@ -210,6 +302,7 @@ DQ_SHARED unsigned dq_bitlen32(uint32_t x)
     if (x >= 0x4u) { x >>= 2; n += 2u; }
     if (x >= 0x2u) { x >>= 1; n += 1u; }
     return n + (unsigned)x;
+#endif
 }
 #else
 unsigned dq_bitlen32(uint32_t x);
@@ -461,6 +554,27 @@ uint32_t dq__msp430_rest_d2(const int32_t g[3], const int32_t b[3], uint32_t rg)
 int32_t dq__msp430_vec16(const int32_t *v, int32_t *u, unsigned want_norm);
 #else
 #define DQ_VEC_ASM 0
+#endif
+
+/* ---- set-up flash, round 6 (engineer B, wip/fset) ----------------------------------------- */
+
+/* DQ_MUL_SHARED: mul.h's larger static inline products that several objects call out of line
+ * (the MSP430 core is built -fno-inline: one copy per object) are, on the MSP430, one copy in
+ * qmath.o: qmath.c defines dq__shared_* as aliases of its own copy of mul.h's function (the same
+ * code, the same values), the core's other files call them through these macros. Not on the host
+ * (static inline there). */
+#if defined(__MSP430__) && !defined(DIPAHRS_NO_MUL_SHARED)
+#define DQ_MUL_SHARED 1
+int32_t dq__shared_mul_s32_s32_q31(int32_t a, int32_t b);
+int32_t dq__shared_mul_s32_s16_q15(int32_t a, int16_t b);
+/* (only in the core's files, which include src/internal.h and are linked with qmath.o; a test
+ * kernel that includes mul.h / qmath.h alone keeps mul.h's own copies) */
+#if !defined(DQ_QMATH_IMPL) && defined(DIPAHRS_INTERNAL_H)
+#define dq_mul_s32_s32_q31(a, b) dq__shared_mul_s32_s32_q31((a), (b))
+#define dq_mul_s32_s16_q15(a, b) dq__shared_mul_s32_s16_q15((a), (b))
+#endif
+#else
+#define DQ_MUL_SHARED 0
 #endif
 
 #endif /* DIPAHRS_QMATH_H */
