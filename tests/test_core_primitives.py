@@ -213,3 +213,169 @@ def test_gaussian_stream_statistics():
     g = np.array([LIB.dq_gauss(lane) for _ in range(200_000)], float)
     assert abs(g.mean()) < 1.5
     assert abs(g.std() - R.GAUSS_SIGMA) < 1.0
+
+
+# ---- set-up flash, round 6 (engineer B, wip/fset): the MSP430-only forms ------------------
+# dq_floor_shr64, dq_asl32_sat (dq_shift32), dq_bitlen32, dq_mul_s32_s32_shr, dq_isqrt64 and
+# dq__shsub32 (dq_udiv32 / dq_udiv64_32) have their own code on the MSP430 (qmath.h / qmath.c
+# #if __MSP430__), and dq_mul_s32_s32_q31 / dq_mul_s32_s16_q15 are shared aliases there: the
+# F1611 core objects, linked into a small harness and run on the cycle-counting ISS, against
+# Python integers (seeded cases and edges; the host build above covers the portable C).
+
+_HARNESS_C = r"""
+#include "dipahrs/qmath.h"
+volatile uint16_t h_op, h_n;
+volatile int32_t h_a, h_b, h_q[4], h_r[9];
+volatile int64_t h_x, h_r64;
+void h_done(void) __attribute__((noinline));
+void h_done(void) { __asm__ volatile(""); }
+int main(void)
+{
+    for (;;) {
+        unsigned op = h_op, i;
+        int32_t q[4], r[9];
+        if (op == 0) h_r64 = dq_floor_shr64(h_x, h_n);
+        else if (op == 1) h_r[0] = dq_asl32_sat(h_a, h_n);
+        else if (op == 2) h_r[0] = dq_shift32(h_a, (int)(int16_t)h_n);
+        else if (op == 3) h_r[0] = (int32_t)dq_bitlen32((uint32_t)h_a);
+        else if (op == 4) {
+            for (i = 0; i < 4u; i++) q[i] = h_q[i];
+            dq_rotmat(q, r);
+            for (i = 0; i < 9u; i++) h_r[i] = r[i];
+        }
+        else if (op == 5) h_r[0] = dq_mul_s32_s32_shr(h_a, h_b, h_n);
+        else if (op == 6) h_r[0] = dq_mul_s32_s32_q31(h_a, h_b);
+        else if (op == 7) h_r[0] = dq_mul_s32_s16_q15(h_a, (int16_t)h_b);
+        else if (op == 8) h_r[0] = (int32_t)dq_udiv32((uint32_t)h_a, (uint32_t)h_b);
+        else if (op == 9) h_r64 = (int64_t)dq_udiv64_32((uint64_t)h_x, (uint32_t)h_b);
+        else if (op == 10) h_r64 = dq_sdiv64_32_round(h_x, (uint32_t)h_b);
+        else if (op == 11) h_r[0] = (int32_t)dq_isqrt64((uint64_t)h_x);
+        h_done();
+    }
+}
+"""
+
+
+import os  # noqa: E402
+import random  # noqa: E402
+import struct  # noqa: E402
+import subprocess  # noqa: E402
+
+from msp430_support import ROOT, mcu_build  # noqa: E402,F401  (fixture)
+
+
+@pytest.mark.skipif(os.environ.get("DIPAHRS_CORE_VARIANT") == "ubsan",
+                    reason="MSP430 code: run once, in the release pass")
+def test_msp430_setup_helpers_bit_exact(mcu_build, tmp_path):  # noqa: F811
+    from dipahrs.msp430iss import Iss
+
+    f1 = ROOT / "build" / "mcu" / "msp430f1611"
+    ld = ROOT / "firmware" / "ports" / "msp430" / "ld"
+    (tmp_path / "h.c").write_text(_HARNESS_C)
+    cc = ["clang", "--target=msp430", "-mmcu=msp430f1611", "-std=c99", "-Wall", "-Wextra", "-Werror",
+          "-pedantic", "-ffreestanding", "-Os", "-fno-inline", "-ffunction-sections", "-fdata-sections",
+          f"-I{ROOT / 'firmware' / 'core' / 'include'}", f"-I{ROOT / 'firmware' / 'ports' / 'msp430' / 'include'}",
+          "-c", str(tmp_path / "h.c"), "-o", str(tmp_path / "h.o")]
+    p = subprocess.run(cc, capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    link = ["ld.lld", "-T", str(ld / "msp430f1611.ld"), "-L", str(ld), "--gc-sections", "-o",
+            str(tmp_path / "h.elf"), str(f1 / "rt" / "crt0.o"), str(tmp_path / "h.o"),
+            str(f1 / "core" / "qmath.o"), str(f1 / "core" / "tables.o"), str(f1 / "libdqrt.a")]
+    p = subprocess.run(link, capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    iss = Iss(tmp_path / "h.elf")
+    iss.run_until(["h_done"])
+    M32, M64 = (1 << 32) - 1, (1 << 64) - 1
+
+    def s32(v):
+        v &= M32
+        return v - (1 << 32) if v >> 31 else v
+
+    def s64(v):
+        v &= M64
+        return v - (1 << 64) if v >> 63 else v
+
+    def rhu(p, n):
+        return (p + (1 << (n - 1))) >> n
+
+    def call(op, a=0, b=0, n=0, x=0, q=(0, 0, 0, 0)):
+        iss.write("h_op", struct.pack("<H", op))
+        iss.write("h_n", struct.pack("<H", n & 0xFFFF))
+        iss.write("h_a", struct.pack("<i", a))
+        iss.write("h_b", struct.pack("<i", b))
+        iss.write("h_x", struct.pack("<q", x))
+        iss.write("h_q", struct.pack("<4i", *q))
+        iss.run_until(["h_done"])
+        if op in (0, 9, 10):
+            return struct.unpack("<q", iss.read("h_r64", 8))[0]
+        if op == 4:
+            return list(struct.unpack("<9i", iss.read("h_r", 36)))
+        return struct.unpack("<i", iss.read("h_r", 4))[0]
+
+    def rotmat(q):
+        P = {(i, j): fx.sat32(rhu(q[i] * q[j], 30)) for i in range(4) for j in range(i, 4)}
+        xx, yy, zz, xy, xz, yz = P[1, 1], P[2, 2], P[3, 3], P[1, 2], P[1, 3], P[2, 3]
+        wx, wy, wz, one = P[0, 1], P[0, 2], P[0, 3], 1 << 30
+        return [s32(v) for v in (one - 2 * (yy + zz), 2 * (xy - wz), 2 * (xz + wy), 2 * (xy + wz),
+                                 one - 2 * (xx + zz), 2 * (yz - wx), 2 * (xz - wy), 2 * (yz + wx),
+                                 one - 2 * (xx + yy))]
+
+    rnd = random.Random(20261217)
+
+    def r32():
+        k = rnd.randrange(33)
+        v = rnd.getrandbits(k) if k else 0
+        return s32(-v if rnd.random() < 0.5 else v)
+
+    def r64():
+        k = rnd.randrange(65)
+        v = rnd.getrandbits(k) if k else 0
+        return max(-(1 << 63), min((1 << 63) - 1, -v if rnd.random() < 0.5 else v))
+
+    E = [0, 1, -1, 2, -2, 3, 1 << 30, -(1 << 30), (1 << 31) - 1, -(1 << 31), 0x7FFF, 0x8000, -0x8000,
+         0xFFFF, 0x10000, -0x10001, 1125899907]
+    bad = []
+
+    def check(what, got, exp):
+        if got != exp:
+            bad.append((what, got, exp))
+
+    for a in E:
+        for b in E:
+            for n in (1, 2, 15, 16, 17, 24, 29, 31, 32, 33, 48, 62):
+                check(("shr", a, b, n), call(5, a=a, b=b, n=n), fx.sat32(rhu(a * b, n)))
+        for n in (0, 1, 2, 30, 31, 32, 40):
+            check(("asl32", a, n), call(1, a=a, n=n), fx.sat32(a << n))
+        check(("bitlen", a), call(3, a=a), (a & M32).bit_length())
+    for x in (0, 1, -1, (1 << 63) - 1, -(1 << 63) + 1, 1 << 62, -(1 << 62), 12345678901234, -12345678901234):
+        for d in (1, 3, 180, 1 << 23, (1 << 32) - 1):
+            mag = (abs(x) + (d >> 1)) // d
+            check(("sdiv64", x, d), call(10, x=x, b=s32(d)), s64(-mag if x < 0 else mag))
+        for n in (0, 1, 31, 32, 33, 62):
+            check(("floor_shr64", x, n), call(0, x=x, n=n), x >> n)
+    for ux in [(1 << 64) - 1, (1 << 64) - 2, 1 << 63, (1 << 62) - 1, 1 << 32, (1 << 32) - 1] + list(range(20)):
+        check(("isqrt", ux), call(11, x=s64(ux)) & M32, math.isqrt(ux))
+    for it in range(250):
+        a, b, x = r32(), r32(), r64()
+        n = rnd.randrange(1, 63)
+        check(("shr", a, b, n), call(5, a=a, b=b, n=n), fx.sat32(rhu(a * b, n)))
+        check(("q31", a, b), call(6, a=a, b=b), fx.sat32(rhu(a * b, 31)))
+        b16 = s32(b) & 0xFFFF
+        b16 -= 65536 if b16 >= 32768 else 0
+        check(("q15", a, b16), call(7, a=a, b=b16), fx.sat32(rhu(a * b16, 15)))
+        s = rnd.randrange(-40, 40)
+        check(("shift32", a, s), call(2, a=a, n=s), fx.sat32(a << s) if s >= 0 else (0 if s < -31 else rhu(a, -s)))
+        n = rnd.randrange(63)
+        check(("floor_shr64", x, n), call(0, x=x, n=n), x >> n)
+        d = (r32() & M32) or 1
+        num = rnd.getrandbits(rnd.randrange(1, 33))
+        check(("udiv32", num, d), call(8, a=s32(num), b=s32(d)) & M32, num // d)
+        check(("udiv64", x, d), call(9, x=x, b=s32(d)) & M64, (x & M64) // d)
+        mag = (abs(x) + (d >> 1)) // d
+        check(("sdiv64", x, d), call(10, x=x, b=s32(d)), s64(-mag if x < 0 else mag))
+        check(("isqrt", x), call(11, x=x) & M32, math.isqrt(x & M64))
+        v = [rnd.gauss(0, 1) for _ in range(4)]
+        nv = math.sqrt(sum(t * t for t in v))
+        q = [int(round(t / nv * (1 << 30))) for t in v] if it % 2 else [r32() >> 1 for _ in range(4)]
+        check(("rotmat", tuple(q)), call(4, q=q), rotmat(q))
+    assert not bad, bad[:5]

@@ -632,16 +632,17 @@ static void update_one(dipahrs_state_t *st, const dipahrs_raw_t *raw, uint32_t d
 DQ_COLD static void restart(dipahrs_state_t *st)
 {
     unsigned i;
+    unsigned char *z = (unsigned char *)st;
     calib_reset(st);
     for (i = 0; i < 3u; i++) {
         st->bias_q23[i] = 0;
-        st->acc_e_q16[i] = 0;
-        st->mag_e_q16[i] = 0;
         st->bias_lo[i] = 0;
-        st->acc_e_lo[i] = 0;
-        st->mag_e_lo[i] = 0;
-        st->acc_e1_q16[i] = 0;
-        st->acc_e1_lo[i] = 0;
+    }
+    /* acc_e_q16, mag_e_q16, acc_e_lo, mag_e_lo, acc_e1_q16, acc_e1_lo (adjacent members; round 6:
+     * one byte loop, the same zeros) */
+    for (i = (unsigned)offsetof(dipahrs_state_t, acc_e_q16);
+         i < (unsigned)(offsetof(dipahrs_state_t, acc_e1_lo) + sizeof st->acc_e1_lo); i++) {
+        z[i] = 0u;
     }
     for (i = 0; i < (unsigned)DIPAHRS_MAX_PARTICLES; i++) st->lanes[i] = 1u;
     dq_seed_lanes(st->lanes, st->settings.seed, st->settings.particles);
@@ -756,18 +757,18 @@ DQ_COLD dipahrs_internal_t dipahrs_get_internal(const dipahrs_state_t *st)
     return v;
 }
 
+/* restart's byte loop zeroes exactly these six int32[3] members (a reordering of dipahrs.h stops the build) */
+typedef char dq_lp_states_adjacent_[(offsetof(dipahrs_state_t, acc_e1_lo) + sizeof(int32_t[3])
+                                     - offsetof(dipahrs_state_t, acc_e_q16) == 18u * sizeof(int32_t)
+                                     && offsetof(dipahrs_state_t, mag_e_q16) == offsetof(dipahrs_state_t, acc_e_q16) + 12u
+                                     && offsetof(dipahrs_state_t, acc_e_lo) == offsetof(dipahrs_state_t, acc_e_q16) + 24u
+                                     && offsetof(dipahrs_state_t, mag_e_lo) == offsetof(dipahrs_state_t, acc_e_q16) + 36u
+                                     && offsetof(dipahrs_state_t, acc_e1_q16) == offsetof(dipahrs_state_t, acc_e_q16) + 48u) ? 1 : -1];
+
+/* (round 6: the invalid-state output as a constant, the same fields) */
+static const dipahrs_output_t dq_output_none = {{DQ_ONE_Q30, 0, 0, 0}, DQ_ONE_Q30, 0, 0, 0, 0u, 0u};
+
 DQ_COLD dipahrs_output_t dipahrs_get_output(const dipahrs_state_t *st)
 {
-    dipahrs_output_t o;
-    unsigned i;
-    if (valid(st)) return st->out;
-    for (i = 0; i < 4u; i++) o.q[i] = 0;
-    o.q[0] = DQ_ONE_Q30;
-    o.k_q30 = DQ_ONE_Q30;
-    o.norm_dev_q16 = 0;
-    o.dip_dev_ba = 0;
-    o.dpsi_ba = 0;
-    o.flags = 0;
-    o.fired = 0;
-    return o;
+    return valid(st) ? st->out : dq_output_none;
 }

@@ -96,6 +96,24 @@ DQ_COLD int64_t dq_sdiv64_32_round(int64_t n, uint32_t d)
  * from three 16×16 products, assembled and compared in 32-bit words (no 64-bit shifts). */
 DQ_COLD uint32_t dq_isqrt64(uint64_t x)
 {
+#if defined(__MSP430__)
+    /* round 6 (engineer B, wip/fset): integer Newton from above on the MSP430 (flash: ~150 B
+     * instead of ~360; calib_finish only, once): r0 = 2^ceil(bl/2) >= √x (2^32 − 1 for bl > 62),
+     * r ← floor((r + floor(x / r)) / 2) (dq_udiv64_32) while that decreases; the last r is
+     * floor(√x) — the same values as the bit-by-bit root below */
+    uint32_t xh = (uint32_t)(x >> 32), xl = (uint32_t)x, r;
+    unsigned bl = (xh != 0u) ? 32u + dq_bitlen32(xh) : dq_bitlen32(xl);
+    if (bl == 0u) return 0u;
+    r = (bl > 62u) ? UINT32_MAX : (uint32_t)1 << ((bl + 1u) >> 1);
+    for (;;) {
+        uint64_t q = dq_udiv64_32(x, r), sum = (uint64_t)r + q;
+        uint32_t sh = (uint32_t)(sum >> 32), t;
+        if (sh > 1u) return r;                    /* sum / 2 >= 2^32 > r (x near 2^64) */
+        t = (sh << 31) | ((uint32_t)sum >> 1);
+        if (t >= r) return r;
+        r = t;
+    }
+#else
     uint32_t r = 0, b, xh = (uint32_t)(x >> 32), xl = (uint32_t)x;
     for (b = 0x80000000u; b != 0u; b >>= 1) {
         uint32_t t = r | b;
@@ -109,6 +127,7 @@ DQ_COLD uint32_t dq_isqrt64(uint64_t x)
         if (sh < xh || (sh == xh && sl <= xl)) r = t;
     }
     return r;
+#endif
 }
 
 int32_t dq_invsqrt_q30(int32_t x)
