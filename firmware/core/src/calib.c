@@ -13,6 +13,48 @@
  */
 #include "internal.h"
 
+/* An error: *bad = field (if bad), DIPAHRS_ERROR_RANGE. */
+DQ_COLD static dipahrs_result_t cal_fail(dipahrs_field_t *bad, dipahrs_field_t field)
+{
+    if (bad) *bad = field;
+    return DIPAHRS_ERROR_RANGE;
+}
+
+/* dq_asr32 (floor(x / 2^n), 0 <= n <= 31) out of line: one copy where the inline form's
+ * constant shifts took 40-50 bytes each (set-up and calibration code, not the update). */
+static int32_t asr_n(int32_t x, unsigned n)
+{
+    return dq_asr32(x, n);
+}
+
+/* Bit length of a uint64 (0 for 0), from its 32-bit halves (no 64-bit shift). */
+static unsigned bitlen64(uint32_t hi, uint32_t lo)
+{
+    return (hi != 0u) ? 32u + dq_bitlen32(hi) : dq_bitlen32(lo);
+}
+
+/* floor((|a|·2^e + add) / k), k > 0: a matrix entry's magnitude (|a| <= 2^15; every caller's
+ * e keeps |a|·2^e + add below 2^60). */
+DQ_COLD static uint64_t cal_entry(int16_t a, unsigned e, uint32_t k, uint32_t add)
+{
+    return dq_udiv64_32(((uint64_t)dq_abs32(a) << e) + add, k);
+}
+
+/* R = floor((Σ_j m_j·c_j + 2^14) / 2^15) for m_j = mh_j·2^14 + ml_j (|mh| <= 2^14, ml in
+ * [0, 2^14), int16 c): = floor((A + floor((B + 2^14) / 2^14)) / 2) with A = Σ mh·c,
+ * B = Σ ml·c (|A|, |B| < 3·2^29: int32 sums of 16×16 products), exact. Not saturated
+ * (|R| <= 3·2^28). calib_apply's rows and calib_set_sensor's offset terms. */
+static int32_t cal_row(const int16_t mh[3], const int16_t ml[3], const int16_t c[3])
+{
+    int32_t a = 0, b = 0;
+    unsigned j;
+    for (j = 0; j < 3u; j++) {
+        a += dq_mul_s16(mh[j], c[j]);
+        b += dq_mul_s16(ml[j], c[j]);
+    }
+    return asr_n(a + asr_n(b + 16384, 14u), 1u);
+}
+
 DQ_COLD void calib_identity(dipahrs_sensor_cal_t *out, unsigned q_out)
 {
     dipahrs_calibration_t id;
@@ -25,60 +67,40 @@ DQ_COLD void calib_identity(dipahrs_sensor_cal_t *out, unsigned q_out)
     (void)calib_set_sensor(out, &id, q_out, NULL);
 }
 
+/* m_ij = round(A_ij · 2^e / k_j) (half up in magnitude, sign of A_ij), e = 17 + q_out + sh with
+ * sh such that max_ij floor(|A_ij| · 2^(17+q_out) / k_j) · 2^sh lies in [2^27, 2^28), so
+ * |m_ij| <= 2^28; b_i = floor((Σ_j m_ij·offset_j + 2^14) / 2^15) (cal_row, exact); shift = −sh.
+ * The sensitivities are tested (> 0) before any division by them. */
 DQ_COLD dipahrs_result_t calib_set_sensor(dipahrs_sensor_cal_t *out, const dipahrs_calibration_t *cal,
                                           unsigned q_out, dipahrs_field_t *bad)
 {
     uint64_t mx = 0;
     unsigned i, j;
     int sh, e;
-    dipahrs_sensor_cal_t c;
-    for (j = 0; j < 3u; j++) {
-        if (cal->sensitivity_q16[j] <= 0) {
-            if (bad) *bad = DIPAHRS_FIELD_SENSITIVITY;
-            return DIPAHRS_ERROR_RANGE;
-        }
+    /* the largest |A_ij| · 2^(17+q) / k_j (output-format units per count, × 2^15) has the bit
+     * length of the OR of them all; row-major, so the first three entries test k_0..k_2 */
+    for (i = 0, j = 0; i < 9u; i++) {
+        int32_t k = cal->sensitivity_q16[j];
+        if (k <= 0) return cal_fail(bad, DIPAHRS_FIELD_SENSITIVITY);
+        mx |= cal_entry(cal->alignment_q14[i], 17u + q_out, (uint32_t)k, 0u);
+        if (++j == 3u) j = 0;
     }
-    /* largest |A_ij| · 2^(17+q) / k_j (output-format units per count, × 2^15) */
-    for (i = 0; i < 3u; i++) {
-        for (j = 0; j < 3u; j++) {
-            int32_t a = cal->alignment_q14[3u * i + j];
-            uint64_t num = (uint64_t)dq_abs32(a) << (17u + q_out);
-            uint64_t r = dq_udiv64_32(num, (uint32_t)cal->sensitivity_q16[j]);
-            if (r > mx) mx = r;
-        }
-    }
-    if (mx == 0u) {
-        if (bad) *bad = DIPAHRS_FIELD_ALIGNMENT;
-        return DIPAHRS_ERROR_RANGE;
-    }
-    /* choose sh so that max |m| = mx · 2^sh lies in [2^27, 2^28) */
-    {
-        uint32_t mh = (uint32_t)(mx >> 32);
-        unsigned nb = (mh != 0u) ? 32u + dq_bitlen32(mh) : dq_bitlen32((uint32_t)mx);   /* bit length */
-        sh = 28 - (int)nb;
-    }
+    if (mx == 0u) return cal_fail(bad, DIPAHRS_FIELD_ALIGNMENT);
+    sh = 28 - (int)bitlen64((uint32_t)(mx >> 32), (uint32_t)mx);
     e = 17 + (int)q_out + sh;                 /* m_ij = A_ij · 2^e / k_j */
-    if (sh < -31 || sh > 31 || e < 0) {   /* e >= 13 for any valid input */
-        if (bad) *bad = DIPAHRS_FIELD_SENSITIVITY;
-        return DIPAHRS_ERROR_RANGE;
+    if (sh < -31 || sh > 31 || e < 0) return cal_fail(bad, DIPAHRS_FIELD_SENSITIVITY);   /* e >= 13 for any valid input */
+    /* no error after this point: out is written in place */
+    for (i = 0, j = 0; i < 9u; i++) {
+        int16_t a = cal->alignment_q14[i];
+        uint32_t k = (uint32_t)cal->sensitivity_q16[j];
+        int32_t m = (int32_t)(uint32_t)cal_entry(a, (unsigned)e, k, k >> 1);   /* <= 2^28 */
+        if (a < 0) m = -m;
+        out->mh[i] = (int16_t)asr_n(m, 14u);
+        out->ml[i] = (int16_t)((uint32_t)m & 0x3FFFu);
+        if (++j == 3u) j = 0;
     }
-    for (i = 0; i < 3u; i++) {
-        int64_t bsum = 0;
-        for (j = 0; j < 3u; j++) {
-            int32_t a = cal->alignment_q14[3u * i + j];
-            uint32_t k = (uint32_t)cal->sensitivity_q16[j];
-            uint64_t mag;
-            int64_t m;
-            mag = dq_udiv64_32(((uint64_t)dq_abs32(a) << (unsigned)e) + (k >> 1), k);
-            m = (a < 0) ? -(int64_t)mag : (int64_t)mag;
-            c.mh[3u * i + j] = (int16_t)dq_asr32((int32_t)m, 14u);      /* |m| < 2^28 */
-            c.ml[3u * i + j] = (int16_t)((uint32_t)(int32_t)m & 0x3FFFu);
-            bsum += m * cal->offset_counts[j];
-        }
-        c.b[i] = (int32_t)dq_floor_shr64(bsum + 16384, 15);
-    }
-    c.shift = (int8_t)(-sh);
-    *out = c;
+    for (i = 0; i < 3u; i++) out->b[i] = cal_row(out->mh + 3u * i, out->ml + 3u * i, cal->offset_counts);
+    out->shift = (int8_t)(-sh);
     return DIPAHRS_OK;
 }
 
@@ -103,61 +125,77 @@ void calib_apply(const dipahrs_sensor_cal_t *c, const int16_t counts[3], int32_t
 {
     unsigned i;
     for (i = 0; i < 3u; i++) {
-        const int16_t *mh = c->mh + 3u * i, *ml = c->ml + 3u * i;
-        int32_t a = dq_mul_s16(mh[0], counts[0]) + dq_mul_s16(mh[1], counts[1]) + dq_mul_s16(mh[2], counts[2]);
-        int32_t b = dq_mul_s16(ml[0], counts[0]) + dq_mul_s16(ml[1], counts[1]) + dq_mul_s16(ml[2], counts[2]);
-        int32_t acc = dq_asr32(a + dq_asr32(b + 16384, 14u), 1u) - c->b[i];
+        int32_t acc = cal_row(c->mh + 3u * i, c->ml + 3u * i, counts) - c->b[i];
         if (c->shift != 0) acc = dq_shift32(acc, c->shift);      /* shift 0: the same value */
         out[i] = (acc > VEC_LIMIT) ? VEC_LIMIT : ((acc < -VEC_LIMIT) ? -VEC_LIMIT : acc);
     }
 }
 #endif
 
-DQ_COLD void calib_reset(dipahrs_state_t *st)
+/* The rest calibration's state, n_cal .. sum_ddip2, is one block of integer members (zeroed
+ * bytewise by calib_reset); the norm's and the dip's per-statistic members are parallel blocks
+ * (calib_finish loops over the two). */
+typedef char calib_state_check[(offsetof(dipahrs_state_t, dip0_ba) == offsetof(dipahrs_state_t, norm0_q16) + 4u
+                                && offsetof(dipahrs_state_t, dip_ref_ba) == offsetof(dipahrs_state_t, norm_ref_q16) + 20u
+                                && offsetof(dipahrs_state_t, sigma_dip_ba) == offsetof(dipahrs_state_t, sigma_norm_q16) + 20u
+                                && offsetof(dipahrs_state_t, thr_dip_ba) == offsetof(dipahrs_state_t, thr_norm_q16) + 20u
+                                && offsetof(dipahrs_state_t, nthr_dip_ba) == offsetof(dipahrs_state_t, nthr_norm_q16) + 20u
+                                && offsetof(dipahrs_state_t, soft_dip_ba) == offsetof(dipahrs_state_t, soft_norm_q16) + 20u
+                                && offsetof(dipahrs_state_t, sum_ddip) == offsetof(dipahrs_state_t, sum_dnorm) + 16u
+                                && offsetof(dipahrs_state_t, sum_ddip2) == offsetof(dipahrs_state_t, sum_dnorm2) + 16u
+                                && offsetof(dipahrs_state_t, n_dip) == offsetof(dipahrs_state_t, n_cal) + 4u) ? 1 : -1];
+
+/* The state's member at byte offset off (offsetof of a member of that type): a pointer formed from
+ * the state's bytes, like offsetof itself (no indexing past a member). */
+#define ST_AT(type, st, off) ((type *)(void *)((unsigned char *)(st) + (off)))
+
+/* q = the unit quaternion e_k (k = 0: identity; k = 1: 180° about x), Q30. */
+static void quat_unit(int32_t q[4], unsigned k)
 {
     unsigned i;
+    for (i = 0; i < 4u; i++) q[i] = (i == k) ? DQ_ONE_Q30 : 0;
+}
+
+DQ_COLD void calib_reset(dipahrs_state_t *st)
+{
+    unsigned char *p = ST_AT(unsigned char, st, offsetof(dipahrs_state_t, n_cal));
+    size_t n = offsetof(dipahrs_state_t, sum_ddip2) + sizeof st->sum_ddip2 - offsetof(dipahrs_state_t, n_cal);
+    while (n-- != 0u) *p++ = 0;          /* counters, t_cal_us, sums, first-sample values: 0 */
     st->phase = PHASE_CALIBRATING;
-    st->n_cal = 0;
-    st->n_dip = 0;
-    st->t_cal_us = 0;
-    for (i = 0; i < 3u; i++) {
-        st->sum_acc[i] = 0;
-        st->sum_mag[i] = 0;
-        st->sum_gyr[i] = 0;
-    }
-    st->norm0_q16 = 0;
-    st->dip0_ba = 0;
-    st->sum_dnorm = 0;
-    st->sum_dnorm2 = 0;
-    st->sum_ddip = 0;
-    st->sum_ddip2 = 0;
-    st->q[0] = DQ_ONE_Q30;
-    st->q[1] = 0;
-    st->q[2] = 0;
-    st->q[3] = 0;
+    quat_unit(st->q, 0u);
     st->rest_us = 0;
     st->reject_us = 0;
     st->dpsi_lp_ba = 0;
 }
 
-/* a + b for a, b >= 0 (sums of squares), saturated at INT64_MAX. */
-static int64_t add_sat64_nonneg(int64_t a, int64_t b)
-{
-    return (a > INT64_MAX - b) ? INT64_MAX : a + b;
-}
-
-/* d² exactly (< 2^62); one 16×16 product when |d| < 2^15 (the usual case: the deviations
- * from the first sample are small), the 32×32 → 64 product otherwise. Same value either way. */
+/* d² exactly (<= 2^62); one 16×16 product when |d| < 2^15 (the usual case: the deviations
+ * from the first sample are small), the C 64-bit product otherwise (the run-time library's
+ * 64×64 multiply on the MSP430, which the image links anyway: no inline 32×32 → 64 copy here).
+ * Same value either way. */
 static int64_t sq64(int32_t d)
 {
     if (d >= -32767 && d <= 32767) return (int64_t)(uint32_t)dq_mul_s16((int16_t)d, (int16_t)d);
-    return dq_mul_s32_s32_s64(d, d);
+    return (int64_t)d * d;
 }
 
 /* *s += x (the calibration sums; one out-of-line copy of the 64-bit add instead of eleven). */
 static void add64(int64_t *s, int32_t x)
 {
     *s += x;
+}
+
+/* One shifted statistic: *x0 = x at *count = 0 (the first value); Σd += d, Σd² += d² (saturated
+ * at INT64_MAX: both terms are >= 0 and < 2^63, their unsigned sum does not wrap), d = x − *x0
+ * (|x|, |x0| <= 2^30: no overflow); ++*count. */
+static void shifted_add(int32_t *x0, int64_t *sd, int64_t *sd2, uint32_t *count, int32_t x)
+{
+    int32_t d;
+    uint64_t u;
+    if ((*count)++ == 0u) *x0 = x;
+    d = x - *x0;
+    add64(sd, d);
+    u = (uint64_t)*sd2 + (uint64_t)sq64(d);
+    *sd2 = (((uint32_t)(u >> 32) & 0x80000000u) != 0u) ? INT64_MAX : (int64_t)u;   /* u >= 2^63 */
 }
 
 /* One rest-calibration sample. au, na: the accelerometer's unit vector and norm as
@@ -173,65 +211,86 @@ void calib_accumulate(dipahrs_state_t *st, const int32_t gyr[3], const int32_t a
         add64(&st->sum_gyr[i], gyr[i]);
     }
     n = dq_vec3_unit(mag, mu);
-    if (st->n_cal == 0u) st->norm0_q16 = n;
-    {
-        int32_t d = n - st->norm0_q16;
-        add64(&st->sum_dnorm, d);
-        st->sum_dnorm2 = add_sat64_nonneg(st->sum_dnorm2, sq64(d));
-    }
+    shifted_add(&st->norm0_q16, &st->sum_dnorm, &st->sum_dnorm2, &st->n_cal, n);   /* n_cal++ */
     if (n > 0 && na > 0) {
-        /* dip = asin(ĝ·m̂), ĝ = −a/|a| points down (Eq. 11) */
+        /* dip = asin(ĝ·m̂), ĝ = −a/|a| points down (Eq. 11); in [−2^30, 2^30] */
         int32_t s = dq_dot3_q30(au, mu);
-        int32_t dip = dq_asin_ba((s == INT32_MIN) ? INT32_MAX : -s);
-        int32_t d;
-        if (st->n_dip == 0u) st->dip0_ba = dip;
-        d = dip - st->dip0_ba;               /* both in [−2^30, 2^30] */
-        add64(&st->sum_ddip, d);
-        st->sum_ddip2 = add_sat64_nonneg(st->sum_ddip2, sq64(d));
-        st->n_dip++;
+        shifted_add(&st->dip0_ba, &st->sum_ddip, &st->sum_ddip2, &st->n_dip,   /* n_dip++ */
+                    dq_asin_ba(-(s + (int32_t)(s == INT32_MIN))));          /* −s, INT32_MIN → INT32_MAX */
     }
-    st->n_cal++;
-    st->t_cal_us = (st->t_cal_us > UINT32_MAX - dt_us) ? UINT32_MAX : st->t_cal_us + dt_us;
+    {
+        uint32_t t = st->t_cal_us + dt_us;        /* saturated at UINT32_MAX */
+        st->t_cal_us = (t < dt_us) ? UINT32_MAX : t;
+    }
+}
+
+/* floor((hi·2^32 + lo) / 2^sh) for a result below 2^32, 0 <= sh <= 63: the two 32-bit halves
+ * shifted separately (no 64-bit shift). */
+static uint32_t shr64_32(uint32_t hi, uint32_t lo, unsigned sh)
+{
+    if (sh == 0u) return lo;
+    if (sh < 32u) return (lo >> sh) | (hi << (32u - sh));
+    return hi >> (sh - 32u);
+}
+
+/* *v as a = v ^ m in 32-bit halves (*hi, *lo), m = 0 (v >= 0) or all ones (v < 0), returned:
+ * a = v for v >= 0, ~v = |v| − 1 for v < 0 (word by word: clang 14's 64-bit negation and
+ * compares cost 100-200 bytes each on the MSP430). */
+static uint32_t split64(const int64_t *v, uint32_t *hi, uint32_t *lo)
+{
+    uint64_t x = (uint64_t)*v;
+    uint32_t h = (uint32_t)(x >> 32);
+    uint32_t m = ((h & 0x80000000u) != 0u) ? UINT32_MAX : 0u;
+    *hi = h ^ m;
+    *lo = (uint32_t)x ^ m;
+    return m;
 }
 
 /* Reduce an int64 vector to int32 (|·| < 2^30), keeping its direction: out_i = floor(v_i / 2^sh)
- * with the smallest sh >= 0 that brings max_i |v_i| below 2^30 (|v_i| < 2^63 → sh <= 34).
- * Worked in 32-bit words (no 64-bit shifts): a negative v is floored as ~((~v) >> sh), exact. */
+ * with the smallest sh >= 0 that brings max_i |v_i| below 2^30 (|v_i| < 2^63 → sh <= 34): sh from
+ * the bit length of the OR of the |v_i| = a + [v < 0] (= that of the largest). floor(v / 2^sh) =
+ * floor(a / 2^sh) ^ m (split64), exact. */
 static void reduce64(const int64_t v[3], int32_t out[3])
 {
-    uint32_t hi[3], lo[3];
-    unsigned i, nb = 0, sh = 0;
+    uint32_t h, l, m, oh = 0, ol = 0;
+    unsigned i, sh = 0, nb;
     for (i = 0; i < 3u; i++) {
-        uint64_t m = (v[i] < 0) ? (0u - (uint64_t)v[i]) : (uint64_t)v[i];   /* |v| */
-        uint64_t a = (v[i] < 0) ? ~(uint64_t)v[i] : (uint64_t)v[i];         /* |v| − [v < 0] */
-        uint32_t mh = (uint32_t)(m >> 32);
-        unsigned b = (mh != 0u) ? 32u + dq_bitlen32(mh) : dq_bitlen32((uint32_t)m);
-        if (b > nb) nb = b;
-        hi[i] = (uint32_t)(a >> 32);
-        lo[i] = (uint32_t)a;
+        m = split64(&v[i], &h, &l);
+        l -= m;                                 /* + 1 for v < 0, carry into h */
+        h += (uint32_t)(l == 0u && m != 0u);
+        oh |= h;
+        ol |= l;
     }
+    nb = bitlen64(oh, ol);
     if (nb > 30u) sh = nb - 30u;
     for (i = 0; i < 3u; i++) {
-        uint32_t r;                         /* floor(a / 2^sh) < 2^30 */
-        if (sh == 0u) r = lo[i];
-        else if (sh < 32u) r = (lo[i] >> sh) | (hi[i] << (32u - sh));
-        else r = hi[i] >> (sh - 32u);
-        out[i] = (v[i] < 0) ? -(int32_t)r - 1 : (int32_t)r;
+        m = split64(&v[i], &h, &l);
+        out[i] = dq_u2s32(shr64_32(h, l, sh) ^ m);
     }
+}
+
+/* v² for |v| <= 536, else 288230 (<= v² then: 537² = 288369): 16×16 products only. */
+static uint32_t sq_small(int32_t v)
+{
+    uint32_t b = (uint32_t)v + 536u;           /* v + 536 in [0, 1072] iff |v| <= 536 */
+    int16_t w;
+    if (b > 1072u) return 288230u;
+    w = (int16_t)((int32_t)b - 536);
+    return (uint32_t)dq_mul_s16(w, w);
 }
 
 void quat_from_up_to_z(const int32_t u[3], int32_t q[4])
 {
     /* q = normalise(1 + u_z, u_y, −u_x, 0), computed halved so 1 + u_z fits Q30 */
     int32_t v[4];
-    int64_t n2;
-    v[0] = ((int32_t)1 << 29) + dq_asr32(u[2], 1u);
-    v[1] = dq_asr32(u[1], 1u);
-    v[2] = -dq_asr32(u[0], 1u);
+    v[0] = ((int32_t)1 << 29) + asr_n(u[2], 1u);
+    v[1] = asr_n(u[1], 1u);
+    v[2] = -asr_n(u[0], 1u);
     v[3] = 0;
-    n2 = dq_mul_s32_s32_s64(v[0], v[0]) + dq_mul_s32_s32_s64(v[1], v[1]) + dq_mul_s32_s32_s64(v[2], v[2]);
-    if (n2 < 288230) {            /* (1+u_z)² + u_x² + u_y² < 1e-12 (reference): upside down */
-        q[0] = 0; q[1] = DQ_ONE_Q30; q[2] = 0; q[3] = 0;
+    /* upside down when n² = Σ v_i² < 288230 ((1+u_z)² + u_x² + u_y² < 1e-12, the reference's
+     * test): sq_small's sum is n² when every |v_i| <= 536, else >= 288230, like n² */
+    if (sq_small(v[0]) + sq_small(v[1]) + sq_small(v[2]) < 288230u) {
+        quat_unit(q, 1u);
         return;
     }
     dq_quat_normalize(v, q);
@@ -242,7 +301,7 @@ void triad(const int32_t acc[3], const int32_t mag[3], int32_t q[4])
     int32_t u[3], qt[4], r[9], me[3];
     int32_t ang;
     if (dq_vec3_unit(acc, u) == 0) {
-        q[0] = DQ_ONE_Q30; q[1] = 0; q[2] = 0; q[3] = 0;
+        quat_unit(q, 0u);
         return;
     }
     quat_from_up_to_z(u, qt);
@@ -260,13 +319,19 @@ void calib_triad64(const int64_t acc[3], const int64_t mag[3], int32_t q[4])
     triad(a, m, q);
 }
 
+/* x / 2 (C division: truncated toward 0), one out-of-line copy. */
+static int32_t half(int32_t x)
+{
+    return asr_n(x + (int32_t)(x < 0), 1u);      /* floor((x + [x < 0]) / 2) = trunc(x / 2) */
+}
+
 /* The output during the rest calibration: TRIAD of the sums (the reference's qmath.triad of
  * Σacc, Σmag every sample), computed like triad() except the heading's tilt-compensated field:
  * instead of the rotation matrix of q_t and a 3×3 product, e = (1 + u_z)/2 · R(q_t)·m directly
  * from u (Rodrigues for the rotation taking u to e_z: v = u × e_z = (u_y, −u_x, 0),
  * R·m = m + v×m + v×(v×m)/(1 + u_z)), whose x and y components need six Q30 products:
  *   e_j = h·(m_j − u_j·m_z) − ½·u_j·w   (j = x, y),   w = u_x·m_x + u_y·m_y,
- *   h = (1 + u_z)/2 in Q30, m scaled first to max |m_j| in [2^28, 2^29) (magnitudes shifted left, or
+ *   h = (1 + u_z)/2 in Q30, m scaled first to max |m_j| in [2^27, 2^29) (magnitudes shifted left, or
  *   halved; atan2's resolution is that of its integer inputs; no sum overflows), w halved.
  * atan2 needs e only up to the positive factor h. Same rotation as triad(), other roundings
  * (a few Q30 LSB in e, far below the output's resolution: tests/test_core_calib.py bounds the
@@ -274,15 +339,16 @@ void calib_triad64(const int64_t acc[3], const int64_t mag[3], int32_t q[4])
  * triad() itself. The final calibration (calib_finish) uses calib_triad64, unchanged. */
 void calib_output(const int64_t acc[3], const int64_t mag[3], int32_t q[4])
 {
-    int32_t a[3], m[3], u[3], qt[4], e[2], h, w = 0, ang = 0;
-    unsigned j;
+    int32_t a[3], m[3], u[3], qt[4], e[2], h, w = 0;
+    uint32_t mx = 0;
+    unsigned j, nb;
     reduce64(acc, a);
     reduce64(mag, m);
     if (dq_vec3_unit(a, u) == 0) {
-        q[0] = DQ_ONE_Q30; q[1] = 0; q[2] = 0; q[3] = 0;
+        quat_unit(q, 0u);
         return;
     }
-    h = ((int32_t)1 << 29) + u[2] / 2;    /* (1 + u_z)/2; |u_z| may exceed 2^30 by an LSB: h may be < 0 */
+    h = ((int32_t)1 << 29) + half(u[2]);   /* (1 + u_z)/2; |u_z| may exceed 2^30 by an LSB: h may be < 0 */
     if (h < ((int32_t)1 << 26)) {
         triad(a, m, q);
         return;
@@ -292,72 +358,87 @@ void calib_output(const int64_t acc[3], const int64_t mag[3], int32_t q[4])
     {
         int32_t v[4];
         v[0] = h;               /* (1 + u_z, u_y, −u_x, 0)/2, halves truncated: a scale */
-        v[1] = u[1] / 2;
-        v[2] = -(u[0] / 2);
+        v[1] = half(u[1]);
+        v[2] = -half(u[0]);
         v[3] = 0;
         dq_quat_normalize(v, qt);
     }
-    {   /* scale m so max |m_j| is in [2^28, 2^29): full resolution for atan2, no sum overflows */
-        uint32_t mx = 0;
-        unsigned nb;
-        for (j = 0; j < 3u; j++) if (dq_abs32(m[j]) > mx) mx = dq_abs32(m[j]);
-        nb = dq_bitlen32(mx);
-        if (nb == 0u) { quat_rot_z_mul(0, qt, q); return; }
-        for (j = 0; j < 3u; j++) {
-            uint32_t mj = (nb < 29u) ? dq_abs32(m[j]) << (29u - nb) : dq_abs32(m[j]) >> 1;   /* < 2^29 */
-            m[j] = (m[j] < 0) ? -(int32_t)mj : (int32_t)mj;
-        }
+    /* scale m so max |m_j| is below 2^29: |m_j| · 2^(29 − nb) when nb < 29, else halved
+     * (reduce64: nb <= 30), both (|m_j| · 2^(30 − nb or 0)) / 2; the bit length of the OR is
+     * that of the largest; m = 0 stays 0 (then e = 0 and atan2 gives 0) */
+    for (j = 0; j < 3u; j++) mx |= dq_abs32(m[j]);
+    nb = dq_bitlen32(mx);
+    for (j = 0; j < 3u; j++) {       /* sign · (|m_j| · 2^(29 − nb)), or trunc(m_j / 2): < 2^29 */
+        m[j] = (nb < 29u) ? dq_u2s32((uint32_t)m[j] << (29u - nb)) : half(m[j]);
     }
     for (j = 0; j < 2u; j++) w += dq_mul_s32_s32_q30(u[j], m[j]);
-    w /= 2;
+    w = half(w);
     for (j = 0; j < 2u; j++) {
         e[j] = dq_mul_s32_s32_q30(h, m[j] - dq_mul_s32_s32_q30(u[j], m[2])) - dq_mul_s32_s32_q30(u[j], w);
     }
-    if (e[0] != 0 || e[1] != 0) ang = dq_atan2_ba(e[0], e[1]);
-    quat_rot_z_mul(ang, qt, q);
+    quat_rot_z_mul(dq_atan2_ba(e[0], e[1]), qt, q);   /* (0, 0) → 0 */
 }
 
-/* mean and standard deviation of shifted sums: x0 + Σd/n, √(Σd²/n − (Σd/n)²) */
-DQ_COLD static void mean_std(int32_t x0, int64_t sd, int64_t sd2, uint32_t n, int32_t *mean, int32_t *sd_out)
+/* floor-free mean of a sum: round(*s / n) (half away from zero), saturated to int32. */
+DQ_COLD static int32_t mean64(const int64_t *s, uint32_t n)
 {
-    int32_t md = dq_sat32(dq_sdiv64_32_round(sd, n));       /* clamped to ±(2^31 − 1) */
-    int64_t e2 = (int64_t)dq_udiv64_32((uint64_t)sd2, n);
+    return dq_sat32(dq_sdiv64_32_round(*s, n));
+}
+
+/* mean and standard deviation of shifted sums (n > 0): x0 + Σd/n, √(Σd²/n − (Σd/n)²) */
+DQ_COLD static void mean_std(int32_t x0, const int64_t *sd, const int64_t *sd2, uint32_t n,
+                             int32_t *mean, int32_t *sd_out)
+{
+    int32_t md = mean64(sd, n);                             /* clamped to ±(2^31 − 1) */
     int64_t var;
     if (md == INT32_MIN) md = -INT32_MAX;
-    var = e2 - dq_mul_s32_s32_s64(md, md);
+    var = (int64_t)dq_udiv64_32((uint64_t)*sd2, n) - sq64(md);
     *mean = dq_sat32((int64_t)x0 + md);
     *sd_out = (var > 0) ? (int32_t)dq_isqrt64((uint64_t)var) : 0;
 }
 
+/* The end of the rest calibration: biases and mean vectors (rounded means of the sums), the norm's
+ * and the dip's reference, σ and thresholds (k = 0: norm, Q16; k = 1: dip, BA; the members of the
+ * two are parallel blocks, calib_state_check), the initial orientation (TRIAD of the sums). */
 DQ_COLD void calib_finish(dipahrs_state_t *st)
 {
     const dipahrs_settings_t *s = &st->settings;
     uint32_t n = st->n_cal;
-    int32_t am[3], mm[3], r[9], floor_norm;
-    unsigned i;
+    int32_t am[3], mm[3], r[9];
+    unsigned i, k;
     for (i = 0; i < 3u; i++) {
-        st->bias_q23[i] = dq_sat32(dq_sdiv64_32_round(st->sum_gyr[i], n));
+        st->bias_q23[i] = mean64(&st->sum_gyr[i], n);
         st->bias_lo[i] = 0;
         st->acc_e_lo[i] = 0;
         st->mag_e_lo[i] = 0;
-        am[i] = dq_sat32(dq_sdiv64_32_round(st->sum_acc[i], n));
-        mm[i] = dq_sat32(dq_sdiv64_32_round(st->sum_mag[i], n));
+        am[i] = mean64(&st->sum_acc[i], n);
+        mm[i] = mean64(&st->sum_mag[i], n);
     }
-    mean_std(st->norm0_q16, st->sum_dnorm, st->sum_dnorm2, n, &st->norm_ref_q16, &st->sigma_norm_q16);
-    if (st->n_dip > 0u) {
-        mean_std(st->dip0_ba, st->sum_ddip, st->sum_ddip2, st->n_dip, &st->dip_ref_ba, &st->sigma_dip_ba);
-    } else {
-        st->dip_ref_ba = 0;
-        st->sigma_dip_ba = 0;
+    for (k = 0; k < 2u; k++) {
+        size_t o = 20u * k, o64 = 16u * k;
+        int32_t *ref = ST_AT(int32_t, st, offsetof(dipahrs_state_t, norm_ref_q16) + o);
+        int32_t *sig = ST_AT(int32_t, st, offsetof(dipahrs_state_t, sigma_norm_q16) + o);
+        int32_t *thr = ST_AT(int32_t, st, offsetof(dipahrs_state_t, thr_norm_q16) + o);
+        int32_t fl;
+        uint32_t nk = *ST_AT(uint32_t, st, offsetof(dipahrs_state_t, n_cal) + 4u * k);
+        if (nk > 0u) {
+            mean_std(*ST_AT(int32_t, st, offsetof(dipahrs_state_t, norm0_q16) + 4u * k),
+                     ST_AT(int64_t, st, offsetof(dipahrs_state_t, sum_dnorm) + o64),
+                     ST_AT(int64_t, st, offsetof(dipahrs_state_t, sum_dnorm2) + o64), nk, ref, sig);
+        } else {
+            *ref = 0;
+            *sig = 0;
+        }
+        if (k == 0u) {
+            fl = dq_mul_s32_s32_shr(s->norm_floor_frac_q24, *ref, 24);
+        } else {
+            if (s->dip_ref_fixed) *ref = st->cfg.dip_ref_ba;
+            fl = st->cfg.dip_floor_ba;
+        }
+        *thr = (*sig > fl) ? *sig : fl;
+        *ST_AT(int32_t, st, offsetof(dipahrs_state_t, nthr_norm_q16) + o) = dq_mul_s32_s32_shr(s->n_sigma_q24, *thr, 24);
+        *ST_AT(int32_t, st, offsetof(dipahrs_state_t, soft_norm_q16) + o) = dq_mul_s32_s32_shr(s->soft_sigma_q24, *thr, 24);
     }
-    if (s->dip_ref_fixed) st->dip_ref_ba = st->cfg.dip_ref_ba;
-    floor_norm = dq_mul_s32_s32_shr(s->norm_floor_frac_q24, st->norm_ref_q16, 24);
-    st->thr_norm_q16 = (st->sigma_norm_q16 > floor_norm) ? st->sigma_norm_q16 : floor_norm;
-    st->thr_dip_ba = (st->sigma_dip_ba > st->cfg.dip_floor_ba) ? st->sigma_dip_ba : st->cfg.dip_floor_ba;
-    st->nthr_norm_q16 = dq_mul_s32_s32_shr(s->n_sigma_q24, st->thr_norm_q16, 24);
-    st->nthr_dip_ba = dq_mul_s32_s32_shr(s->n_sigma_q24, st->thr_dip_ba, 24);
-    st->soft_norm_q16 = dq_mul_s32_s32_shr(s->soft_sigma_q24, st->thr_norm_q16, 24);
-    st->soft_dip_ba = dq_mul_s32_s32_shr(s->soft_sigma_q24, st->thr_dip_ba, 24);
     calib_triad64(st->sum_acc, st->sum_mag, st->q);
     dq_rotmat(st->q, r);
     dq_rotate(r, am, st->acc_e_q16);
