@@ -156,6 +156,8 @@ HISTORY = [
     ("wip/vec5 merged on main (make mcu-bench, 600 updates; SLAU049 37,923, worst 38,516)", 39464),
     ("wip/tilt5: measure_tilt's small-tilt path (bound tests, tilt_th16, tilt_mul16's body) as one MPY16 assembly routine (same values; quick bench, 200 updates: main 40,639 there; SLAU049 38,983 -> 38,685)", 40299),
     ("wip/tilt5 merged on main (make mcu-bench, 600 updates; SLAU049 37,626, worst 38,219; mspdebug worst 39,762)", 39123),
+    # engineer A (round 6, wip/fcal): rest-calibration flash; quick bench, 200 updates (main 39,139 there)
+    ("wip/fcal: calib.c for size, same values (F1611 image 42,352 -> 39,846 B; clean updates unchanged; calibration sample SLAU049 21,421 -> 20,863)", 39139),
 ]
 
 

@@ -467,3 +467,51 @@ def test_lag16_model_against_the_exact_rotation_series():
                 assert got[k] == (fx.VEC_LIMIT if want > 0 else -fx.VEC_LIMIT)
     assert nones > 50 and len(errs) > 6000
     assert abs(sum(errs) / len(errs)) < 0.02 and min(errs) < -0.1 and max(errs) > 0.1
+
+
+# ----------------------------------------------------------------------------- set-up (engineer A, wip/fcal)
+
+def _identity_cal(c):
+    c.offset_counts = [0, 0, 0]
+    c.sensitivity_q16 = [65536] * 3
+    c.alignment_q14 = [16384, 0, 0, 0, 16384, 0, 0, 0, 16384]
+
+
+def test_init_identity_calibration_is_what_set_calibration_computes():
+    # calib_identity (dipahrs_init) writes the combined identity calibration directly (mh = 2^13
+    # on the diagonal, ml = b = 0, shift = q_out − 12); calib_set_sensor of the same calibration
+    # must leave every state byte as dipahrs_init left it, for all three sensors (Q23, Q16, Q16)
+    st_ = FFI.new("dipahrs_state_t *")
+    assert LIB.dipahrs_init(st_) == 0
+    before = bytes(FFI.buffer(st_))
+    c = FFI.new("dipahrs_calibration_t *")
+    bad = FFI.new("dipahrs_field_t *")
+    _identity_cal(c)
+    for sensor in range(3):
+        assert LIB.dipahrs_set_calibration(st_, sensor, c, bad) == 0
+    assert bytes(FFI.buffer(st_)) == before
+    # the comparison sees the combined matrix: one alignment LSB off the identity changes it
+    c.alignment_q14[1] = 1
+    assert LIB.dipahrs_set_calibration(st_, 1, c, bad) == 0
+    assert bytes(FFI.buffer(st_)) != before
+
+
+@pytest.mark.parametrize("index,value", [(0, 0), (2, -5), (1, -(2 ** 31))])
+def test_set_calibration_rejects_a_sensitivity_before_dividing_by_it(index, value):
+    # calib_set_sensor tests k_0..k_2 in its first loop before any division by them (and an
+    # all-zero alignment only after them); the state is unchanged on an error
+    st_ = FFI.new("dipahrs_state_t *")
+    assert LIB.dipahrs_init(st_) == 0
+    before = bytes(FFI.buffer(st_))
+    c = FFI.new("dipahrs_calibration_t *")
+    bad = FFI.new("dipahrs_field_t *")
+    _identity_cal(c)
+    c.alignment_q14 = [0] * 9
+    c.sensitivity_q16[index] = value
+    assert LIB.dipahrs_set_calibration(st_, 0, c, bad) == -2
+    assert fw.FIELD_NAMES[bad[0]] == "sensitivity"
+    assert bytes(FFI.buffer(st_)) == before
+    c.sensitivity_q16[index] = 65536           # all k valid now: the zero alignment is named
+    assert LIB.dipahrs_set_calibration(st_, 0, c, bad) == -2
+    assert fw.FIELD_NAMES[bad[0]] == "alignment"
+    assert bytes(FFI.buffer(st_)) == before

@@ -10,6 +10,12 @@
  *
  * Rest calibration: sums over the first calib_ms of samples; field norm and dip are summed as
  * deviations from the first sample (shifted data: no cancellation in the variance).
+ *
+ * Size (round 6, engineer A, wip/fcal; the same values as before): clang 14 builds every 64-bit
+ * carry, negation and compare on the MSP430 from compares and selects (100-200 bytes each), so
+ * the 64-bit work goes through a few out-of-line helpers (add64 / sub64: ADD/ADDC, SUB/SUBC
+ * chains there), bit lengths come from ORs, and repeated shapes are one loop or one function
+ * (cal_entry, cal_row, shifted_add, stat_refs). docs/FIXED_POINT.md, "Rest-calibration flash".
  */
 #include "internal.h"
 
@@ -27,14 +33,53 @@ static int32_t asr_n(int32_t x, unsigned n)
     return dq_asr32(x, n);
 }
 
+/* *s += *x for the calibration sums, whose bounds exclude overflow (sat = 0), or for two
+ * values >= 0 saturated at INT64_MAX (sat = 1: the unsigned sum of two values < 2^63 does not
+ * wrap; bit 63 set means above INT64_MAX). One out-of-line copy of the 64-bit add; on the
+ * MSP430 a four-word ADD/ADDC chain in memory (clang 14 builds each carry from a compare and
+ * a branch-free select: 114 bytes for the C of one add). Same values either way. */
+static void add64(int64_t *s, const int64_t *x, bool sat)
+{
+#if defined(__MSP430__)
+    __asm__ __volatile__("add 0(%1), 0(%0)\n\taddc 2(%1), 2(%0)\n\taddc 4(%1), 4(%0)\n\taddc 6(%1), 6(%0)"
+                         : : "r"(s), "r"(x) : "memory");
+    if (sat && *s < 0) *s = INT64_MAX;       /* two's complement on this target */
+#else
+    if (sat) {
+        uint64_t u = (uint64_t)*s + (uint64_t)*x;
+        *s = (((uint32_t)(u >> 32) & 0x80000000u) != 0u) ? INT64_MAX : (int64_t)u;
+    } else {
+        *s += *x;
+    }
+#endif
+}
+
+/* *s −= *x (no overflow: both in [0, 2^63) at the caller). Four-word SUB/SUBC on the MSP430. */
+DQ_COLD static void sub64(int64_t *s, const int64_t *x)
+{
+#if defined(__MSP430__)
+    __asm__ __volatile__("sub 0(%1), 0(%0)\n\tsubc 2(%1), 2(%0)\n\tsubc 4(%1), 4(%0)\n\tsubc 6(%1), 6(%0)"
+                         : : "r"(s), "r"(x) : "memory");
+#else
+    *s -= *x;
+#endif
+}
+
+/* *s += x (sign-extended). */
+static void add64_32(int64_t *s, int32_t x)
+{
+    int64_t t = x;
+    add64(s, &t, false);
+}
+
 /* Bit length of a uint64 (0 for 0), from its 32-bit halves (no 64-bit shift). */
 static unsigned bitlen64(uint32_t hi, uint32_t lo)
 {
     return (hi != 0u) ? 32u + dq_bitlen32(hi) : dq_bitlen32(lo);
 }
 
-/* floor((|a|·2^e + add) / k), k > 0: a matrix entry's magnitude (|a| <= 2^15; every caller's
- * e keeps |a|·2^e + add below 2^60). */
+/* floor((|a|·2^e + add) / k), k > 0, add < 2^31: a matrix entry's magnitude (|a| <= 2^15;
+ * every caller's e keeps |a|·2^e + add below 2^60). */
 DQ_COLD static uint64_t cal_entry(int16_t a, unsigned e, uint32_t k, uint32_t add)
 {
     return dq_udiv64_32(((uint64_t)dq_abs32(a) << e) + add, k);
@@ -44,27 +89,31 @@ DQ_COLD static uint64_t cal_entry(int16_t a, unsigned e, uint32_t k, uint32_t ad
  * [0, 2^14), int16 c): = floor((A + floor((B + 2^14) / 2^14)) / 2) with A = Σ mh·c,
  * B = Σ ml·c (|A|, |B| < 3·2^29: int32 sums of 16×16 products), exact. Not saturated
  * (|R| <= 3·2^28). calib_apply's rows and calib_set_sensor's offset terms. */
-static int32_t cal_row(const int16_t mh[3], const int16_t ml[3], const int16_t c[3])
+static int32_t dot3_s16(const int16_t m[3], const int16_t c[3])
 {
-    int32_t a = 0, b = 0;
+    int32_t a = 0;
     unsigned j;
-    for (j = 0; j < 3u; j++) {
-        a += dq_mul_s16(mh[j], c[j]);
-        b += dq_mul_s16(ml[j], c[j]);
-    }
-    return asr_n(a + asr_n(b + 16384, 14u), 1u);
+    for (j = 0; j < 3u; j++) a += dq_mul_s16(m[j], c[j]);
+    return a;
 }
 
+static int32_t cal_row(const int16_t mh[3], const int16_t ml[3], const int16_t c[3])
+{
+    return asr_n(dot3_s16(mh, c) + asr_n(dot3_s16(ml, c) + 16384, 14u), 1u);
+}
+
+/* The combined calibration of A = I, sensitivity 1 count per unit (65536 in Q16), offset 0, as
+ * calib_set_sensor computes it: max entry 2^(15+q_out) → sh = 12 − q_out, e = 29, m_ii = 2^27
+ * (mh = 2^13, ml = 0), b = 0, shift = q_out − 12 (tests: the same bytes as calib_set_sensor's). */
 DQ_COLD void calib_identity(dipahrs_sensor_cal_t *out, unsigned q_out)
 {
-    dipahrs_calibration_t id;
     unsigned i;
-    for (i = 0; i < 3u; i++) {
-        id.offset_counts[i] = 0;
-        id.sensitivity_q16[i] = 65536;
+    for (i = 0; i < 9u; i++) {
+        out->mh[i] = (int16_t)(((i & 3u) == 0u) ? 8192 : 0);
+        out->ml[i] = 0;
     }
-    for (i = 0; i < 9u; i++) id.alignment_q14[i] = (int16_t)((i % 4u == 0u) ? 16384 : 0);
-    (void)calib_set_sensor(out, &id, q_out, NULL);
+    for (i = 0; i < 3u; i++) out->b[i] = 0;
+    out->shift = (int8_t)((int)q_out - 12);
 }
 
 /* m_ij = round(A_ij · 2^e / k_j) (half up in magnitude, sign of A_ij), e = 17 + q_out + sh with
@@ -86,9 +135,11 @@ DQ_COLD dipahrs_result_t calib_set_sensor(dipahrs_sensor_cal_t *out, const dipah
         if (++j == 3u) j = 0;
     }
     if (mx == 0u) return cal_fail(bad, DIPAHRS_FIELD_ALIGNMENT);
+    /* |A| <= 2^15 and 1 <= k < 2^31 bound the bit length nb of mx to [q_out − 13, q_out + 32],
+     * so e = 45 + q_out − nb is in [13, 58] and |sh| <= 31 for q_out <= 27 (the callers: 16,
+     * 23; main's range test of sh and e never fired) */
     sh = 28 - (int)bitlen64((uint32_t)(mx >> 32), (uint32_t)mx);
     e = 17 + (int)q_out + sh;                 /* m_ij = A_ij · 2^e / k_j */
-    if (sh < -31 || sh > 31 || e < 0) return cal_fail(bad, DIPAHRS_FIELD_SENSITIVITY);   /* e >= 13 for any valid input */
     /* no error after this point: out is written in place */
     for (i = 0, j = 0; i < 9u; i++) {
         int16_t a = cal->alignment_q14[i];
@@ -156,32 +207,44 @@ static void quat_unit(int32_t q[4], unsigned k)
     for (i = 0; i < 4u; i++) q[i] = (i == k) ? DQ_ONE_Q30 : 0;
 }
 
-DQ_COLD void calib_reset(dipahrs_state_t *st)
+/* Zero the state's bytes [from, to) (offsetof values; integer members: 0). */
+DQ_COLD static void zero_st(dipahrs_state_t *st, size_t from, size_t to)
 {
-    unsigned char *p = ST_AT(unsigned char, st, offsetof(dipahrs_state_t, n_cal));
-    size_t n = offsetof(dipahrs_state_t, sum_ddip2) + sizeof st->sum_ddip2 - offsetof(dipahrs_state_t, n_cal);
-    while (n-- != 0u) *p++ = 0;          /* counters, t_cal_us, sums, first-sample values: 0 */
-    st->phase = PHASE_CALIBRATING;
-    quat_unit(st->q, 0u);
-    st->rest_us = 0;
-    st->reject_us = 0;
-    st->dpsi_lp_ba = 0;
+    unsigned char *p = ST_AT(unsigned char, st, from);
+    for (; from < to; from++) *p++ = 0;
 }
 
-/* d² exactly (<= 2^62); one 16×16 product when |d| < 2^15 (the usual case: the deviations
+typedef char calib_tail_check[(offsetof(dipahrs_state_t, reject_us) == offsetof(dipahrs_state_t, dpsi_lp_ba) + 4u
+                               && offsetof(dipahrs_state_t, rest_us) == offsetof(dipahrs_state_t, reject_us) + 4u
+                               && offsetof(dipahrs_state_t, mag_e_lo) == offsetof(dipahrs_state_t, acc_e_lo) + 12u
+                               && offsetof(dipahrs_state_t, acc_e1_q16) == offsetof(dipahrs_state_t, mag_e_lo) + 12u
+                               && offsetof(dipahrs_state_t, acc_e1_lo) == offsetof(dipahrs_state_t, acc_e1_q16) + 12u
+                               && offsetof(dipahrs_state_t, dpsi_lp_ba) == offsetof(dipahrs_state_t, acc_e1_lo) + 12u) ? 1 : -1];
+
+DQ_COLD void calib_reset(dipahrs_state_t *st)
+{
+    /* counters, t_cal_us, sums, first-sample values (n_cal .. sum_ddip2); dpsi_lp_ba, reject_us, rest_us */
+    zero_st(st, offsetof(dipahrs_state_t, n_cal), offsetof(dipahrs_state_t, sum_ddip2) + sizeof st->sum_ddip2);
+    zero_st(st, offsetof(dipahrs_state_t, dpsi_lp_ba), offsetof(dipahrs_state_t, rest_us) + sizeof st->rest_us);
+    st->phase = PHASE_CALIBRATING;
+    quat_unit(st->q, 0u);
+}
+
+/* d² exactly (<= 2^62); one 16×16 product when d is an int16 (the usual case: the deviations
  * from the first sample are small), the C 64-bit product otherwise (the run-time library's
  * 64×64 multiply on the MSP430, which the image links anyway: no inline 32×32 → 64 copy here).
  * Same value either way. */
 static int64_t sq64(int32_t d)
 {
-    if (d >= -32767 && d <= 32767) return (int64_t)(uint32_t)dq_mul_s16((int16_t)d, (int16_t)d);
+    if ((((uint32_t)d + 32768u) >> 16) == 0u) return (int64_t)(uint32_t)dq_mul_s16((int16_t)d, (int16_t)d);   /* d in [−2^15, 2^15) */
     return (int64_t)d * d;
 }
 
-/* *s += x (the calibration sums; one out-of-line copy of the 64-bit add instead of eleven). */
-static void add64(int64_t *s, int32_t x)
+/* s_i += x_i, i = 0..2 (the sums of one sensor). */
+static void add3(int64_t s[3], const int32_t x[3])
 {
-    *s += x;
+    unsigned i;
+    for (i = 0; i < 3u; i++) add64_32(&s[i], x[i]);
 }
 
 /* One shifted statistic: *x0 = x at *count = 0 (the first value); Σd += d, Σd² += d² (saturated
@@ -190,12 +253,12 @@ static void add64(int64_t *s, int32_t x)
 static void shifted_add(int32_t *x0, int64_t *sd, int64_t *sd2, uint32_t *count, int32_t x)
 {
     int32_t d;
-    uint64_t u;
+    int64_t q;
     if ((*count)++ == 0u) *x0 = x;
     d = x - *x0;
-    add64(sd, d);
-    u = (uint64_t)*sd2 + (uint64_t)sq64(d);
-    *sd2 = (((uint32_t)(u >> 32) & 0x80000000u) != 0u) ? INT64_MAX : (int64_t)u;   /* u >= 2^63 */
+    add64_32(sd, d);
+    q = sq64(d);
+    add64(sd2, &q, true);
 }
 
 /* One rest-calibration sample. au, na: the accelerometer's unit vector and norm as
@@ -204,24 +267,27 @@ void calib_accumulate(dipahrs_state_t *st, const int32_t gyr[3], const int32_t a
                       const int32_t mag[3], const int32_t au[3], int32_t na, uint32_t dt_us)
 {
     int32_t mu[3], n;
-    unsigned i;
-    for (i = 0; i < 3u; i++) {
-        add64(&st->sum_acc[i], acc[i]);     /* |x| < 2^29 per sample: no overflow in 2^34 samples */
-        add64(&st->sum_mag[i], mag[i]);
-        add64(&st->sum_gyr[i], gyr[i]);
-    }
+    add3(st->sum_acc, acc);     /* |x| < 2^29 per sample, < 2^32 samples: |Σ| < 2^61 */
+    add3(st->sum_mag, mag);
+    add3(st->sum_gyr, gyr);
     n = dq_vec3_unit(mag, mu);
     shifted_add(&st->norm0_q16, &st->sum_dnorm, &st->sum_dnorm2, &st->n_cal, n);   /* n_cal++ */
-    if (n > 0 && na > 0) {
+    if ((n | na) >= 0 && n != 0 && na != 0) {          /* n > 0 && na > 0 */
         /* dip = asin(ĝ·m̂), ĝ = −a/|a| points down (Eq. 11); in [−2^30, 2^30] */
         int32_t s = dq_dot3_q30(au, mu);
         shifted_add(&st->dip0_ba, &st->sum_ddip, &st->sum_ddip2, &st->n_dip,   /* n_dip++ */
                     dq_asin_ba(-(s + (int32_t)(s == INT32_MIN))));          /* −s, INT32_MIN → INT32_MAX */
     }
+#if defined(__MSP430__)
+    /* the same saturated sum as the C below: ADD/ADDC, all ones on carry */
+    __asm__ __volatile__("add %1, 0(%0)\n\taddc %2, 2(%0)\n\tjnc 1f\n\tmov #-1, 0(%0)\n\tmov #-1, 2(%0)\n1:"
+                         : : "r"(&st->t_cal_us), "r"((uint16_t)dt_us), "r"((uint16_t)(dt_us >> 16)) : "memory");
+#else
     {
         uint32_t t = st->t_cal_us + dt_us;        /* saturated at UINT32_MAX */
         st->t_cal_us = (t < dt_us) ? UINT32_MAX : t;
     }
+#endif
 }
 
 /* floor((hi·2^32 + lo) / 2^sh) for a result below 2^32, 0 <= sh <= 63: the two 32-bit halves
@@ -233,39 +299,29 @@ static uint32_t shr64_32(uint32_t hi, uint32_t lo, unsigned sh)
     return hi >> (sh - 32u);
 }
 
-/* *v as a = v ^ m in 32-bit halves (*hi, *lo), m = 0 (v >= 0) or all ones (v < 0), returned:
- * a = v for v >= 0, ~v = |v| − 1 for v < 0 (word by word: clang 14's 64-bit negation and
- * compares cost 100-200 bytes each on the MSP430). */
-static uint32_t split64(const int64_t *v, uint32_t *hi, uint32_t *lo)
-{
-    uint64_t x = (uint64_t)*v;
-    uint32_t h = (uint32_t)(x >> 32);
-    uint32_t m = ((h & 0x80000000u) != 0u) ? UINT32_MAX : 0u;
-    *hi = h ^ m;
-    *lo = (uint32_t)x ^ m;
-    return m;
-}
-
 /* Reduce an int64 vector to int32 (|·| < 2^30), keeping its direction: out_i = floor(v_i / 2^sh)
- * with the smallest sh >= 0 that brings max_i |v_i| below 2^30 (|v_i| < 2^63 → sh <= 34): sh from
- * the bit length of the OR of the |v_i| = a + [v < 0] (= that of the largest). floor(v / 2^sh) =
- * floor(a / 2^sh) ^ m (split64), exact. */
+ * with the smallest sh >= 0 that brings max_i |v_i| below 2^30 (|v_i| < 2^63, the sums' |Σ| < 2^61;
+ * sh <= 34): sh from
+ * the bit length of the OR of the |v_i| (= that of the largest). Worked in 32-bit words (no
+ * 64-bit shifts): a negative v is floored as ~((~v) >> sh) (~v = |v| − 1 >= 0), exact. */
 static void reduce64(const int64_t v[3], int32_t out[3])
 {
-    uint32_t h, l, m, oh = 0, ol = 0;
+    uint64_t o = 0;
     unsigned i, sh = 0, nb;
     for (i = 0; i < 3u; i++) {
-        m = split64(&v[i], &h, &l);
-        l -= m;                                 /* + 1 for v < 0, carry into h */
-        h += (uint32_t)(l == 0u && m != 0u);
-        oh |= h;
-        ol |= l;
+        int64_t a = v[i];
+        if (a < 0) {
+            a = ~a;
+            add64_32(&a, 1);                  /* |v| (2^63 for INT64_MIN: the same bits) */
+        }
+        o |= (uint64_t)a;
     }
-    nb = bitlen64(oh, ol);
+    nb = bitlen64((uint32_t)(o >> 32), (uint32_t)o);
     if (nb > 30u) sh = nb - 30u;
     for (i = 0; i < 3u; i++) {
-        m = split64(&v[i], &h, &l);
-        out[i] = dq_u2s32(shr64_32(h, l, sh) ^ m);
+        uint64_t x = (uint64_t)v[i];
+        uint32_t m = (v[i] < 0) ? UINT32_MAX : 0u;
+        out[i] = dq_u2s32(shr64_32((uint32_t)(x >> 32) ^ m, (uint32_t)x ^ m, sh) ^ m);
     }
 }
 
@@ -283,13 +339,16 @@ void quat_from_up_to_z(const int32_t u[3], int32_t q[4])
 {
     /* q = normalise(1 + u_z, u_y, −u_x, 0), computed halved so 1 + u_z fits Q30 */
     int32_t v[4];
+    uint32_t n2 = 0;
+    unsigned i;
     v[0] = ((int32_t)1 << 29) + asr_n(u[2], 1u);
     v[1] = asr_n(u[1], 1u);
     v[2] = -asr_n(u[0], 1u);
     v[3] = 0;
     /* upside down when n² = Σ v_i² < 288230 ((1+u_z)² + u_x² + u_y² < 1e-12, the reference's
      * test): sq_small's sum is n² when every |v_i| <= 536, else >= 288230, like n² */
-    if (sq_small(v[0]) + sq_small(v[1]) + sq_small(v[2]) < 288230u) {
+    for (i = 0; i < 3u; i++) n2 += sq_small(v[i]);
+    if (n2 < 288230u) {
         quat_unit(q, 1u);
         return;
     }
@@ -379,75 +438,92 @@ void calib_output(const int64_t acc[3], const int64_t mag[3], int32_t q[4])
     quat_rot_z_mul(dq_atan2_ba(e[0], e[1]), qt, q);   /* (0, 0) → 0 */
 }
 
-/* floor-free mean of a sum: round(*s / n) (half away from zero), saturated to int32. */
+/* round(*s / n) (half away from zero), saturated to int32; n > 0. */
 DQ_COLD static int32_t mean64(const int64_t *s, uint32_t n)
 {
     return dq_sat32(dq_sdiv64_32_round(*s, n));
 }
 
-/* mean and standard deviation of shifted sums (n > 0): x0 + Σd/n, √(Σd²/n − (Σd/n)²) */
-DQ_COLD static void mean_std(int32_t x0, const int64_t *sd, const int64_t *sd2, uint32_t n,
-                             int32_t *mean, int32_t *sd_out)
+/* floor(sqrt(x)) for 0 < x < 2^63 (the variances), by Newton's iteration on the 32-bit root:
+ * from r_0 = 2^ceil(nb/2) − 1 >= floor(sqrt(x)) (x < 2^nb), r ← floor((r + floor(x/r)) / 2)
+ * decreases strictly until it reaches floor(sqrt(x)), where it first stops decreasing (the
+ * integer Newton step's classic property); with q = floor(x/r) that step is r ← q + (r − q)/2
+ * while q < r (no 33-bit sum) and the stop is q >= r (⇔ floor((r + q)/2) >= r). The same value as qmath's dq_isqrt64 (exact both), whose 358 bytes the image then
+ * need not hold (calib.c was its only caller there); a few dq_udiv64_32 divisions, once per
+ * calibration. */
+DQ_COLD static uint32_t isqrt63(uint64_t x)
 {
-    int32_t md = mean64(sd, n);                             /* clamped to ±(2^31 − 1) */
-    int64_t var;
-    if (md == INT32_MIN) md = -INT32_MAX;
-    var = (int64_t)dq_udiv64_32((uint64_t)*sd2, n) - sq64(md);
-    *mean = dq_sat32((int64_t)x0 + md);
-    *sd_out = (var > 0) ? (int32_t)dq_isqrt64((uint64_t)var) : 0;
+    unsigned c = (bitlen64((uint32_t)(x >> 32), (uint32_t)x) + 1u) / 2u;     /* 1..32 */
+    uint32_t r = UINT32_MAX >> (32u - c);
+    for (;;) {
+        uint32_t q = (uint32_t)dq_udiv64_32(x, r);          /* < 2^32: r >= floor(sqrt(x)) */
+        if (q >= r) return r;
+        r = q + ((r - q) >> 1);
+    }
+}
+
+/* One statistic's reference, σ and thresholds (k = 0: the field norm, Q16; k = 1: the dip, BA;
+ * their members are parallel blocks, calib_state_check): from the shifted sums, mean
+ * x0 + Σd/n and σ = √(Σd²/n − (Σd/n)²) (0 if not > 0; both 0 for n = 0), the dip's reference
+ * replaced by the configured one if fixed; thr = max(σ, floor) (norm: the floor fraction of the
+ * reference, dip: the configured floor), nthr and soft: thr times n_sigma and soft_sigma (Q24). */
+DQ_COLD static void stat_refs(dipahrs_state_t *st, unsigned k)
+{
+    const dipahrs_settings_t *s = &st->settings;
+    size_t o32 = (size_t)k << 2, o64 = o32 << 2, o = o64 + o32;       /* 4k, 16k, 20k */
+    int32_t *ref = ST_AT(int32_t, st, offsetof(dipahrs_state_t, norm_ref_q16) + o);
+    int32_t *sig = ST_AT(int32_t, st, offsetof(dipahrs_state_t, sigma_norm_q16) + o);
+    int32_t *thr = ST_AT(int32_t, st, offsetof(dipahrs_state_t, thr_norm_q16) + o);
+    uint32_t n = *ST_AT(uint32_t, st, offsetof(dipahrs_state_t, n_cal) + o32);
+    int32_t fl;
+    *ref = 0;
+    *sig = 0;
+    if (n != 0u) {
+        int32_t md = mean64(ST_AT(int64_t, st, offsetof(dipahrs_state_t, sum_dnorm) + o64), n);
+        int64_t v, q, m;
+        if (md == INT32_MIN) md = -INT32_MAX;          /* clamped to ±(2^31 − 1) */
+        m = *ST_AT(int32_t, st, offsetof(dipahrs_state_t, norm0_q16) + o32);
+        add64_32(&m, md);                               /* x0 + md */
+        *ref = dq_sat32(m);
+        /* Σd²/n − md² (Σd²/n < 2^63, md² <= 2^62) */
+        v = (int64_t)dq_udiv64_32((uint64_t)*ST_AT(int64_t, st, offsetof(dipahrs_state_t, sum_dnorm2) + o64), n);
+        q = sq64(md);
+        sub64(&v, &q);
+        if (v > 0) *sig = (int32_t)isqrt63((uint64_t)v);
+    }
+    if (k == 0u) {
+        fl = dq_mul_s32_s32_shr(s->norm_floor_frac_q24, *ref, 24);
+    } else {
+        if (s->dip_ref_fixed) *ref = st->cfg.dip_ref_ba;
+        fl = st->cfg.dip_floor_ba;
+    }
+    *thr = (*sig > fl) ? *sig : fl;
+    *ST_AT(int32_t, st, offsetof(dipahrs_state_t, nthr_norm_q16) + o) = dq_mul_s32_s32_shr(s->n_sigma_q24, *thr, 24);
+    *ST_AT(int32_t, st, offsetof(dipahrs_state_t, soft_norm_q16) + o) = dq_mul_s32_s32_shr(s->soft_sigma_q24, *thr, 24);
 }
 
 /* The end of the rest calibration: biases and mean vectors (rounded means of the sums), the norm's
- * and the dip's reference, σ and thresholds (k = 0: norm, Q16; k = 1: dip, BA; the members of the
- * two are parallel blocks, calib_state_check), the initial orientation (TRIAD of the sums). */
+ * and the dip's references (stat_refs), the initial orientation (TRIAD of the sums) and the
+ * reference vectors in it; the low-pass fractions, dpsi_lp_ba and reject_us zeroed. */
 DQ_COLD void calib_finish(dipahrs_state_t *st)
 {
-    const dipahrs_settings_t *s = &st->settings;
     uint32_t n = st->n_cal;
     int32_t am[3], mm[3], r[9];
-    unsigned i, k;
+    unsigned i;
     for (i = 0; i < 3u; i++) {
         st->bias_q23[i] = mean64(&st->sum_gyr[i], n);
         st->bias_lo[i] = 0;
-        st->acc_e_lo[i] = 0;
-        st->mag_e_lo[i] = 0;
         am[i] = mean64(&st->sum_acc[i], n);
         mm[i] = mean64(&st->sum_mag[i], n);
     }
-    for (k = 0; k < 2u; k++) {
-        size_t o = 20u * k, o64 = 16u * k;
-        int32_t *ref = ST_AT(int32_t, st, offsetof(dipahrs_state_t, norm_ref_q16) + o);
-        int32_t *sig = ST_AT(int32_t, st, offsetof(dipahrs_state_t, sigma_norm_q16) + o);
-        int32_t *thr = ST_AT(int32_t, st, offsetof(dipahrs_state_t, thr_norm_q16) + o);
-        int32_t fl;
-        uint32_t nk = *ST_AT(uint32_t, st, offsetof(dipahrs_state_t, n_cal) + 4u * k);
-        if (nk > 0u) {
-            mean_std(*ST_AT(int32_t, st, offsetof(dipahrs_state_t, norm0_q16) + 4u * k),
-                     ST_AT(int64_t, st, offsetof(dipahrs_state_t, sum_dnorm) + o64),
-                     ST_AT(int64_t, st, offsetof(dipahrs_state_t, sum_dnorm2) + o64), nk, ref, sig);
-        } else {
-            *ref = 0;
-            *sig = 0;
-        }
-        if (k == 0u) {
-            fl = dq_mul_s32_s32_shr(s->norm_floor_frac_q24, *ref, 24);
-        } else {
-            if (s->dip_ref_fixed) *ref = st->cfg.dip_ref_ba;
-            fl = st->cfg.dip_floor_ba;
-        }
-        *thr = (*sig > fl) ? *sig : fl;
-        *ST_AT(int32_t, st, offsetof(dipahrs_state_t, nthr_norm_q16) + o) = dq_mul_s32_s32_shr(s->n_sigma_q24, *thr, 24);
-        *ST_AT(int32_t, st, offsetof(dipahrs_state_t, soft_norm_q16) + o) = dq_mul_s32_s32_shr(s->soft_sigma_q24, *thr, 24);
-    }
+    stat_refs(st, 0u);
+    stat_refs(st, 1u);
     calib_triad64(st->sum_acc, st->sum_mag, st->q);
     dq_rotmat(st->q, r);
     dq_rotate(r, am, st->acc_e_q16);
-    for (i = 0; i < 3u; i++) {
-        st->acc_e1_q16[i] = st->acc_e_q16[i];
-        st->acc_e1_lo[i] = 0;
-    }
     dq_rotate(r, mm, st->mag_e_q16);
-    st->dpsi_lp_ba = 0;
-    st->reject_us = 0;
+    /* acc_e_lo, mag_e_lo, acc_e1_q16, acc_e1_lo, dpsi_lp_ba, reject_us (calib_tail_check) */
+    zero_st(st, offsetof(dipahrs_state_t, acc_e_lo), offsetof(dipahrs_state_t, rest_us));
+    for (i = 0; i < 3u; i++) st->acc_e1_q16[i] = st->acc_e_q16[i];
     st->phase = PHASE_RUNNING;
 }
