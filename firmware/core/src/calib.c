@@ -444,24 +444,6 @@ DQ_COLD static int32_t mean64(const int64_t *s, uint32_t n)
     return dq_sat32(dq_sdiv64_32_round(*s, n));
 }
 
-/* floor(sqrt(x)) for 0 < x < 2^63 (the variances), by Newton's iteration on the 32-bit root:
- * from r_0 = 2^ceil(nb/2) − 1 >= floor(sqrt(x)) (x < 2^nb), r ← floor((r + floor(x/r)) / 2)
- * decreases strictly until it reaches floor(sqrt(x)), where it first stops decreasing (the
- * integer Newton step's classic property); with q = floor(x/r) that step is r ← q + (r − q)/2
- * while q < r (no 33-bit sum) and the stop is q >= r (⇔ floor((r + q)/2) >= r). The same value as qmath's dq_isqrt64 (exact both), whose 358 bytes the image then
- * need not hold (calib.c was its only caller there); a few dq_udiv64_32 divisions, once per
- * calibration. */
-DQ_COLD static uint32_t isqrt63(uint64_t x)
-{
-    unsigned c = (bitlen64((uint32_t)(x >> 32), (uint32_t)x) + 1u) / 2u;     /* 1..32 */
-    uint32_t r = UINT32_MAX >> (32u - c);
-    for (;;) {
-        uint32_t q = (uint32_t)dq_udiv64_32(x, r);          /* < 2^32: r >= floor(sqrt(x)) */
-        if (q >= r) return r;
-        r = q + ((r - q) >> 1);
-    }
-}
-
 /* One statistic's reference, σ and thresholds (k = 0: the field norm, Q16; k = 1: the dip, BA;
  * their members are parallel blocks, calib_state_check): from the shifted sums, mean
  * x0 + Σd/n and σ = √(Σd²/n − (Σd/n)²) (0 if not > 0; both 0 for n = 0), the dip's reference
@@ -489,7 +471,7 @@ DQ_COLD static void stat_refs(dipahrs_state_t *st, unsigned k)
         v = (int64_t)dq_udiv64_32((uint64_t)*ST_AT(int64_t, st, offsetof(dipahrs_state_t, sum_dnorm2) + o64), n);
         q = sq64(md);
         sub64(&v, &q);
-        if (v > 0) *sig = (int32_t)isqrt63((uint64_t)v);
+        if (v > 0) *sig = (int32_t)dq_isqrt64((uint64_t)v);
     }
     if (k == 0u) {
         fl = dq_mul_s32_s32_shr(s->norm_floor_frac_q24, *ref, 24);

@@ -92,42 +92,26 @@ DQ_COLD int64_t dq_sdiv64_32_round(int64_t n, uint32_t d)
     return neg ? -(int64_t)q : (int64_t)q;
 }
 
-/* floor(sqrt(x)) bit by bit on the 32-bit root: r | b is kept when (r | b)² <= x. The square
- * from three 16×16 products, assembled and compared in 32-bit words (no 64-bit shifts). */
+/* floor(sqrt(x)), x in 0..2^64 - 1, exact (cold: calib_finish's sigma, once). Integer Newton
+ * from above on the 32-bit root: r0 = 2^c - 1 with c = ceil(bl/2) (x < 2^bl), so r0 >= floor(sqrt(x));
+ * with q = floor(x / r) (dq_udiv64_32) the step r <- floor((r + q) / 2) = q + (r - q)/2 decreases
+ * strictly while q < r and keeps r >= floor(sqrt(x)); it stops at q >= r (x >= r^2), i.e. at
+ * r = floor(sqrt(x)). No 33-bit sum; a quotient of 2^32 or more (xh >= r: x near 2^64) is a stop. The same
+ * code on every target (round 6: replaced a bit-by-bit root of the same values, ~360 B on the
+ * MSP430, and a private copy in calib.c). */
 DQ_COLD uint32_t dq_isqrt64(uint64_t x)
 {
-#if defined(__MSP430__)
-    /* round 6 (engineer B, wip/fset): integer Newton from above on the MSP430 (flash: ~150 B
-     * instead of ~360; calib_finish only, once): r0 = 2^ceil(bl/2) >= √x (2^32 − 1 for bl > 62),
-     * r ← floor((r + floor(x / r)) / 2) (dq_udiv64_32) while that decreases; the last r is
-     * floor(√x) — the same values as the bit-by-bit root below */
     uint32_t xh = (uint32_t)(x >> 32), xl = (uint32_t)x, r;
     unsigned bl = (xh != 0u) ? 32u + dq_bitlen32(xh) : dq_bitlen32(xl);
     if (bl == 0u) return 0u;
-    r = (bl > 62u) ? UINT32_MAX : (uint32_t)1 << ((bl + 1u) >> 1);
+    r = UINT32_MAX >> (32u - ((bl + 1u) >> 1));
     for (;;) {
-        uint64_t q = dq_udiv64_32(x, r), sum = (uint64_t)r + q;
-        uint32_t sh = (uint32_t)(sum >> 32), t;
-        if (sh > 1u) return r;                    /* sum / 2 >= 2^32 > r (x near 2^64) */
-        t = (sh << 31) | ((uint32_t)sum >> 1);
-        if (t >= r) return r;
-        r = t;
+        uint32_t q;
+        if (xh >= r) return r;                      /* x >= r·2^32: q >= 2^32 > r */
+        q = (uint32_t)dq_udiv64_32(x, r);
+        if (q >= r) return r;
+        r = q + ((r - q) >> 1);
     }
-#else
-    uint32_t r = 0, b, xh = (uint32_t)(x >> 32), xl = (uint32_t)x;
-    for (b = 0x80000000u; b != 0u; b >>= 1) {
-        uint32_t t = r | b;
-        uint16_t h = (uint16_t)(t >> 16), l = (uint16_t)t;
-        uint32_t hl = dq_mul_u16(h, l);
-        uint32_t sh = dq_mul_u16(h, h) + (hl >> 15);      /* t² = sh·2^32 + sl, < 2^64 */
-        uint32_t sl = hl << 17;
-        uint32_t ll = dq_mul_u16(l, l);
-        sl += ll;
-        if (sl < ll) sh++;
-        if (sh < xh || (sh == xh && sl <= xl)) r = t;
-    }
-    return r;
-#endif
 }
 
 int32_t dq_invsqrt_q30(int32_t x)
