@@ -91,6 +91,12 @@
 #error "DIPAHRS_MUL_IMPL selects an MSP430 hardware multiplier but the target is not an MSP430"
 #endif
 
+/* 1 when the multiplier sits at its part's standard base (DQ_MPY16_BASE for MPY16,
+ * DQ_MPY32_BASE for MPY32): the assembly kernels are assembled for those bases only. */
+#define DIPAHRS_MUL_AT_STD_BASE                                                             \
+    ((DIPAHRS_MUL_IMPL == DIPAHRS_MUL_MSP430_MPY16 && DIPAHRS_MUL_MPY_BASE == DQ_MPY16_BASE) || \
+     (DIPAHRS_MUL_IMPL == DIPAHRS_MUL_MSP430_MPY32 && DIPAHRS_MUL_MPY_BASE == DQ_MPY32_BASE))
+
 /* DQ_FORCE_INLINE: the one- and few-instruction helpers are always inlined on the MSP430
  * (the port builds the core with -fno-inline to keep the Q30 products and every larger
  * routine out of line: 40 KB instead of 74 KB of code), so that constant shift counts
@@ -393,7 +399,7 @@ static inline int32_t dq_mul_s32_s16_q15(int32_t a, int16_t b)
  * linked through libdqrt.a): the same exact results as the C below (and the portable C),
  * about half the cycles. -DDIPAHRS_MUL_NO_ASM keeps the C. The MPY32 build keeps the C.
  * DIPAHRS_MUL_ASM (0/1) tells the C which (qmath.c's quat_sums uses it too). */
-#if DIPAHRS_MUL_IMPL == DIPAHRS_MUL_MSP430_MPY16 && DIPAHRS_MUL_MPY_BASE == 0x0130u && \
+#if DIPAHRS_MUL_IMPL == DIPAHRS_MUL_MSP430_MPY16 && DIPAHRS_MUL_MPY_BASE == DQ_MPY16_BASE && \
     DIPAHRS_MUL_IRQ_SAFE == 0 && defined(__clang__) && !defined(DIPAHRS_MUL_NO_ASM)
 #define DIPAHRS_MUL_ASM 1
 #else

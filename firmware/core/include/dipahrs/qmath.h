@@ -425,8 +425,7 @@ int dq_vec3_dir(const int32_t v[3], int32_t u[3]);
  * for each base). clang only, DIPAHRS_MUL_IRQ_SAFE == 0 (no interrupt bracket: ISRs must not
  * multiply, mul.h's rule), not with -DDIPAHRS_MUL_NO_ASM. */
 #if defined(__MSP430__) && defined(__clang__) && !defined(DIPAHRS_MUL_NO_ASM) && DIPAHRS_MUL_IRQ_SAFE == 0 && \
-    ((DIPAHRS_MUL_IMPL == DIPAHRS_MUL_MSP430_MPY16 && DIPAHRS_MUL_MPY_BASE == 0x0130u) || \
-     (DIPAHRS_MUL_IMPL == DIPAHRS_MUL_MSP430_MPY32 && DIPAHRS_MUL_MPY_BASE == 0x04C0u))
+    DIPAHRS_MUL_AT_STD_BASE
 #define DQ_IN_ASM 1
 #else
 #define DQ_IN_ASM 0
@@ -471,8 +470,7 @@ unsigned dq_lpc16(const int32_t qp[4], const int32_t qm[4], int16_t e[9]);
 /* The assembly (msp430/rot_msp430.S) on the F1611's MPY16 at 0x0130 and on the F5437A's MPY32
  * (its 16-bit-compatible registers at 0x04C0): clang, no IRQ-safe build, no DIPAHRS_MUL_NO_ASM. */
 #if defined(__MSP430__) && defined(__clang__) && DIPAHRS_MUL_IRQ_SAFE == 0 && !defined(DIPAHRS_MUL_NO_ASM) && \
-    ((DIPAHRS_MUL_IMPL == DIPAHRS_MUL_MSP430_MPY16 && DIPAHRS_MUL_MPY_BASE == 0x0130u) || \
-     (DIPAHRS_MUL_IMPL == DIPAHRS_MUL_MSP430_MPY32 && DIPAHRS_MUL_MPY_BASE == 0x04C0u))
+    DIPAHRS_MUL_AT_STD_BASE
 #define DQ_ROT_ASM 1
 void dq__msp430_rotmat14(const int32_t q[4], int16_t r[9]);
 void dq__msp430_rot16(const int16_t m[9], const int32_t v[3], int32_t out[3], unsigned ctl);
@@ -532,8 +530,7 @@ int32_t dq_vec3_unit_z(const int32_t v[3], int32_t *uz);
  * floor((S + 2^29)/2^30) | 2^31 when S >= 2^58, else floor((S + 2^27)/2^28) — the values of the
  * portable C (shl_w, int64 squares). Same build condition as DQ_ROT_ASM. */
 #if defined(__MSP430__) && defined(__clang__) && DIPAHRS_MUL_IRQ_SAFE == 0 && !defined(DIPAHRS_MUL_NO_ASM) && \
-    ((DIPAHRS_MUL_IMPL == DIPAHRS_MUL_MSP430_MPY16 && DIPAHRS_MUL_MPY_BASE == 0x0130u) || \
-     (DIPAHRS_MUL_IMPL == DIPAHRS_MUL_MSP430_MPY32 && DIPAHRS_MUL_MPY_BASE == 0x04C0u))
+    DIPAHRS_MUL_AT_STD_BASE
 #define DQ_DET_ASM 1
 uint32_t dq__msp430_unit_w(const int32_t *v, int32_t *w, unsigned n, unsigned s);
 /* track_bias's rest statistic (filter.c): 0xFFFFFFFF when some |g_i − b_i| >= rg, else
