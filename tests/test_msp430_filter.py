@@ -125,3 +125,37 @@ def test_no_64bit_division_in_the_update(mcu_build):  # noqa: F811
     # restoring steps for quotients < 128, delegates the rest to it)
     assert divs == {"dq_udiv32"}, divs
     assert "dq_udiv64_32" in every and "dq_sdiv64_32_round" in every    # the graph sees them
+
+
+def test_saturating_calibration_sums_bit_identical_to_host(mcu_build):  # noqa: F811
+    """A 5 s rest calibration whose field norm alternates ±~2^27 (Q16) around its first
+    sample's: the norm's Σd² passes 2^64 and must saturate at INT64_MAX (calib.c's MSP430
+    ADD/ADDC path of add64; a wrapped sum gives another σ and other outputs from the end of
+    the calibration on — checked by removing the saturation). The F1611 image (in
+    dipahrs.msp430iss) gives the host build's outputs sample for sample."""
+    from dipahrs import msp430iss
+    from dipahrs.reference import Settings
+    from dipahrs.scenarios import random_trace
+    qz = firmware.quantise(random_trace(seed=11, duration_s=6.0, rest_s=5.5))
+    fields, cals = firmware.mcu_setup(qz, Settings().with_(particles=16))
+    fields["calib_ms"] = 5000
+    n = len(qz.dt_us)
+    qz.mag[1::2] = 32767
+    qz.mag[0::2] = 200
+    qz.mag[0] = 16384
+    sel = np.arange(n)
+    recs = mspsim.filter_setup_records(fields, cals) + mspsim.filter_sample_records(
+        qz.gyr[sel], qz.acc[sel], qz.mag[sel], qz.dt_us[sel])
+    res = msp430iss.run_bench_blocks(ELF, mspsim.filter_blocks(recs, mspsim.bench_slot_bytes(ELF)))
+    outs = [mspsim.parse_filter_output(r) for r in res.records[mspsim.FILTER_SETUP_RECORDS:]]
+    host = mcu_bench.host_tuples(mcu_bench.host_outputs(qz, fields, cals, sel))
+    assert len(outs) == len(host) == n
+    first_bad = next((i for i, (a, b) in enumerate(zip(outs, host)) if a != b), None)
+    assert first_bad is None, (first_bad, outs[first_bad], host[first_bad])
+    n_cal = sum((o[9] & 4) != 0 for o in outs)
+    assert 900 <= n_cal < n - 100                         # calibrated, then filtered
+    # the norm's Σd² really passed 2^64 (float estimate of the core's Q16 norms, with margin)
+    cm = cals[list(firmware.fx.SENSORS).index("mag")]
+    v = np.clip(cm.to_float(qz.mag[:n_cal]) * 2 ** 16, -2 ** 29, 2 ** 29)
+    nn = np.linalg.norm(v, axis=1)
+    assert np.sum((nn - nn[0]) ** 2) > 1.05 * 2 ** 64
