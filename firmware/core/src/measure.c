@@ -64,20 +64,10 @@ void quat_rot_z_mul(int32_t angle_ba, const int32_t q[4], int32_t out[4])
 /* MSP430 F1611 (round 4, engineer C2): msp430/meas_msp430.S, the same values as mdot3 / rnd6 / tilt_mul16 below */
 #define tilt_mul16(th, q, out) dq__msp430_tilt_mul16((th), (q), (out))
 #else
-/* Σ a_k·b_k of three 16×16 products, exact (the sums here are < 2^30.6): on the MSP430 one
- * MPYS/MACS chain accumulating in RESHI:RESLO (as pf.c's dot3_s16). */
+/* Σ a_k·b_k of three 16×16 products, exact (the sums here are < 2^30.6): mul.h's dq_dot3_s16
+ * (on the MSP430 one MPYS/MACS chain; engineer C, round 7: the one copy, shared with pf.c) */
+#define mdot3(a0, b0, a1, b1, a2, b2) dq_dot3_s16((a0), (b0), (a1), (b1), (a2), (b2))
 #if defined(__MSP430__) && DIPAHRS_MUL_IMPL != DIPAHRS_MUL_PORTABLE
-DQ_FORCE_INLINE int32_t mdot3(int16_t a0, int16_t b0, int16_t a1, int16_t b1, int16_t a2, int16_t b2)
-{
-    uint16_t lo, hi;
-    DQ__IRQ_SAVE();
-    DQ__MPYS = (uint16_t)a0; DQ__OP2 = (uint16_t)b0;
-    DQ__MACS = (uint16_t)a1; DQ__OP2 = (uint16_t)b1;
-    DQ__MACS = (uint16_t)a2; DQ__OP2 = (uint16_t)b2;
-    lo = DQ__RESLO; hi = DQ__RESHI;
-    DQ__IRQ_RESTORE();
-    return dq__join(hi, lo);
-}
 /* floor((x + 2^5) / 2^6): the carry chain and six RRA/RRC steps */
 DQ_FORCE_INLINE int32_t rnd6(int32_t x)
 {
@@ -88,10 +78,6 @@ DQ_FORCE_INLINE int32_t rnd6(int32_t x)
     return dq__join(hi, lo);
 }
 #else
-DQ_FORCE_INLINE int32_t mdot3(int16_t a0, int16_t b0, int16_t a1, int16_t b1, int16_t a2, int16_t b2)
-{
-    return dq_mul_s16(a0, b0) + dq_mul_s16(a1, b1) + dq_mul_s16(a2, b2);
-}
 DQ_FORCE_INLINE int32_t rnd6(int32_t x) { return dq_asr32(x + 32, 6u); }
 #endif
 

@@ -253,11 +253,13 @@ DQ_FORCE_INLINE void pf_gauss3(uint32_t *lane, int16_t *g)
 
 /* Sums of 16×16 products, exact (every partial sum fits the stated type by the caller):
  *   dot2_s16  a0·b0 + a1·b1                    (int32)
- *   dot3_s16  a0·b0 + a1·b1 + a2·b2            (int32)
+ *   dot3_s16  a0·b0 + a1·b1 + a2·b2            (int32; mul.h's dq_dot3_s16, shared with
+ *             measure.c -- engineer C, round 7)
  *   dot3c_s16 c + a0·b0 + a1·b1 + a2·b2        (int32)
  *   cross3_s16 a0·b0 + a1·b1 − a2·b2           (int32; a2 != −2^15)
  * On the MSP430 multiplier one MPYS/MACS chain accumulating in RESHI:RESLO (c preloaded),
  * the 32-bit sum never leaves the peripheral; portable C elsewhere. */
+#define dot3_s16(a0, b0, a1, b1, a2, b2) dq_dot3_s16((a0), (b0), (a1), (b1), (a2), (b2))
 #if defined(__MSP430__) && DIPAHRS_MUL_IMPL != DIPAHRS_MUL_PORTABLE
 /* DQ__IRQ_SAVE / DQ__IRQ_RESTORE: mul.h's interrupt bracket (DIPAHRS_MUL_IRQ_SAFE) */
 #if !DIPAHRS_MUL_ASM  /* (G: pf_msp430.S's dq__pf_gmat, engineer A2) */
@@ -272,17 +274,6 @@ DQ_FORCE_INLINE int32_t dot2_s16(int16_t a0, int16_t b0, int16_t a1, int16_t b1)
     return dq__join(hi, lo);
 }
 #endif
-DQ_FORCE_INLINE int32_t dot3_s16(int16_t a0, int16_t b0, int16_t a1, int16_t b1, int16_t a2, int16_t b2)
-{
-    uint16_t lo, hi;
-    DQ__IRQ_SAVE();
-    DQ__MPYS = (uint16_t)a0; DQ__OP2 = (uint16_t)b0;
-    DQ__MACS = (uint16_t)a1; DQ__OP2 = (uint16_t)b1;
-    DQ__MACS = (uint16_t)a2; DQ__OP2 = (uint16_t)b2;
-    lo = DQ__RESLO; hi = DQ__RESHI;
-    DQ__IRQ_RESTORE();
-    return dq__join(hi, lo);
-}
 #if !DIPAHRS_MUL_ASM  /* (the loop's helpers: pf_msp430.S has its own) */
 DQ_FORCE_INLINE int32_t dot3c_s16(int16_t a0, int16_t b0, int16_t a1, int16_t b1, int16_t a2, int16_t b2,
                                   int32_t c)
@@ -317,10 +308,6 @@ DQ_FORCE_INLINE int32_t dot4_s16(int16_t a0, int16_t b0, int16_t a1, int16_t b1,
 DQ_FORCE_INLINE int32_t dot2_s16(int16_t a0, int16_t b0, int16_t a1, int16_t b1)
 {
     return dq_mul_s16(a0, b0) + dq_mul_s16(a1, b1);
-}
-DQ_FORCE_INLINE int32_t dot3_s16(int16_t a0, int16_t b0, int16_t a1, int16_t b1, int16_t a2, int16_t b2)
-{
-    return dq_mul_s16(a0, b0) + dq_mul_s16(a1, b1) + dq_mul_s16(a2, b2);
 }
 DQ_FORCE_INLINE int32_t dot3c_s16(int16_t a0, int16_t b0, int16_t a1, int16_t b1, int16_t a2, int16_t b2,
                                   int32_t c)

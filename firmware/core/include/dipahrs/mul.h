@@ -552,4 +552,31 @@ DQ_FORCE_INLINE int32_t dq_sum_q30(const int32_t *a, const int32_t *b, unsigned 
 
 #endif /* implementation */
 
+/* ---- engineer C (round 7): one three-product dot for pf.c and measure.c -----------------
+ * dq_dot3_s16(a0, b0, a1, b1, a2, b2) = a0·b0 + a1·b1 + a2·b2 of int16 operands (each product
+ * exact, Q(m)·Q(n) -> Q(m+n)), the exact int32 sum: no rounding, no saturation -- the caller
+ * keeps every partial sum inside int32 (pf.c: |Σ| < 2^31 by its block exponent; measure.c:
+ * < 2^30.6). On the MSP430 multiplier (MPY16, or the MPY32's 16-bit-compatible registers) one
+ * MPYS/MACS chain accumulating in RESHI:RESLO inside the interrupt bracket above; portable C
+ * (dq_mul_s16) elsewhere. (It replaces pf.c's dot3_s16 and measure.c's mdot3, the same code.) */
+#if DIPAHRS_MUL_IMPL == DIPAHRS_MUL_PORTABLE
+static inline int32_t dq_dot3_s16(int16_t a0, int16_t b0, int16_t a1, int16_t b1, int16_t a2, int16_t b2)
+{
+    return dq_mul_s16(a0, b0) + dq_mul_s16(a1, b1) + dq_mul_s16(a2, b2);
+}
+#else
+DQ_FORCE_INLINE int32_t dq_dot3_s16(int16_t a0, int16_t b0, int16_t a1, int16_t b1, int16_t a2, int16_t b2)
+{
+    uint16_t lo, hi;
+    DQ__IRQ_SAVE();
+    DQ__MPYS = (uint16_t)a0; DQ__OP2 = (uint16_t)b0;
+    DQ__MACS = (uint16_t)a1; DQ__OP2 = (uint16_t)b1;
+    DQ__MACS = (uint16_t)a2; DQ__OP2 = (uint16_t)b2;
+    lo = DQ__RESLO; hi = DQ__RESHI;
+    DQ__IRQ_RESTORE();
+    return dq__join(hi, lo);
+}
+#endif
+/* ---- end engineer C (round 7) ---- */
+
 #endif /* DIPAHRS_MUL_H */
