@@ -117,6 +117,7 @@ DQ_FORCE_INLINE uint16_t renorm_prod(uint32_t p, int *x)
 }
 #endif
 
+#if !DIPAHRS_MUL_ASM  /* (the F1611: pf_msp430.S's loop and dq__pf_post, engineer C round 7) */
 /* (a·b + 2^(n−1)) / 2^n for n = 15 or 16 when the result fits 16 bits (and a·b + 2^(n−1) <
  * 2^31 for n = 15): on the MSP430 the carry chain on the product's halves. */
 DQ_FORCE_INLINE uint16_t mulu_rshr(uint16_t a, uint16_t b, unsigned n)
@@ -146,10 +147,12 @@ DQ_FORCE_INLINE uint16_t pf_invsqrt_u16(uint16_t m)
     z1 = mulu_rshr(z0, h, 15u);                       /* <= 1.5 · 2^15 */
     return (z1 > 32768u) ? 32768u : z1;
 }
+#endif
 /* 2^(16−k), k = 1..15: (l · 2^(16−k)) / 2^16 = floor(l / 2^k) on the multiplier */
 static const uint16_t pf_pow2[16] = {0u, 32768u, 16384u, 8192u, 4096u, 2048u, 1024u, 512u,
                                      256u, 128u, 64u, 32u, 16u, 8u, 4u, 2u};
 
+#if !DIPAHRS_MUL_ASM  /* (the F1611: dq__pf_shiftn, dq__pf_post) */
 /* floor((x + 2^(k−1)) / 2^k) for a variable k in [1, 31] (= dq_rshr32): on the MSP430
  * y = floor(x / 2^(k−1)) by one-bit RRA/RRC steps on the halves (no helper call), then
  * floor((y + 1) / 2) — the same value, no overflow. */
@@ -183,6 +186,7 @@ DQ_FORCE_INLINE int32_t pf_rshr_var(int32_t x, unsigned k)
 #endif
 }
 
+#endif
 /* floor(x / 2^5) (= dq_asr32(x, 5)): five RRA/RRC pairs on the MSP430. */
 DQ_FORCE_INLINE int32_t pf_asr5(int32_t x)
 {
@@ -196,6 +200,7 @@ DQ_FORCE_INLINE int32_t pf_asr5(int32_t x)
 #endif
 }
 
+#if !DIPAHRS_MUL_ASM  /* (the F1611: dq__pf_shiftn, dq__pf_post) */
 /* x · 2^s (s >= 0, no saturation needed: |x · 2^s| < 2^31 by the caller) or the rounded right
  * shift (s < 0), as dq_shift32 for |x| < 2^30. Out of line (used outside the particle loop). */
 static int32_t pf_shift(int32_t x, int s)
@@ -204,6 +209,7 @@ static int32_t pf_shift(int32_t x, int s)
     if (s < -31) return 0;                            /* |x| < 2^30: rounds to 0 */
     return pf_rshr_var(x, (unsigned)(-s));
 }
+#endif
 
 #if defined(__MSP430__)
 #if !DIPAHRS_MUL_ASM  /* (the loop's helpers: pf_msp430.S has its own) */
@@ -642,6 +648,107 @@ static int16_t pf_particles_c(pf_loop_t *cx, uint32_t *lanes, int16_t *gp, pf_lw
 #define pf_particles(c, lanes, gj, lw) pf_particles_c((c), (lanes), (gj), (lw))
 #endif
 
+/* Engineer C (round 7): pf_update's per-sample tail after the second pass, from W and Γ to
+ * the posterior (the small-|v| path), in one routine: on the F1611 (DIPAHRS_MUL_ASM)
+ * pf_msp430.S's dq__pf_post (MPY16), the portable C below (host, F5437A) its model.
+ * In: W in [2^14, 2^21), Γ (int32, |Γ_i| <= 510·W), u (Q15), a_t, w = a_h·u (Q9 of the
+ * mantissa unit; every sum below inside int32 by the block exponent), the block exponent E
+ * (ep), q⁻ (Q30) and its Q15 copy q16 (>= −(2^15 − 1)). Out: v = M·ḡ (units 2^−(E+15)) always;
+ * returns 0 with q_post written (|v| < 2^−10, the first-order posterior), or 1 (q_post not
+ * written: pf_update's general case from v). Roundings: as the steps' comments (r, ḡ, ug5,
+ * v16, h, c: round half up; ḡ saturated to int16). */
+typedef struct {
+    uint32_t w;            /*  0: W */
+    int32_t gam[3];        /*  4: Γ */
+    int32_t v[3];          /* 16: (out) v */
+    int16_t u16[3];        /* 28: u */
+    int16_t at;            /* 34: a_t */
+    int16_t w16[3];        /* 36: w */
+    int16_t ep;            /* 42: E */
+    const int32_t *qp;     /* 44: q⁻ (Q30) */
+    const int16_t *q16;    /* 46 (MSP430): q⁻ (Q15) */
+} pf_post_t;
+#if DIPAHRS_MUL_ASM
+#include <stddef.h>
+typedef char pf_post_layout_ok[(offsetof(pf_post_t, v) == 16u && offsetof(pf_post_t, u16) == 28u &&
+                                offsetof(pf_post_t, at) == 34u && offsetof(pf_post_t, w16) == 36u &&
+                                offsetof(pf_post_t, ep) == 42u && offsetof(pf_post_t, qp) == 44u &&
+                                offsetof(pf_post_t, q16) == 46u) ? 1 : -1];
+unsigned dq__pf_post(pf_post_t *p, int32_t q_post[4]);
+#define pf_post(p, q_post) dq__pf_post((p), (q_post))
+#else
+static unsigned pf_post(pf_post_t *p, int32_t q_post[4])
+{
+    unsigned i;
+    {
+        /* W in [2^14, 2^21) (the largest weight alone is > 2^14) = mw·2^xw, mw in [2^15, 2^16);
+         * z = 1/(2√(mw/2^16)) (Q15) → z² = 2^44/mw; r = z²/2^15 in (2^13, 2^15];
+         * ḡ·2^(14+xw) = Γ·r / 2^15 (|Γ/W| <= 510), then ḡ in Q6 */
+        int xw;
+        uint16_t mw = norm16_call(p->w, &xw), z = pf_invsqrt_u16(mw);
+        uint32_t zz = dq_mul_u16(z, z);
+        int16_t r = (int16_t)((zz >= ((uint32_t)1 << 30)) ? INT16_MAX : (int32_t)(zz >> 15));
+        int16_t gm[3], v16[3];
+        int32_t *v = p->v;
+        uint32_t vmax = 0u;
+        int bl = 0, sv = 0;
+        for (i = 0; i < 3u; i++) v[i] = dq_mul_s32_s16_q15(p->gam[i], r);
+        pf_shiftn(v, gm, 3u, PF_SHSAT, -(8 + xw));
+        /* v = M·ḡ: the mean half-angle in units 2^−(E+15); |v| < 2^30 (|ḡ| <= 510 and the bound) */
+        /* v = M·ḡ = a_t·ḡ + w·(u·ḡ): u·ḡ in Q5 (|u·ḡ| <= |ḡ| < 2^15.8 in Q6) */
+        {
+            int32_t ug = dot3_s16(p->u16[0], gm[0], p->u16[1], gm[1], p->u16[2], gm[2]);
+            int16_t ug5 = (int16_t)dq_rshr32(ug, 16u);
+            /* (= a_t·ḡ + 2·w·ug5 as one exact three-product chain) */
+            for (i = 0; i < 3u; i++) v[i] = dot3_s16(p->at, gm[i], p->w16[i], ug5, p->w16[i], ug5);
+        }
+        for (i = 0; i < 3u; i++) {
+            if (dq_abs32(v[i]) > vmax) vmax = dq_abs32(v[i]);
+        }
+        if (vmax != 0u) {
+            (void)norm16_call(vmax, &bl);
+            bl += 16;                                      /* bit length of max|v_i| */
+        }
+        if (bl <= p->ep + 5) {
+            /* |v| < 2^−10: q⁺ = q⁻ + q⁻ ⊗ (0, v) − q⁻·|v|²/2. v as 14-bit mantissas (units
+             * 2^−(E+15−sv)), c = q16 ⊗ (0, v) with Q15 q⁻, shifted to Q30 once; h = |v|²/2
+             * in Q30 (< 2^11) */
+            const int16_t *q16 = p->q16;
+            int32_t c[4], h;
+            sv = (bl > 14) ? bl - 14 : 0;
+            pf_shiftn(v, v16, 3u, PF_SH16, -sv);
+            {
+                /* q ⊗ (0, v) = a* ⊗ (0, v) with a = q* */
+                int16_t qc[4], v4[4];
+                qc[0] = q16[0]; qc[1] = (int16_t)-q16[1]; qc[2] = (int16_t)-q16[2]; qc[3] = (int16_t)-q16[3];
+                v4[0] = 0; v4[1] = v16[0]; v4[2] = v16[1]; v4[3] = v16[2];
+                qconjmul16(qc, v4, c, true);
+            }
+            h = pf_shift(dot3_s16(v16[0], v16[0], v16[1], v16[1], v16[2], v16[2]), 2 * sv - 1 - 2 * p->ep);
+            /* q16·c = 0 exactly, so q⁻·c = δq·c with δq = q⁻ − q16·2^15 (the rounding
+             * residues, |δq| <= 2^14): removing that radial part as well keeps |q⁺| = 1 to
+             * ~2 LSB (c/2^7 < 2^14 as int16, four products < 2^30; δq·c/2^30 < 2^7) */
+            {
+                int32_t racc = 0;
+                pf_shiftn(c, c, 4u, PF_SH32, sv - p->ep);
+                for (i = 0; i < 4u; i++) {
+                    int16_t dq = (int16_t)((int16_t)(((uint16_t)p->qp[i] + 0x4000u) & 0x7FFFu) - 0x4000);
+                    racc += dq_mul_s16(dq, (int16_t)dq_rshr32(c[i], 7u));
+                }
+                h += dq_rshr32(racc, 23u);
+            }
+            for (i = 0; i < 4u; i++) {
+                /* (dq_mul_s16_q15 = dq_rshr32(q16·h, 15): q16 >= −(2^15 − 1), no saturation) */
+                q_post[i] = p->qp[i] + c[i] - dq_mul_s16_q15(q16[i], (int16_t)h);
+            }
+            return 0u;
+        }
+        return 1u;                                         /* |v| >= 2^−10: pf_update */
+    }
+}
+#endif
+/* ---- end engineer C (round 7) ---- */
+
 /* s · k for the distortion shrink k in (0, 1] (Q30): k = 1 exactly leaves s; otherwise k to
  * Q15 (rounded) and one 32×16 product (relative 2^−15 of k: the spread's ~14-bit scales
  * a_t, a_h do not see it). */
@@ -668,9 +775,9 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
     bool neg;
     int16_t gh[14];                              /* pf_gmat's inputs (u16, ek in place) */
     int16_t *u16 = gh + 10, ew, *ek = gh + 4, at, ah, w16[3];
-    uint32_t einf = 0, w_sum = 0, bq, eps32 = 0u;
+    uint32_t einf = 0, bq, eps32 = 0u;
     int ep, xmax = INT16_MIN, eps_x = 0, eps_sh = 0;
-    int32_t gam[3];
+    pf_post_t post;
     bool aniso = set->anisotropic, eps_small = true;
 
     if (aniso) {
@@ -785,85 +892,33 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
     /* second pass: common exponent (l_j = L_j aligned, in place), then W = ΣL and
      * Γ = ΣL·g as four exact multiply-accumulate sums (|L·g| < 2^24, N <= 64) */
 #if DIPAHRS_MUL_ASM
-    w_sum = dq__pf_sums(lm, gj, n, xmax, gam);         /* the same in one loop */
+    post.w = dq__pf_sums(lm, gj, n, xmax, post.gam);   /* the same in one loop */
 #else
-    w_sum = pf_align(lm, lw.lx, n, xmax);
-    gam[0] = pf_macs_sum(gj, lm, n);
-    gam[1] = pf_macs_sum(gj + 1, lm, n);
-    gam[2] = pf_macs_sum(gj + 2, lm, n);
+    post.w = pf_align(lm, lw.lx, n, xmax);
+    post.gam[0] = pf_macs_sum(gj, lm, n);
+    post.gam[1] = pf_macs_sum(gj + 1, lm, n);
+    post.gam[2] = pf_macs_sum(gj + 2, lm, n);
 #endif
 
-    {
-        /* W in [2^14, 2^21) (the largest weight alone is > 2^14) = mw·2^xw, mw in [2^15, 2^16);
-         * z = 1/(2√(mw/2^16)) (Q15) → z² = 2^44/mw; r = z²/2^15 in (2^13, 2^15];
-         * ḡ·2^(14+xw) = Γ·r / 2^15 (|Γ/W| <= 510), then ḡ in Q6 */
-        int xw;
-        uint16_t mw = norm16_call(w_sum, &xw), z = pf_invsqrt_u16(mw);
-        uint32_t zz = dq_mul_u16(z, z);
-        int16_t r = (int16_t)((zz >= ((uint32_t)1 << 30)) ? INT16_MAX : (int32_t)(zz >> 15));
-        int16_t gm[3], v16[3];
-        int32_t v[3];
-        uint32_t vmax = 0u;
-        int bl = 0, sv = 0;
-        for (i = 0; i < 3u; i++) v[i] = dq_mul_s32_s16_q15(gam[i], r);
-        pf_shiftn(v, gm, 3u, PF_SHSAT, -(8 + xw));
-        /* v = M·ḡ: the mean half-angle in units 2^−(E+15); |v| < 2^30 (|ḡ| <= 510 and the bound) */
-        /* v = M·ḡ = a_t·ḡ + w·(u·ḡ): u·ḡ in Q5 (|u·ḡ| <= |ḡ| < 2^15.8 in Q6) */
-        {
-            int32_t ug = dot3_s16(u16[0], gm[0], u16[1], gm[1], u16[2], gm[2]);
-            int16_t ug5 = (int16_t)dq_rshr32(ug, 16u);
-            /* (= a_t·ḡ + 2·w·ug5 as one exact three-product chain) */
-            for (i = 0; i < 3u; i++) v[i] = dot3_s16(at, gm[i], w16[i], ug5, w16[i], ug5);
-        }
+    /* engineer C (round 7): the tail as one routine (pf_post above); the general case here */
+    post.ep = (int16_t)ep;
+    post.qp = qp;
+    post.q16 = qp16;
+    for (i = 0; i < 3u; i++) {
+        post.u16[i] = u16[i];
+        post.w16[i] = w16[i];
+    }
+    post.at = at;
+    if (pf_post(&post, q_post) != 0u) {
+        /* the general case: P = (1, v) in Q29 (|v_i| clamped at 1), normalise(q⁻ ⊗ P) */
+        const int32_t *v = post.v;
+        int32_t P[4], qq[4];
+        P[0] = (int32_t)1 << 29;
         for (i = 0; i < 3u; i++) {
-            if (dq_abs32(v[i]) > vmax) vmax = dq_abs32(v[i]);
+            int32_t t = dq_shift32(v[i], 14 - ep);
+            P[i + 1u] = (t > ((int32_t)1 << 29)) ? ((int32_t)1 << 29) : ((t < -((int32_t)1 << 29)) ? -((int32_t)1 << 29) : t);
         }
-        if (vmax != 0u) {
-            (void)norm16_call(vmax, &bl);
-            bl += 16;                                      /* bit length of max|v_i| */
-        }
-        if (bl <= ep + 5) {
-            /* |v| < 2^−10: q⁺ = q⁻ + q⁻ ⊗ (0, v) − q⁻·|v|²/2. v as 14-bit mantissas (units
-             * 2^−(E+15−sv)), c = q16 ⊗ (0, v) with Q15 q⁻, shifted to Q30 once; h = |v|²/2
-             * in Q30 (< 2^11) */
-            const int16_t *q16 = qp16;
-            int32_t c[4], h;
-            sv = (bl > 14) ? bl - 14 : 0;
-            pf_shiftn(v, v16, 3u, PF_SH16, -sv);
-            {
-                /* q ⊗ (0, v) = a* ⊗ (0, v) with a = q* */
-                int16_t qc[4], v4[4];
-                qc[0] = q16[0]; qc[1] = (int16_t)-q16[1]; qc[2] = (int16_t)-q16[2]; qc[3] = (int16_t)-q16[3];
-                v4[0] = 0; v4[1] = v16[0]; v4[2] = v16[1]; v4[3] = v16[2];
-                qconjmul16(qc, v4, c, true);
-            }
-            h = pf_shift(dot3_s16(v16[0], v16[0], v16[1], v16[1], v16[2], v16[2]), 2 * sv - 1 - 2 * ep);
-            /* q16·c = 0 exactly, so q⁻·c = δq·c with δq = q⁻ − q16·2^15 (the rounding
-             * residues, |δq| <= 2^14): removing that radial part as well keeps |q⁺| = 1 to
-             * ~2 LSB (c/2^7 < 2^14 as int16, four products < 2^30; δq·c/2^30 < 2^7) */
-            {
-                int32_t racc = 0;
-                pf_shiftn(c, c, 4u, PF_SH32, sv - ep);
-                for (i = 0; i < 4u; i++) {
-                    int16_t dq = (int16_t)((int16_t)(((uint16_t)qp[i] + 0x4000u) & 0x7FFFu) - 0x4000);
-                    racc += dq_mul_s16(dq, (int16_t)dq_rshr32(c[i], 7u));
-                }
-                h += dq_rshr32(racc, 23u);
-            }
-            for (i = 0; i < 4u; i++) {
-                /* (dq_mul_s16_q15 = dq_rshr32(q16·h, 15): q16 >= −(2^15 − 1), no saturation) */
-                q_post[i] = qp[i] + c[i] - dq_mul_s16_q15(q16[i], (int16_t)h);
-            }
-        } else {
-            /* the general case: P = (1, v) in Q29 (|v_i| clamped at 1), normalise(q⁻ ⊗ P) */
-            int32_t P[4], qq[4];
-            P[0] = (int32_t)1 << 29;
-            for (i = 0; i < 3u; i++) {
-                int32_t t = dq_shift32(v[i], 14 - ep);
-                P[i + 1u] = (t > ((int32_t)1 << 29)) ? ((int32_t)1 << 29) : ((t < -((int32_t)1 << 29)) ? -((int32_t)1 << 29) : t);
-            }
-            dq_quat_mul(qp, P, qq);
-            dq_quat_normalize(qq, q_post);
-        }
+        dq_quat_mul(qp, P, qq);
+        dq_quat_normalize(qq, q_post);
     }
 }

@@ -825,3 +825,410 @@ dq__pf_gmat:
     pop     r10
     ret
     .size dq__pf_gmat, . - dq__pf_gmat
+
+/* ---- engineer C (round 7): pf_update's per-sample tail as one routine --------------------
+ *
+ * unsigned dq__pf_post(pf_post_t *p, int32_t q_post[4])
+ *   pf.c's pf_post (the portable model, the same values; tests/test_msp430_pf.py compares the
+ *   two case by case): from W (p+0, in [2^14, 2^21)) and Γ (p+4):
+ *     mw, xw = norm16(W) (truncating); z = the 16-bit 1/sqrt of mw (seed table + one Newton
+ *     step, pf_invsqrt_u16's roundings, z <= 2^15); r = z^2 >= 2^30 ? 2^15 - 1 : z^2 >> 15;
+ *     v_i = floor((Γ_i r + 2^14) / 2^15) (exact 48-bit product; r < 2^15: no saturation);
+ *     ḡ_i = sat16(pf_shift(v_i, -(8 + xw))) (round half up);
+ *     ug5 = floor((u.ḡ + 2^15) / 2^16); v_i = a_t ḡ_i + 2 w_i ug5 (exact MPYS/MACS sums), to
+ *     p->v (p+16);
+ *     bl = the bit length of max |v_i| (of their OR: the same); bl > E + 5: returns 1;
+ *     else sv = max(bl - 14, 0), v16_i = the low word of pf_shift(v_i, -sv);
+ *     c = q16 (x) (0, v16) (four exact sums), h = pf_shift(|v16|^2, 2 sv - 1 - 2E),
+ *     c_i = pf_shift(c_i, sv - E); racc = sum dq_i (int16)(floor((c_i + 2^6) / 2^7)),
+ *     dq_i = ((qp_i + 2^14) & 0x7FFF) - 2^14 on the low words; h += floor((racc + 2^22) / 2^23);
+ *     q_post_i = qp_i + c_i - floor((q16_i h + 2^14) / 2^15) (h's low word); returns 0.
+ *   pf_post_t: W 0, Γ 4, v 16, u 28, a_t 34, w 36, E 42, qp 44, q16 46 (checked in pf.c).
+ *   R4 = p, R5 = q_post; .Lps_shift is pf_shift on R11:R10 by R9 (clobbers R8, R9).
+ */
+    .section .text.dq__pf_post, "ax", @progbits
+    .p2align 1
+/* R11:R10 = pf_shift(R11:R10, R9): s >= 0: << s (modulo 2^32); s < -31: 0; else
+ * floor((x + 2^(k-1)) / 2^k), k = -s: floor(x / 2^(k-1)) by a word step, a byte step and
+ * RRA/RRC pairs, then floor((y + 1) / 2). Temporary R8. */
+.Lps_shift:
+    tst     r9
+    jge     .Lps_left
+    inv     r9                      /* k - 1 */
+    cmp     #31, r9
+    jhs     .Lps_zero
+    cmp     #16, r9
+    jlo     1f
+    mov     r11, r10                /* 16 steps */
+    rla     r11
+    subc    r11, r11
+    inv     r11
+    sub     #16, r9
+1:  cmp     #8, r9
+    jlo     2f
+    swpb    r10                     /* 8 steps */
+    mov.b   r10, r10
+    mov     r11, r8
+    swpb    r8
+    and     #0xff00, r8
+    bis     r8, r10
+    swpb    r11
+    sxt     r11
+    sub     #8, r9
+2:  tst     r9
+    jz      3f
+4:  rra     r11
+    rrc     r10
+    dec     r9
+    jnz     4b
+3:  inc     r10                     /* floor((y + 1) / 2) */
+    adc     r11
+    rra     r11
+    rrc     r10
+    ret
+.Lps_left:
+    jz      6f
+5:  rla     r10
+    rlc     r11
+    dec     r9
+    jnz     5b
+6:  ret
+.Lps_zero:
+    clr     r10
+    clr     r11
+    ret
+
+/* \out = sat16(pf_shift(floor((Γ r + 2^14) / 2^15), R7)) for Γ at \off(R4), r in R6 */
+    .macro PP_GM off, out
+    mov     \off(r4), r10           /* al r (unsigned, r < 2^15) */
+    mov     r10, &MPY
+    mov     r6, &OP2
+    mov     &RESLO, r8
+    mov     &RESHI, &RESLO          /* + ah r (signed) on the high word */
+    clr     &RESHI
+    mov     \off+2(r4), &MACS
+    mov     r6, &OP2
+    mov     &RESLO, r10
+    mov     &RESHI, r11
+    add     #0x4000, r8             /* + 2^14, bits 15..46 */
+    adc     r10
+    adc     r11
+    rla     r8
+    rlc     r10
+    rlc     r11
+    mov     r7, r9
+    call    #.Lps_shift
+    mov     r10, \out               /* sat16: fits iff hi = the sign extension of lo */
+    mov     r10, r8
+    rla     r8
+    subc    r8, r8
+    inv     r8
+    cmp     r8, r11
+    jeq     1f
+    mov     #0x7fff, \out
+    tst     r11
+    jge     1f
+    mov     #0x8000, \out
+1:
+    .endm
+
+/* v_i = a_t ḡ_i + w_i ug5 + w_i ug5 (ug5 in R11) to \voff(R4) */
+    .macro PP_V gm, woff, voff
+    mov     34(r4), &MPYS
+    mov     \gm, &OP2
+    mov     \woff(r4), &MACS
+    mov     r11, &OP2
+    mov     \woff(r4), &MACS
+    mov     r11, &OP2
+    mov     &RESLO, \voff(r4)
+    mov     &RESHI, \voff+2(r4)
+    .endm
+
+/* R13:R12 |= |v| for v at \voff(R4) */
+    .macro PP_ABS voff
+    mov     \voff(r4), r10
+    mov     \voff+2(r4), r11
+    tst     r11
+    jge     1f
+    inv     r10
+    inv     r11
+    inc     r10
+    adc     r11
+1:  bis     r10, r12
+    bis     r11, r13
+    .endm
+
+/* \out = the low word of pf_shift(v, R7) for v at \voff(R4) */
+    .macro PP_V16 voff, out
+    mov     \voff(r4), r10
+    mov     \voff+2(r4), r11
+    mov     r7, r9
+    call    #.Lps_shift
+    mov     r10, \out
+    .endm
+
+/* c at \off(R5) = pf_shift(c, R7) in place */
+    .macro PP_CSH off
+    mov     \off(r5), r10
+    mov     \off+2(r5), r11
+    mov     r7, r9
+    call    #.Lps_shift
+    mov     r10, \off(r5)
+    mov     r11, \off+2(r5)
+    .endm
+
+/* the radial term's product dq_i (int16)(floor((c_i + 2^6) / 2^7)) onto RES (MPYS / MACS) */
+    .macro PP_RAC off, op1
+    mov     \off(r15), r8           /* dq = ((qp + 2^14) & 0x7FFF) - 2^14 */
+    add     #0x4000, r8
+    and     #0x7fff, r8
+    sub     #0x4000, r8
+    mov     \off(r5), r10
+    mov     \off+2(r5), r11
+    add     #64, r10                /* bits 7..22 of c + 2^6 */
+    adc     r11
+    rla     r10
+    rlc     r11
+    swpb    r10
+    mov.b   r10, r10
+    swpb    r11
+    and     #0xff00, r11
+    bis     r11, r10
+    mov     r8, &\op1
+    mov     r10, &OP2
+    .endm
+
+/* q_post_i = qp_i + c_i - floor((q16_i h + 2^14) / 2^15) (h's low word in R12) */
+    .macro PP_Q off, qoff
+    mov     \qoff(r6), &MPYS
+    mov     r12, &OP2
+    mov     &RESLO, r10
+    mov     &RESHI, r11
+    add     #0x4000, r10
+    adc     r11
+    rla     r10
+    rlc     r11
+    mov     r11, r10                /* its sign extension */
+    rla     r10
+    subc    r10, r10
+    inv     r10
+    mov     \off(r15), r8
+    mov     \off+2(r15), r9
+    add     \off(r5), r8
+    addc    \off+2(r5), r9
+    sub     r11, r8
+    subc    r10, r9
+    mov     r8, \off(r5)
+    mov     r9, \off+2(r5)
+    .endm
+
+    .global dq__pf_post
+    .type dq__pf_post, @function
+dq__pf_post:
+    SAVE_R4_R10
+    mov     r12, r4
+    mov     r13, r5
+    mov     @r4, r12                /* norm16(W): R13 = mw, R14 = xw */
+    mov     2(r4), r13
+    mov     #16, r14
+    tst     r13
+    jnz     1f
+    mov     r12, r13
+    clr     r12
+    clr     r14
+1:  cmp     #0x100, r13
+    jhs     2f
+    swpb    r13
+    mov     r12, r15
+    swpb    r15
+    mov.b   r15, r15
+    bis     r15, r13
+    mov.b   r12, r12
+    swpb    r12
+    sub     #8, r14
+2:  tst     r13
+    jn      3f
+    rla     r12
+    rlc     r13
+    dec     r14
+    jmp     2b
+3:  mov     r13, r15                /* z0 = seed[(mw >> 8) - 64], zz = its rounded square */
+    swpb    r15
+    mov.b   r15, r15
+    rla     r15
+    mov     dq_invsqrt_seed-128(r15), r10
+    mov     pf_zz_tab-128(r15), r11
+    mov     r13, &MPY               /* xzz = (mw zz + 2^15) >> 16 */
+    mov     r11, &OP2
+    mov     &RESLO, r12
+    mov     &RESHI, r11
+    rla     r12
+    adc     r11
+    clr     r12                     /* h = xzz >= 24576 ? 0 : 49152 - 2 xzz */
+    cmp     #24576, r11
+    jhs     4f
+    mov     #49152, r12
+    sub     r11, r12
+    sub     r11, r12
+4:  mov     r10, &MPY               /* z1 = (z0 h + 2^14) >> 15 */
+    mov     r12, &OP2
+    mov     &RESLO, r12
+    mov     &RESHI, r10
+    rla     r12
+    rlc     r10
+    rla     r12
+    adc     r10
+    mov     #0x7fff, r6             /* r = z1 >= 2^15 ? 2^15 - 1 : z1^2 >> 15 */
+    cmp     #0x8000, r10
+    jhs     5f
+    mov     r10, &MPY
+    mov     r10, &OP2
+    mov     &RESLO, r12
+    mov     &RESHI, r6
+    rla     r12
+    rlc     r6
+5:  mov     #-8, r7                 /* ḡ = sat16(pf_shift(v, -(8 + xw))) in R12, R13, R15 */
+    sub     r14, r7
+    PP_GM   4, r12
+    PP_GM   8, r13
+    PP_GM   12, r15
+    mov     28(r4), &MPYS           /* ug5 = (u.ḡ + 2^15) >> 16 */
+    mov     r12, &OP2
+    mov     30(r4), &MACS
+    mov     r13, &OP2
+    mov     32(r4), &MACS
+    mov     r15, &OP2
+    mov     &RESLO, r10
+    mov     &RESHI, r11
+    add     #0x8000, r10
+    adc     r11
+    PP_V    r12, 36, 16
+    PP_V    r13, 38, 20
+    PP_V    r15, 40, 24
+    clr     r12                     /* bl = the bit length of |v0| | |v1| | |v2| */
+    clr     r13
+    PP_ABS  16
+    PP_ABS  20
+    PP_ABS  24
+    mov     #32, r14
+    tst     r13
+    jnz     1f
+    mov     r12, r13
+    mov     #16, r14
+    tst     r13
+    jnz     1f
+    clr     r14                     /* v = 0 */
+    jmp     3f
+1:  cmp     #0x100, r13
+    jhs     2f
+    swpb    r13
+    sub     #8, r14
+2:  tst     r13
+    jn      3f
+    rla     r13
+    dec     r14
+    jmp     2b
+3:  mov     42(r4), r15             /* bl > E + 5: the general case (pf_update) */
+    add     #5, r15
+    cmp     r14, r15
+    jl      .Lpp_general
+    sub     #14, r14                /* sv = max(bl - 14, 0) */
+    jge     4f
+    clr     r14
+4:  clr     r7
+    sub     r14, r7
+    PP_V16  16, r12                 /* v16 */
+    PP_V16  20, r13
+    PP_V16  24, r15
+    mov     46(r4), r6              /* q16 */
+    clr     r8                      /* -v16 */
+    sub     r12, r8
+    clr     r9
+    sub     r13, r9
+    clr     r10
+    sub     r15, r10
+    mov     2(r6), &MPYS            /* c0 = -(q1 v0 + q2 v1 + q3 v2) */
+    mov     r8, &OP2
+    mov     4(r6), &MACS
+    mov     r9, &OP2
+    mov     6(r6), &MACS
+    mov     r10, &OP2
+    mov     &RESLO, 0(r5)
+    mov     &RESHI, 2(r5)
+    mov     @r6, &MPYS              /* c1 = q0 v0 + q2 v2 - q3 v1 */
+    mov     r12, &OP2
+    mov     4(r6), &MACS
+    mov     r15, &OP2
+    mov     6(r6), &MACS
+    mov     r9, &OP2
+    mov     &RESLO, 4(r5)
+    mov     &RESHI, 6(r5)
+    mov     @r6, &MPYS              /* c2 = q0 v1 + q3 v0 - q1 v2 */
+    mov     r13, &OP2
+    mov     6(r6), &MACS
+    mov     r12, &OP2
+    mov     2(r6), &MACS
+    mov     r10, &OP2
+    mov     &RESLO, 8(r5)
+    mov     &RESHI, 10(r5)
+    mov     @r6, &MPYS              /* c3 = q0 v2 + q1 v1 - q2 v0 */
+    mov     r15, &OP2
+    mov     2(r6), &MACS
+    mov     r13, &OP2
+    mov     4(r6), &MACS
+    mov     r8, &OP2
+    mov     &RESLO, 12(r5)
+    mov     &RESHI, 14(r5)
+    mov     r12, &MPYS              /* h = pf_shift(|v16|^2, 2 sv - 1 - 2E) */
+    mov     r12, &OP2
+    mov     r13, &MACS
+    mov     r13, &OP2
+    mov     r15, &MACS
+    mov     r15, &OP2
+    mov     &RESLO, r10
+    mov     &RESHI, r11
+    mov     r14, r9
+    sub     42(r4), r9
+    mov     r9, r7                  /* sv - E */
+    rla     r9
+    dec     r9
+    call    #.Lps_shift
+    mov     r10, r12                /* h in R13:R12 */
+    mov     r11, r13
+    PP_CSH  0                       /* c = pf_shift(c, sv - E) */
+    PP_CSH  4
+    PP_CSH  8
+    PP_CSH  12
+    mov     44(r4), r15             /* qp */
+    PP_RAC  0, MPYS
+    PP_RAC  4, MACS
+    PP_RAC  8, MACS
+    PP_RAC  12, MACS
+    mov     &RESHI, r11             /* h += floor((racc + 2^22) / 2^23) = y >> 1 + (y & 1), */
+    rra     r11                     /* y = floor(racc / 2^22) */
+    rra     r11
+    rra     r11
+    rra     r11
+    rra     r11
+    rra     r11
+    rra     r11
+    adc     r11
+    mov     r11, r10
+    rla     r10
+    subc    r10, r10
+    inv     r10
+    add     r11, r12
+    addc    r10, r13
+    PP_Q    0, 0
+    PP_Q    4, 2
+    PP_Q    8, 4
+    PP_Q    12, 6
+    clr     r12
+    RESTORE_R4_R10
+    ret
+.Lpp_general:
+    mov     #1, r12
+    RESTORE_R4_R10
+    ret
+    .size dq__pf_post, . - dq__pf_post
+/* ---- end engineer C (round 7) ---- */
