@@ -22,6 +22,7 @@ from msp430_support import block_records, image, mcu_build  # noqa: F401
 
 ROOT = Path(__file__).resolve().parents[1]
 A2_BYTES = 42          # engineer A2 (round 4): pf_shiftn's 16 bytes, pf_q15n's 8, pf_gmat's 18 at the end
+C7_BYTES = 30          # engineer C (round 7): then pf_post's flag, v, q_post
 
 HARNESS = r"""
 #define PFK_HOST 1
@@ -115,7 +116,7 @@ def test_particle_loop_assembly_matches_host_c(mcu_build, host_loop):  # noqa: F
     bad, modes = [], {"big": 0, "inf": 0, "sat": 0, "word": 0, "byte": 0}
     for rec, out, exp in zip(recs, res.records, want):
         n = exp[0]
-        p = len(out) - (4 + 14 * n) - 16 - A2_BYTES   # (then qconjmul16, then A2's, below)
+        p = len(out) - (4 + 14 * n) - 16 - A2_BYTES - C7_BYTES   # (then qconjmul16, A2's, C7's)
         u = lambda q, k: int.from_bytes(out[q:q + k], "little")
         s = lambda q, k: int.from_bytes(out[q:q + k], "little", signed=True)
         got = [u(p, 2), s(p + 2, 2)]
@@ -170,7 +171,7 @@ def test_qconjmul16_assembly_matches_model(mcu_build):  # noqa: F811
     res = mspsim.run_bench(elf)
     recs = block_records(elf)
     assert len(res.records) == len(recs)
-    got = [[int.from_bytes(out[-16 - A2_BYTES + 4 * k:-12 - A2_BYTES + 4 * k], "little", signed=True)
+    got = [[int.from_bytes(out[-16 - A2_BYTES - C7_BYTES + 4 * k:-12 - A2_BYTES - C7_BYTES + 4 * k], "little", signed=True)
             for k in range(4)] for out in res.records]
     want = [_qconj_model(r) for r in recs]
     assert [g for g, w in zip(got, want) if g != w] == []
@@ -213,7 +214,7 @@ def test_batch_conversions_assembly_match_models(mcu_build):  # noqa: F811
         want += b"\x5a" * (16 - len(want))
         xq = [min(2 ** 31 - 1 - 16384, max(-2 ** 31 + 16385, v)) for v in x]
         q = [fx.pf4_rshr15_sat16(v, (w[3] & 2) != 0) for v in xq]
-        p = len(out) - A2_BYTES
+        p = len(out) - A2_BYTES - C7_BYTES
         got_sh = bytes(out[p:p + 16])
         got_q = [int.from_bytes(out[p + 16 + 2 * k:p + 18 + 2 * k], "little", signed=True) for k in range(4)]
         if got_sh != want or got_q != q:
@@ -252,7 +253,7 @@ def test_gmat_assembly_matches_model(mcu_build):  # noqa: F811
     assert len(res.records) == len(recs)
     bad, sat = [], [0, 0]
     for w, out in zip(recs, res.records):
-        p = len(out) - A2_BYTES + 24
+        p = len(out) - A2_BYTES - C7_BYTES + 24
         got = [int.from_bytes(out[p + 2 * k:p + 2 * k + 2], "little", signed=True) for k in range(9)]
         want = fx.pf4_gmat(_a2_gmat_inputs(w))
         if got != want:
@@ -261,3 +262,83 @@ def test_gmat_assembly_matches_model(mcu_build):  # noqa: F811
         sat[1] += want.count(-32768)
     assert bad[:3] == [] and not bad
     assert min(sat) > 5, sat
+
+
+# ---- engineer C (round 7): pf_update's tail, dq__pf_post -----------------------------------
+
+POST_HARNESS = r"""
+#define PFK_HOST 1
+#include "@PFK@"
+#include <stdio.h>
+#include <stdlib.h>
+int main(int argc, char **argv)
+{
+    int i;
+    for (i = 1; i + 3 < argc; i += 4) {
+        uint16_t w[4];
+        pf_post_t pp;
+        int32_t qp[4], q[4];
+        int16_t q16[4];
+        unsigned k, r;
+        for (k = 0; k < 4u; k++) w[k] = (uint16_t)atol(argv[i + (int)k]);
+        pfk_post_case(w, &pp, qp, q16);
+        for (k = 0; k < 4u; k++) q[k] = 0x5A5A5A5A;
+        r = pf_post(&pp, q);
+        printf("%u %ld %ld %ld %ld %ld %ld %ld %d\n", r, (long)pp.v[0], (long)pp.v[1], (long)pp.v[2],
+               (long)q[0], (long)q[1], (long)q[2], (long)q[3], (int)pp.ep);
+    }
+    return 0;
+}
+"""
+
+
+@pytest.fixture(scope="module")
+def host_post(tmp_path_factory):
+    cc = shutil.which("gcc") or shutil.which("cc")
+    if cc is None:
+        pytest.skip("no host C compiler")
+    core = ROOT / "firmware" / "core"
+    d = tmp_path_factory.mktemp("pfpost")
+    src = d / "pf_post_harness.c"
+    src.write_text(POST_HARNESS.replace("@PFK@", str(ROOT / "firmware" / "ports" / "msp430" / "tests" / "pf_kernel.c")))
+    exe = d / "pf_post_harness"
+    cmd = [cc, "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Wno-unused-function",
+           "-O1", "-fsanitize=undefined", "-fno-sanitize-recover=all", f"-I{core / 'include'}",
+           f"-I{core / 'src'}", str(src), str(core / "src" / "qmath.c"), str(core / "src" / "tables.c"),
+           str(core / "src" / "rng.c"), "-o", str(exe)]
+    subprocess.run(cmd, check=True, capture_output=True)
+
+    def run(recs):
+        out = []
+        for k in range(0, len(recs), 500):
+            args = [str(exe)] + [str(v) for r in recs[k:k + 500] for v in r]
+            txt = subprocess.run(args, check=True, capture_output=True, text=True).stdout
+            out += [[int(v) for v in line.split()] for line in txt.split("\n") if line]
+        return out
+    return run
+
+
+def test_post_assembly_matches_host_c(mcu_build, host_post):  # noqa: F811
+    """dq__pf_post (pf_update's tail from W and Γ: 1/√W, ḡ, v = M·ḡ, the path decision and the
+    first-order posterior) = pf.c's portable pf_post (strict flags + UBSan) case by case: the
+    flag, v and q_post (0x5A5A5A5A where not written); both paths, W at both ends, saturated ḡ."""
+    from dipahrs import mspsim
+    elf = image("pf_helpers")
+    res = mspsim.run_bench(elf)
+    recs = block_records(elf)
+    assert len(recs) > 800 and len(res.records) == len(recs)
+    want = host_post(recs)
+    assert len(want) == len(recs)
+    bad, seen = [], {"small": 0, "general": 0, "neg_ep_small": 0}
+    for rec, out, exp in zip(recs, res.records, want):
+        p = len(out) - C7_BYTES
+        got = [int.from_bytes(out[p:p + 2], "little")]
+        got += [int.from_bytes(out[p + 2 + 4 * k:p + 6 + 4 * k], "little", signed=True) for k in range(7)]
+        if got != exp[:8]:
+            bad.append((rec, got, exp))
+        seen["small" if exp[0] == 0 else "general"] += 1
+        seen["neg_ep_small"] += exp[0] == 0 and exp[8] < 0
+        if exp[0] == 0:
+            assert all(q != 0x5A5A5A5A for q in exp[4:8])
+    assert bad[:3] == [] and not bad
+    assert seen["small"] > 100 and seen["general"] > 100 and seen["neg_ep_small"] > 3, seen

@@ -83,6 +83,55 @@ static void pfk_case(const uint16_t w[4], pf_loop_t *c, uint32_t lanes[PFK_LN])
     }
 }
 
+/* engineer C (round 7): a case of pf_update's tail (pf_post: dq__pf_post on the F1611) from
+ * the record's words, shared with the host harness: W in [2^14, 2^21) (at both ends now and
+ * then), |Γ_i| <= 510·W (±510·W now and then), u with |u_i| <= 18918 (|u| <= 1), a_t and w at
+ * random scales below 2^13, E in [−6, 40] (both paths: bl <= E + 5 or not; 1/16 of them
+ * tiny v with E in [−6, 5]: h and c shifted left), qp with
+ * |qp_i| < 3·2^28 and q16 = its symmetric Q15 copy (pf_q15n). */
+static void pfk_post_case(const uint16_t w[4], pf_post_t *p, int32_t qp[4], int16_t q16[4])
+{
+    unsigned k, mode;
+    uint32_t W;
+    pfk_s = (((uint32_t)w[3] << 16) | w[2]) ^ ((uint32_t)w[0] << 7) ^ ((uint32_t)w[1] << 19) ^ 0xC7C7C7C7u;
+    if (pfk_s == 0u) pfk_s = 0x2545F491u;
+    mode = pfk_next() & 15u;
+    W = pfk_next32();                          /* (sequenced: one draw per statement) */
+    W = 16384u + (W >> (11u + (pfk_next() & 7u)));
+    if (W >= 2097152u) W = 2097151u;
+    if (mode == 0u) W = 16384u;
+    if (mode == 1u) W = 2097151u;
+    p->w = W;
+    for (k = 0; k < 3u; k++) {
+        uint32_t span = 1020u * W + 1u;
+        int32_t g = (int32_t)(pfk_next32() % span) - (int32_t)(510u * W);
+        if (mode == 2u || (pfk_next() & 31u) == 0u) g = (pfk_next() & 1u) ? (int32_t)(510u * W) : -(int32_t)(510u * W);
+        p->gam[k] = g;
+        p->u16[k] = (int16_t)((int32_t)(pfk_next() % 37837u) - 18918);
+        p->w16[k] = (int16_t)((int16_t)(pfk_next() & 0x3FFFu) - 0x2000);
+        p->w16[k] = (int16_t)(p->w16[k] / (int16_t)(1 << (pfk_next() % 12u)));
+        p->v[k] = 0x5A5A5A5A;
+    }
+    p->at = (int16_t)((int16_t)(pfk_next() & 0x3FFFu) - 0x2000);
+    p->at = (int16_t)(p->at / (int16_t)(1 << (pfk_next() % 12u)));
+    p->ep = (int16_t)((int16_t)(pfk_next() % 47u) - 6);
+    if (mode == 3u) {
+        /* tiny v (|ḡ| <= 8, a_t = ±1, w = 0) with E in [−6, 5]: the left shifts of h and c */
+        for (k = 0; k < 3u; k++) {
+            p->gam[k] = (int32_t)(pfk_next32() % ((W >> 2) + 1u)) - (int32_t)(W >> 3);
+            p->w16[k] = 0;
+        }
+        p->at = (pfk_next() & 1u) ? 1 : -1;
+        p->ep = (int16_t)((int16_t)(pfk_next() % 12u) - 6);
+    }
+    for (k = 0; k < 4u; k++) {
+        qp[k] = (int32_t)(pfk_next32() % 1610612737u) - 805306368;
+    }
+    pf_q15n(qp, q16, 4u, 1u);
+    p->qp = qp;
+    p->q16 = q16;
+}
+
 #ifndef PFK_HOST
 
 const uint16_t bench_kernel_record_words = 4;
@@ -104,6 +153,8 @@ static int32_t q_out[4];
 static int32_t a2_sh[4];                 /* engineer A2 (round 4): pf_shiftn's output ... */
 static int16_t a2_q[4];                  /* ... and pf_q15n's */
 static int16_t a2_G[9];                  /* ... and pf_gmat's */
+static unsigned c7_r;                    /* engineer C (round 7): pf_post's result, v, q_post */
+static int32_t c7_v[3], c7_q[4];
 
 void bench_kernel_init(void)
 {
@@ -194,6 +245,17 @@ void bench_kernel_step(const int16_t *rec)
         }
         pf_gmat(h, a2_G);
     }
+    {
+        /* engineer C (round 7): pf_post (dq__pf_post on the F1611) on pfk_post_case; q_post
+         * marked 0x5A5A5A5A where not written */
+        pf_post_t pp;
+        int32_t qp[4];
+        int16_t q16[4];
+        pfk_post_case(w, &pp, qp, q16);
+        for (k = 0; k < 4u; k++) c7_q[k] = 0x5A5A5A5A;
+        c7_r = pf_post(&pp, c7_q);
+        for (k = 0; k < 3u; k++) c7_v[k] = pp.v[k];
+    }
 }
 
 void bench_kernel_emit(void)
@@ -220,5 +282,8 @@ void bench_kernel_emit(void)
     for (k = 0; k < 4u; k++) bench_out_s32(a2_sh[k]);   /* (A2) pf_shiftn's bytes */
     for (k = 0; k < 4u; k++) bench_out_s16(a2_q[k]);    /* (A2) pf_q15n */
     for (k = 0; k < 9u; k++) bench_out_s16(a2_G[k]);    /* (A2) pf_gmat */
+    bench_out_u16((uint16_t)c7_r);                     /* (C, round 7) pf_post */
+    for (k = 0; k < 3u; k++) bench_out_s32(c7_v[k]);
+    for (k = 0; k < 4u; k++) bench_out_s32(c7_q[k]);
 }
 #endif /* PFK_HOST */
