@@ -321,7 +321,7 @@ def host_post(tmp_path_factory):
 def test_post_assembly_matches_host_c(mcu_build, host_post):  # noqa: F811
     """dq__pf_post (pf_update's tail from W and Γ: 1/√W, ḡ, v = M·ḡ, the path decision and the
     first-order posterior) = pf.c's portable pf_post (strict flags + UBSan) case by case: the
-    flag, v and q_post (0x5A5A5A5A where not written); both paths, W at both ends, saturated ḡ."""
+    flag, v and (small path) q_post; both paths, W at both ends, Γ at ±510·W, E < 0."""
     from dipahrs import mspsim
     elf = image("pf_helpers")
     res = mspsim.run_bench(elf)
@@ -334,7 +334,8 @@ def test_post_assembly_matches_host_c(mcu_build, host_post):  # noqa: F811
         p = len(out) - C7_BYTES
         got = [int.from_bytes(out[p:p + 2], "little")]
         got += [int.from_bytes(out[p + 2 + 4 * k:p + 6 + 4 * k], "little", signed=True) for k in range(7)]
-        if got != exp[:8]:
+        n = 8 if exp[0] == 0 else 4          # (returning 1, q_post is scratch: pf_update writes it)
+        if got[:n] != exp[:n]:
             bad.append((rec, got, exp))
         seen["small" if exp[0] == 0 else "general"] += 1
         seen["neg_ep_small"] += exp[0] == 0 and exp[8] < 0

@@ -654,8 +654,8 @@ static int16_t pf_particles_c(pf_loop_t *cx, uint32_t *lanes, int16_t *gp, pf_lw
  * In: W in [2^14, 2^21), Γ (int32, |Γ_i| <= 510·W), u (Q15), a_t, w = a_h·u (Q9 of the
  * mantissa unit; every sum below inside int32 by the block exponent), the block exponent E
  * (ep), q⁻ (Q30) and its Q15 copy q16 (>= −(2^15 − 1)). Out: v = M·ḡ (units 2^−(E+15)) always;
- * returns 0 with q_post written (|v| < 2^−10, the first-order posterior), or 1 (q_post not
- * written: pf_update's general case from v). Roundings: as the steps' comments (r, ḡ, ug5,
+ * returns 0 with q_post written (|v| < 2^−10, the first-order posterior), or 1 (pf_update's
+ * general case from v; q_post is then scratch: the assembly keeps ḡ there). Roundings: as the steps' comments (r, ḡ, ug5,
  * v16, h, c: round half up; ḡ saturated to int16). */
 typedef struct {
     uint32_t w;            /*  0: W */

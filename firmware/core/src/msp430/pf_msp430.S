@@ -837,14 +837,16 @@ dq__pf_gmat:
  *     ḡ_i = sat16(pf_shift(v_i, -(8 + xw))) (round half up);
  *     ug5 = floor((u.ḡ + 2^15) / 2^16); v_i = a_t ḡ_i + 2 w_i ug5 (exact MPYS/MACS sums), to
  *     p->v (p+16);
- *     bl = the bit length of max |v_i| (of their OR: the same); bl > E + 5: returns 1;
+ *     bl = the bit length of max |v_i| (of their OR: the same); bl > E + 5: returns 1
+ *     (q_post[0..1] then hold scratch: pf_update's general case writes q_post);
  *     else sv = max(bl - 14, 0), v16_i = the low word of pf_shift(v_i, -sv);
  *     c = q16 (x) (0, v16) (four exact sums), h = pf_shift(|v16|^2, 2 sv - 1 - 2E),
  *     c_i = pf_shift(c_i, sv - E); racc = sum dq_i (int16)(floor((c_i + 2^6) / 2^7)),
  *     dq_i = ((qp_i + 2^14) & 0x7FFF) - 2^14 on the low words; h += floor((racc + 2^22) / 2^23);
  *     q_post_i = qp_i + c_i - floor((q16_i h + 2^14) / 2^15) (h's low word); returns 0.
  *   pf_post_t: W 0, Γ 4, v 16, u 28, a_t 34, w 36, E 42, qp 44, q16 46 (checked in pf.c).
- *   R4 = p, R5 = q_post; .Lps_shift is pf_shift on R11:R10 by R9 (clobbers R8, R9).
+ *   R4 = p, R5 = q_post (ḡ's scratch, then c in place); .Lps_shift is pf_shift on R11:R10
+ *   by R9 (clobbers R8, R9).
  */
     .section .text.dq__pf_post, "ax", @progbits
     .p2align 1
@@ -898,39 +900,6 @@ dq__pf_gmat:
     clr     r11
     ret
 
-/* \out = sat16(pf_shift(floor((Γ r + 2^14) / 2^15), R7)) for Γ at \off(R4), r in R6 */
-    .macro PP_GM off, out
-    mov     \off(r4), r10           /* al r (unsigned, r < 2^15) */
-    mov     r10, &MPY
-    mov     r6, &OP2
-    mov     &RESLO, r8
-    mov     &RESHI, &RESLO          /* + ah r (signed) on the high word */
-    clr     &RESHI
-    mov     \off+2(r4), &MACS
-    mov     r6, &OP2
-    mov     &RESLO, r10
-    mov     &RESHI, r11
-    add     #0x4000, r8             /* + 2^14, bits 15..46 */
-    adc     r10
-    adc     r11
-    rla     r8
-    rlc     r10
-    rlc     r11
-    mov     r7, r9
-    call    #.Lps_shift
-    mov     r10, \out               /* sat16: fits iff hi = the sign extension of lo */
-    mov     r10, r8
-    rla     r8
-    subc    r8, r8
-    inv     r8
-    cmp     r8, r11
-    jeq     1f
-    mov     #0x7fff, \out
-    tst     r11
-    jge     1f
-    mov     #0x8000, \out
-1:
-    .endm
 
 /* v_i = a_t ḡ_i + w_i ug5 + w_i ug5 (ug5 in R11) to \voff(R4) */
     .macro PP_V gm, woff, voff
@@ -944,19 +913,6 @@ dq__pf_gmat:
     mov     &RESHI, \voff+2(r4)
     .endm
 
-/* R13:R12 |= |v| for v at \voff(R4) */
-    .macro PP_ABS voff
-    mov     \voff(r4), r10
-    mov     \voff+2(r4), r11
-    tst     r11
-    jge     1f
-    inv     r10
-    inv     r11
-    inc     r10
-    adc     r11
-1:  bis     r10, r12
-    bis     r11, r13
-    .endm
 
 /* \out = the low word of pf_shift(v, R7) for v at \voff(R4) */
     .macro PP_V16 voff, out
@@ -967,60 +923,8 @@ dq__pf_gmat:
     mov     r10, \out
     .endm
 
-/* c at \off(R5) = pf_shift(c, R7) in place */
-    .macro PP_CSH off
-    mov     \off(r5), r10
-    mov     \off+2(r5), r11
-    mov     r7, r9
-    call    #.Lps_shift
-    mov     r10, \off(r5)
-    mov     r11, \off+2(r5)
-    .endm
 
-/* the radial term's product dq_i (int16)(floor((c_i + 2^6) / 2^7)) onto RES (MPYS / MACS) */
-    .macro PP_RAC off, op1
-    mov     \off(r15), r8           /* dq = ((qp + 2^14) & 0x7FFF) - 2^14 */
-    add     #0x4000, r8
-    and     #0x7fff, r8
-    sub     #0x4000, r8
-    mov     \off(r5), r10
-    mov     \off+2(r5), r11
-    add     #64, r10                /* bits 7..22 of c + 2^6 */
-    adc     r11
-    rla     r10
-    rlc     r11
-    swpb    r10
-    mov.b   r10, r10
-    swpb    r11
-    and     #0xff00, r11
-    bis     r11, r10
-    mov     r8, &\op1
-    mov     r10, &OP2
-    .endm
 
-/* q_post_i = qp_i + c_i - floor((q16_i h + 2^14) / 2^15) (h's low word in R12) */
-    .macro PP_Q off, qoff
-    mov     \qoff(r6), &MPYS
-    mov     r12, &OP2
-    mov     &RESLO, r10
-    mov     &RESHI, r11
-    add     #0x4000, r10
-    adc     r11
-    rla     r10
-    rlc     r11
-    mov     r11, r10                /* its sign extension */
-    rla     r10
-    subc    r10, r10
-    inv     r10
-    mov     \off(r15), r8
-    mov     \off+2(r15), r9
-    add     \off(r5), r8
-    addc    \off+2(r5), r9
-    sub     r11, r8
-    subc    r10, r9
-    mov     r8, \off(r5)
-    mov     r9, \off+2(r5)
-    .endm
 
     .global dq__pf_post
     .type dq__pf_post, @function
@@ -1087,11 +991,49 @@ dq__pf_post:
     mov     &RESHI, r6
     rla     r12
     rlc     r6
-5:  mov     #-8, r7                 /* ḡ = sat16(pf_shift(v, -(8 + xw))) in R12, R13, R15 */
+5:  mov     #-8, r7                 /* ḡ_i = sat16(pf_shift(v_i, -(8 + xw))) to q_post[0..2] */
     sub     r14, r7
-    PP_GM   4, r12
-    PP_GM   8, r13
-    PP_GM   12, r15
+    mov     r4, r14
+    add     #4, r14                 /* Γ */
+    mov     r5, r13
+    mov     #3, r15
+6:  mov     @r14+, r10              /* al r (unsigned, r < 2^15) */
+    mov     r10, &MPY
+    mov     r6, &OP2
+    mov     &RESLO, r8
+    mov     &RESHI, &RESLO          /* + ah r (signed) on the high word */
+    clr     &RESHI
+    mov     @r14+, r11
+    mov     r11, &MACS
+    mov     r6, &OP2
+    mov     &RESLO, r10
+    mov     &RESHI, r11
+    add     #0x4000, r8             /* + 2^14, bits 15..46: v_i */
+    adc     r10
+    adc     r11
+    rla     r8
+    rlc     r10
+    rlc     r11
+    mov     r7, r9
+    call    #.Lps_shift
+    mov     r10, r12                /* sat16: fits iff hi = the sign extension of lo */
+    mov     r10, r8
+    rla     r8
+    subc    r8, r8
+    inv     r8
+    cmp     r8, r11
+    jeq     7f
+    mov     #0x7fff, r12
+    tst     r11
+    jge     7f
+    mov     #0x8000, r12
+7:  mov     r12, 0(r13)
+    incd    r13
+    dec     r15
+    jnz     6b
+    mov     0(r5), r12              /* ḡ in R12, R13, R15 */
+    mov     2(r5), r13
+    mov     4(r5), r15
     mov     28(r4), &MPYS           /* ug5 = (u.ḡ + 2^15) >> 16 */
     mov     r12, &OP2
     mov     30(r4), &MACS
@@ -1107,9 +1049,21 @@ dq__pf_post:
     PP_V    r15, 40, 24
     clr     r12                     /* bl = the bit length of |v0| | |v1| | |v2| */
     clr     r13
-    PP_ABS  16
-    PP_ABS  20
-    PP_ABS  24
+    mov     r4, r14
+    add     #16, r14
+    mov     #3, r15
+6:  mov     @r14+, r10
+    mov     @r14+, r11
+    tst     r11
+    jge     7f
+    inv     r10
+    inv     r11
+    inc     r10
+    adc     r11
+7:  bis     r10, r12
+    bis     r11, r13
+    dec     r15
+    jnz     6b
     mov     #32, r14
     tst     r13
     jnz     1f
@@ -1195,15 +1149,41 @@ dq__pf_post:
     call    #.Lps_shift
     mov     r10, r12                /* h in R13:R12 */
     mov     r11, r13
-    PP_CSH  0                       /* c = pf_shift(c, sv - E) */
-    PP_CSH  4
-    PP_CSH  8
-    PP_CSH  12
-    mov     44(r4), r15             /* qp */
-    PP_RAC  0, MPYS
-    PP_RAC  4, MACS
-    PP_RAC  8, MACS
-    PP_RAC  12, MACS
+    mov     r5, r15                 /* c = pf_shift(c, sv - E) in place */
+    mov     #4, r14
+6:  mov     @r15+, r10
+    mov     @r15+, r11
+    mov     r7, r9
+    call    #.Lps_shift
+    mov     r10, -4(r15)
+    mov     r11, -2(r15)
+    dec     r14
+    jnz     6b
+    mov     44(r4), r15             /* racc = sum dq_i (int16)(floor((c_i + 2^6) / 2^7)) */
+    mov     r5, r14
+    mov     #4, r7
+    clr     &RESLO
+    clr     &RESHI
+6:  mov     @r15+, r8               /* dq = ((qp + 2^14) & 0x7FFF) - 2^14 (the low word) */
+    incd    r15
+    add     #0x4000, r8
+    and     #0x7fff, r8
+    sub     #0x4000, r8
+    mov     @r14+, r10
+    mov     @r14+, r11
+    add     #64, r10                /* bits 7..22 of c + 2^6 */
+    adc     r11
+    rla     r10
+    rlc     r11
+    swpb    r10
+    mov.b   r10, r10
+    swpb    r11
+    and     #0xff00, r11
+    bis     r11, r10
+    mov     r8, &MACS
+    mov     r10, &OP2
+    dec     r7
+    jnz     6b
     mov     &RESHI, r11             /* h += floor((racc + 2^22) / 2^23) = y >> 1 + (y & 1), */
     rra     r11                     /* y = floor(racc / 2^22) */
     rra     r11
@@ -1219,10 +1199,33 @@ dq__pf_post:
     inv     r10
     add     r11, r12
     addc    r10, r13
-    PP_Q    0, 0
-    PP_Q    4, 2
-    PP_Q    8, 4
-    PP_Q    12, 6
+    mov     44(r4), r15             /* q_post_i = qp_i + c_i - floor((q16_i h + 2^14) / 2^15) */
+    mov     r5, r14
+    mov     #4, r13
+6:  mov     @r6+, r8
+    mov     r8, &MPYS
+    mov     r12, &OP2
+    mov     &RESLO, r10
+    mov     &RESHI, r11
+    add     #0x4000, r10
+    adc     r11
+    rla     r10
+    rlc     r11
+    mov     r11, r10                /* its sign extension */
+    rla     r10
+    subc    r10, r10
+    inv     r10
+    mov     @r15+, r8
+    mov     @r15+, r9
+    add     @r14, r8
+    addc    2(r14), r9
+    sub     r11, r8
+    subc    r10, r9
+    mov     r8, 0(r14)
+    mov     r9, 2(r14)
+    add     #4, r14
+    dec     r13
+    jnz     6b
     clr     r12
     RESTORE_R4_R10
     ret
