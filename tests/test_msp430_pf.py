@@ -22,7 +22,7 @@ from msp430_support import block_records, image, mcu_build  # noqa: F401
 
 ROOT = Path(__file__).resolve().parents[1]
 A2_BYTES = 42          # engineer A2 (round 4): pf_shiftn's 16 bytes, pf_q15n's 8, pf_gmat's 18 at the end
-C7_BYTES = 30          # engineer C (round 7): then pf_post's flag, v, q_post
+C7_BYTES = 50          # engineer C (round 7): then pf_post's flag, v, q_post (30), pf_dl's Δ, e (20)
 
 HARNESS = r"""
 #define PFK_HOST 1
@@ -343,3 +343,39 @@ def test_post_assembly_matches_host_c(mcu_build, host_post):  # noqa: F811
             assert all(q != 0x5A5A5A5A for q in exp[4:8])
     assert bad[:3] == [] and not bad
     assert seen["small"] > 100 and seen["general"] > 100 and seen["neg_ep_small"] > 3, seen
+
+
+def _dl_model(w):
+    a, b = [], []
+    for k in range(4):
+        u = (w[k] << 16) | w[(k + 1) & 3]
+        t = (w[(k + 2) & 3] << 16) | (w[(k + 3) & 3] ^ 0x5A5A)
+        a.append(u % 2147483647 - (2 ** 30 - 1))
+        b.append(t % 2147483647 - (2 ** 30 - 1))
+        if (w[2] >> k) & 1:
+            b[k] = 2 ** 30 - 1 if w[1] & 1 else -(2 ** 30 - 1)
+    dl = [x + y if w[3] & 4 else x - y for x, y in zip(a, b)]
+    return dl, (max(abs(d) for d in dl) >> 3) + 1
+
+
+def test_dl_assembly_matches_model(mcu_build):  # noqa: F811
+    """dq__pf_dl (Δ = q⁻ ∓ q̃ and (max|Δ_i| >> 3) + 1, the e term of the block exponent's bound)
+    = the integer model on the block's words: both signs σ, |q_i| < 2^30 (|Δ_i| up to
+    2^31 − 2 via the edges ±(2^30 − 1))."""
+    from dipahrs import mspsim
+    elf = image("pf_helpers")
+    res = mspsim.run_bench(elf)
+    recs = block_records(elf)
+    assert len(res.records) == len(recs)
+    bad, seen = [], {"neg": 0, "pos": 0, "edge": 0}
+    for w, out in zip(recs, res.records):
+        p = len(out) - 20
+        got = [int.from_bytes(out[p + 4 * k:p + 4 * k + 4], "little", signed=True) for k in range(4)]
+        got_e = int.from_bytes(out[p + 16:p + 20], "little")
+        dl, e = _dl_model(w)
+        if got != dl or got_e != e:
+            bad.append((w, got, got_e, dl, e))
+        seen["neg" if w[3] & 4 else "pos"] += 1
+        seen["edge"] += any(abs(d) >= 2 ** 31 - 2 ** 20 for d in dl)
+    assert bad[:3] == [] and not bad
+    assert min(seen["neg"], seen["pos"], seen["edge"]) > 20, seen

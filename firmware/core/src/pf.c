@@ -747,6 +747,26 @@ static unsigned pf_post(pf_post_t *p, int32_t q_post[4])
     }
 }
 #endif
+/* Engineer C (round 7): Δ = q⁻ − σ·q̃ and the e term of the block exponent's bound:
+ *   dl_i = neg ? qp_i + qm_i : qp_i − qm_i (Q30, exact: |Δ_i| < 2^31 by the callers),
+ *   returns (max_i |dl_i| >> 3) + 1 (Q26, |·| as uint32, the shift truncating).
+ * The F1611: pf_msp430.S's dq__pf_dl; the portable C below (host, F5437A) its model. */
+#if DIPAHRS_MUL_ASM
+uint32_t dq__pf_dl(const int32_t qp[4], const int32_t qm[4], int32_t dl[4], unsigned neg);
+#define pf_dl(qp, qm, dl, neg) dq__pf_dl((qp), (qm), (dl), (neg))
+#else
+static uint32_t pf_dl(const int32_t qp[4], const int32_t qm[4], int32_t dl[4], unsigned neg)
+{
+    uint32_t dmax = 0u;
+    unsigned i;
+    for (i = 0; i < 4u; i++) {
+        dl[i] = (neg != 0u) ? qp[i] + qm[i] : qp[i] - qm[i];
+        if (dq_abs32(dl[i]) > dmax) dmax = dq_abs32(dl[i]);
+    }
+    return (dmax >> 3) + 1u;
+}
+#endif
+
 /* ---- end engineer C (round 7) ---- */
 
 /* s · k for the distortion shrink k in (0, 1] (Q30): k = 1 exactly leaves s; otherwise k to
@@ -771,7 +791,6 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
     int32_t *ev9 = cx.ev9;
     int32_t s_t = st->s_t_q30, s_h, ds, dl[4];
     int16_t qm16[4], qp16[4];
-    uint32_t dmax = 0u;
     bool neg;
     int16_t gh[14];                              /* pf_gmat's inputs (u16, ek in place) */
     int16_t *u16 = gh + 10, ew, *ek = gh + 4, at, ah, w16[3];
@@ -806,13 +825,9 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
         ew = rshr15_sym16(neg ? -t[0] : t[0]);
         pf_q15n(t + 1, ek, 3u, 1u);
         if (neg) for (i = 0; i < 3u; i++) ek[i] = (int16_t)-ek[i];
-        for (i = 0; i < 4u; i++) {
-            /* Q30; |Δ|₂ <= √2 for unit q⁻, q̃ (whichever σ): no overflow */
-            dl[i] = neg ? qp[i] + qm[i] : qp[i] - qm[i];
-            if (dq_abs32(dl[i]) > dmax) dmax = dq_abs32(dl[i]);
-        }
-        /* |e_v|∞ <= |Δ|₂ <= 2·max|Δ_i|: the e term of the bound, Q26 */
-        einf = (dmax >> 3) + 1u;
+        /* Q30; |Δ|₂ <= √2 for unit q⁻, q̃ (whichever σ): no overflow. |e_v|∞ <= |Δ|₂ <=
+         * 2·max|Δ_i|: the e term of the bound, Q26 (engineer C, round 7: pf_dl) */
+        einf = pf_dl(qp, qm, dl, neg ? 1u : 0u);
     }
 
     /* Block exponent: B (Q26) bounds max|e_i| + 1.75·max|d_i| over every possible draw:

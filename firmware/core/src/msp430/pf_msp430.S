@@ -1235,3 +1235,69 @@ dq__pf_post:
     ret
     .size dq__pf_post, . - dq__pf_post
 /* ---- end engineer C (round 7) ---- */
+
+/* ---- engineer C (round 7): Δ and the e term of the bound --------------------------------
+ *
+ * uint32_t dq__pf_dl(const int32_t qp[4], const int32_t qm[4], int32_t dl[4], unsigned neg)
+ *   pf.c's pf_dl (the model): dl_i = neg ? qp_i + qm_i : qp_i - qm_i (modulo 2^32; exact for
+ *   the callers' |Δ_i| < 2^31), returns (max |dl_i| >> 3) + 1 (|.| as uint32, the shift
+ *   truncating). R12 = qp, R13 = qm, R14 = dl, R15 = neg; the max in R11:R10.
+ */
+    .section .text.dq__pf_dl, "ax", @progbits
+    .global dq__pf_dl
+    .p2align 1
+dq__pf_dl:
+    push    r10
+    push    r9
+    push    r8
+    push    r7
+    clr     r10
+    clr     r11
+    mov     #4, r9
+1:  mov     @r12+, r8
+    mov     @r12+, r7
+    tst     r15
+    jz      2f
+    add     @r13+, r8
+    addc    @r13+, r7
+    jmp     3f
+2:  sub     @r13+, r8
+    subc    @r13+, r7
+3:  mov     r8, 0(r14)
+    mov     r7, 2(r14)
+    add     #4, r14
+    tst     r7                      /* |d| */
+    jge     4f
+    inv     r8
+    inv     r7
+    inc     r8
+    adc     r7
+4:  cmp     r7, r11                 /* the max (unsigned) */
+    jlo     5f
+    jne     6f
+    cmp     r8, r10
+    jhs     6f
+5:  mov     r8, r10
+    mov     r7, r11
+6:  dec     r9
+    jnz     1b
+    clrc                            /* >> 3, + 1 */
+    rrc     r11
+    rrc     r10
+    clrc
+    rrc     r11
+    rrc     r10
+    clrc
+    rrc     r11
+    rrc     r10
+    inc     r10
+    adc     r11
+    mov     r10, r12
+    mov     r11, r13
+    pop     r7
+    pop     r8
+    pop     r9
+    pop     r10
+    ret
+    .size dq__pf_dl, . - dq__pf_dl
+/* ---- end engineer C (round 7) ---- */

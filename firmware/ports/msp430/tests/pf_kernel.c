@@ -155,6 +155,8 @@ static int16_t a2_q[4];                  /* ... and pf_q15n's */
 static int16_t a2_G[9];                  /* ... and pf_gmat's */
 static unsigned c7_r;                    /* engineer C (round 7): pf_post's result, v, q_post */
 static int32_t c7_v[3], c7_q[4];
+static int32_t c7_dl[4];                 /* ... and pf_dl's Δ and e term */
+static uint32_t c7_e;
 
 void bench_kernel_init(void)
 {
@@ -256,6 +258,19 @@ void bench_kernel_step(const int16_t *rec)
         c7_r = pf_post(&pp, c7_q);
         for (k = 0; k < 3u; k++) c7_v[k] = pp.v[k];
     }
+    {
+        /* engineer C (round 7): pf_dl (dq__pf_dl on the F1611) of qp, qm = the words mixed,
+         * |·| <= 2^30 (the edges ±2^30 from w2's low bits), neg = w3 & 4 */
+        int32_t a[4], b[4];
+        for (k = 0; k < 4u; k++) {
+            uint32_t u = ((uint32_t)w[k] << 16) | w[(k + 1u) & 3u];
+            uint32_t t = ((uint32_t)w[(k + 2u) & 3u] << 16) | (uint16_t)(w[(k + 3u) & 3u] ^ 0x5A5Au);
+            a[k] = (int32_t)(u % 2147483647u) - 1073741823;
+            b[k] = (int32_t)(t % 2147483647u) - 1073741823;
+            if (((w[2] >> k) & 1u) != 0u) b[k] = ((w[1] & 1u) != 0u) ? 1073741823 : -1073741823;
+        }
+        c7_e = pf_dl(a, b, c7_dl, w[3] & 4u);
+    }
 }
 
 void bench_kernel_emit(void)
@@ -285,5 +300,7 @@ void bench_kernel_emit(void)
     bench_out_u16((uint16_t)c7_r);                     /* (C, round 7) pf_post */
     for (k = 0; k < 3u; k++) bench_out_s32(c7_v[k]);
     for (k = 0; k < 4u; k++) bench_out_s32(c7_q[k]);
+    for (k = 0; k < 4u; k++) bench_out_s32(c7_dl[k]);  /* (C, round 7) pf_dl */
+    bench_out_u32(c7_e);
 }
 #endif /* PFK_HOST */
