@@ -852,7 +852,8 @@ dq__pf_gmat:
     .p2align 1
 /* R11:R10 = pf_shift(R11:R10, R9): s >= 0: << s (modulo 2^32); s < -31: 0; else
  * floor((x + 2^(k-1)) / 2^k), k = -s: floor(x / 2^(k-1)) by a word step, a byte step and
- * RRA/RRC pairs, then floor((y + 1) / 2). Temporary R8. */
+ * 0..7 unrolled RRA/RRC pairs (entered by a computed jump), then floor((y + 1) / 2).
+ * Temporary R8. */
 .Lps_shift:
     tst     r9
     jge     .Lps_left
@@ -877,13 +878,27 @@ dq__pf_gmat:
     swpb    r11
     sxt     r11
     sub     #8, r9
-2:  tst     r9
-    jz      3f
-4:  rra     r11
+2:  rla     r9                      /* 0..7 RRA/RRC pairs: a computed jump (4 bytes a pair) */
+    rla     r9
+    mov     #.Lps_b0, r8
+    sub     r9, r8
+    br      r8
+    rra     r11
     rrc     r10
-    dec     r9
-    jnz     4b
-3:  inc     r10                     /* floor((y + 1) / 2) */
+    rra     r11
+    rrc     r10
+    rra     r11
+    rrc     r10
+    rra     r11
+    rrc     r10
+    rra     r11
+    rrc     r10
+    rra     r11
+    rrc     r10
+    rra     r11
+    rrc     r10
+.Lps_b0:
+    inc     r10                     /* floor((y + 1) / 2) */
     adc     r11
     rra     r11
     rrc     r10
