@@ -22,7 +22,8 @@ from msp430_support import block_records, image, mcu_build  # noqa: F401
 
 ROOT = Path(__file__).resolve().parents[1]
 A2_BYTES = 42          # engineer A2 (round 4): pf_shiftn's 16 bytes, pf_q15n's 8, pf_gmat's 18 at the end
-C7_BYTES = 50          # engineer C (round 7): then pf_post's flag, v, q_post (30), pf_dl's Δ, e (20)
+C7_BYTES = 86          # engineer C (round 7): then pf_post's flag, v, q_post (30), pf_dl's Δ, e (20),
+                       # pf_kwg's w, h[1..3], h[7..9], G (36)
 
 HARNESS = r"""
 #define PFK_HOST 1
@@ -284,8 +285,18 @@ int main(int argc, char **argv)
         pfk_post_case(w, &pp, qp, q16);
         for (k = 0; k < 4u; k++) q[k] = 0x5A5A5A5A;
         r = pf_post(&pp, q);
-        printf("%u %ld %ld %ld %ld %ld %ld %ld %d\n", r, (long)pp.v[0], (long)pp.v[1], (long)pp.v[2],
+        printf("%u %ld %ld %ld %ld %ld %ld %ld %d", r, (long)pp.v[0], (long)pp.v[1], (long)pp.v[2],
                (long)q[0], (long)q[1], (long)q[2], (long)q[3], (int)pp.ep);
+        {
+            int16_t h[14], G[9], w16[3], ah;
+            pfk_kwg_case(w, h, &ah);
+            pf_kwg(h, G, ah, w16);
+            for (k = 0; k < 3u; k++) printf(" %d", (int)w16[k]);
+            for (k = 1; k < 4u; k++) printf(" %d", (int)h[k]);
+            for (k = 7; k < 10u; k++) printf(" %d", (int)h[k]);
+            for (k = 0; k < 9u; k++) printf(" %d", (int)G[k]);
+            printf(" %d\n", (int)ah);
+        }
     }
     return 0;
 }
@@ -369,7 +380,7 @@ def test_dl_assembly_matches_model(mcu_build):  # noqa: F811
     assert len(res.records) == len(recs)
     bad, seen = [], {"neg": 0, "pos": 0, "edge": 0}
     for w, out in zip(recs, res.records):
-        p = len(out) - 20
+        p = len(out) - C7_BYTES + 30
         got = [int.from_bytes(out[p + 4 * k:p + 4 * k + 4], "little", signed=True) for k in range(4)]
         got_e = int.from_bytes(out[p + 16:p + 20], "little")
         dl, e = _dl_model(w)
@@ -379,3 +390,27 @@ def test_dl_assembly_matches_model(mcu_build):  # noqa: F811
         seen["edge"] += any(abs(d) >= 2 ** 31 - 2 ** 20 for d in dl)
     assert bad[:3] == [] and not bad
     assert min(seen["neg"], seen["pos"], seen["edge"]) > 20, seen
+
+
+def test_kwg_assembly_matches_host_c(mcu_build, host_post):  # noqa: F811
+    """dq__pf_kwg (w = a_h·u, −e_v, K·w = e_w·w + e_v × w rounded and saturated, then G through
+    dq__pf_gmat) = pf.c's portable pf_kwg on the block's seeded cases: every output word equal,
+    the (−2^15)² product of w and both saturations of K·w reached."""
+    from dipahrs import mspsim
+    elf = image("pf_helpers")
+    res = mspsim.run_bench(elf)
+    recs = block_records(elf)
+    assert len(res.records) == len(recs)
+    want = host_post(recs)
+    assert len(want) == len(recs)
+    bad, seen = [], {"w_max": 0, "kw_hi": 0, "kw_lo": 0}
+    for rec, out, exp in zip(recs, res.records, want):
+        p = len(out) - 36
+        got = [int.from_bytes(out[p + 2 * k:p + 2 * k + 2], "little", signed=True) for k in range(18)]
+        if got != exp[9:27]:
+            bad.append((rec, got, exp[9:]))
+        seen["w_max"] += exp[27] == -32768 and 32767 in exp[9:12]
+        seen["kw_hi"] += 32767 in exp[15:18]
+        seen["kw_lo"] += -32768 in exp[15:18]
+    assert bad[:3] == [] and not bad
+    assert min(seen.values()) > 5, seen

@@ -767,6 +767,31 @@ static uint32_t pf_dl(const int32_t qp[4], const int32_t qm[4], int32_t dl[4], u
 }
 #endif
 
+/* Engineer C (round 7): w = a_h·u, K·w and G in one routine (pf_update's per-sample G):
+ *   w_i = dq_mul_s16_q15(a_h, u_i) (Q15 product, round half up; only (−2^15)² saturates);
+ *   h[1..3] = −e_v (e_v = h[4..6] >= −(2^15 − 1)); K·w = e_w·w + e_v × w (exact int32 sums,
+ *   as qconjmul16 of (e_w, −e_v) and (0, w)), h[7..9] = rshr15_sat16 of it (Q30 → Q15 units,
+ *   round half up, saturated); then G = pf_gmat(h). In: h[0] = e_w, h[4..6], h[10..12] = u,
+ *   h[13] = a_t. The F1611: pf_msp430.S's dq__pf_kwg (ending in dq__pf_gmat); the portable C
+ *   below (host, F5437A) its model. */
+#if DIPAHRS_MUL_ASM
+void dq__pf_kwg(int16_t h[14], int16_t G[9], int16_t ah, int16_t w16[3]);
+#define pf_kwg(h, G, ah, w16) dq__pf_kwg((h), (G), (ah), (w16))
+#else
+static void pf_kwg(int16_t h[14], int16_t G[9], int16_t ah, int16_t w16[3])
+{
+    int16_t w4[4];
+    int32_t t[4];
+    unsigned i;
+    for (i = 0; i < 3u; i++) w16[i] = dq_mul_s16_q15(ah, h[10u + i]);
+    h[1] = (int16_t)-h[4]; h[2] = (int16_t)-h[5]; h[3] = (int16_t)-h[6];
+    w4[0] = 0; w4[1] = w16[0]; w4[2] = w16[1]; w4[3] = w16[2];
+    qconjmul16(h, w4, t, false);                      /* K·w = e_w·w + e_v × w */
+    pf_q15n(t + 1, h + 7, 3u, 0u);
+    pf_gmat(h, G);
+}
+#endif
+
 /* ---- end engineer C (round 7) ---- */
 
 /* s · k for the distortion shrink k in (0, 1] (Q30): k = 1 exactly leaves s; otherwise k to
@@ -869,17 +894,10 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
     /* M = a_t·I + w uᵀ (w = a_h·u, Q9) is never formed: G = K·M = a_t·K + (K·w) uᵀ (Q9), each
      * entry one rounding of a two-product sum (|a_t·K_ij| + |(K·w)_i·u_j| < 2^30 by the bound) */
     /* (dq_mul_s16_q15 = rshr15_sat16 of the product: both saturate only (−2^15)² to 2^15 − 1) */
-    for (i = 0; i < 3u; i++) w16[i] = dq_mul_s16_q15(ah, u16[i]);
-    {
-        int16_t *ac = gh, w4[4];
-        int32_t t[4];
-        ac[0] = ew; ac[1] = (int16_t)-ek[0]; ac[2] = (int16_t)-ek[1]; ac[3] = (int16_t)-ek[2];
-        w4[0] = 0; w4[1] = w16[0]; w4[2] = w16[1]; w4[3] = w16[2];
-        qconjmul16(ac, w4, t, false);                 /* K·w = e_w·w + e_v × w */
-        pf_q15n(t + 1, gh + 7, 3u, 0u);
-        gh[13] = at;
-        pf_gmat(gh, G);
-    }
+    /* (engineer C, round 7: w, −e_v, K·w and G in one routine, pf_kwg) */
+    gh[0] = ew;
+    gh[13] = at;
+    pf_kwg(gh, G, ah, w16);
 
     /* ε₁ in units of mantissa² (exact or truncated) */
     if (st->eps_m != 0u) {

@@ -1316,3 +1316,103 @@ dq__pf_dl:
     ret
     .size dq__pf_dl, . - dq__pf_dl
 /* ---- end engineer C (round 7) ---- */
+
+/* ---- engineer C (round 7): w, -e_v, K.w, then G -----------------------------------------
+ *
+ * void dq__pf_kwg(int16_t h[14], int16_t G[9], int16_t ah, int16_t w16[3])
+ *   pf.c's pf_kwg (the model): w_i = floor((ah u_i + 2^14) / 2^15) (u = h[10..12]; 2^15 - 1
+ *   for the one product 2^30) to w16; h[1..3] = -h[4..6]; h[7..9] = rshr15_sat16 of
+ *   K.w = e_w w + e_v x w (e_w = h[0], e_v = h[4..6]; three exact MPYS/MACS sums:
+ *   e_w w0 + e_y w2 - e_z w1, e_w w1 + e_z w0 - e_x w2, e_w w2 + e_x w1 - e_y w0); then
+ *   branches to dq__pf_gmat (R12 = h, R13 = G). w in R5..R7, e_v in R8..R10, e_w in R11;
+ *   the two roundings as local subroutines (.Lpk_w, .Lpk_r).
+ */
+    .section .text.dq__pf_kwg, "ax", @progbits
+    .p2align 1
+.Lpk_w:                             /* R4 = floor((R14 R4 + 2^14) / 2^15), 2^15 - 1 for 2^30 */
+    mov     r14, &MPYS
+    mov     r4, &OP2
+    mov     &RESLO, r11
+    mov     &RESHI, r4
+    add     #0x4000, r11
+    adc     r4
+    cmp     #0x4000, r4
+    jl      1f
+    mov     #0x7fff, r4
+    ret
+1:  rla     r11
+    rlc     r4
+    ret
+.Lpk_r:                             /* R15 = rshr15_sat16(RES); temporaries R14, R4 */
+    mov     &RESLO, r14
+    mov     &RESHI, r15
+    add     #0x4000, r14
+    adc     r15
+    mov     r15, r4
+    rla     r4
+    xor     r15, r4
+    jn      1f
+    rla     r14
+    rlc     r15
+    ret
+1:  tst     r15
+    mov     #0x7fff, r15
+    jge     2f
+    mov     #0x8000, r15
+2:  ret
+    .global dq__pf_kwg
+dq__pf_kwg:
+    SAVE_R4_R10
+    mov     20(r12), r4             /* w = a_h u */
+    call    #.Lpk_w
+    mov     r4, r5
+    mov     r4, 0(r15)
+    mov     22(r12), r4
+    call    #.Lpk_w
+    mov     r4, r6
+    mov     r4, 2(r15)
+    mov     24(r12), r4
+    call    #.Lpk_w
+    mov     r4, r7
+    mov     r4, 4(r15)
+    mov     8(r12), r8              /* e_v, -e_v to h[1..3] */
+    mov     10(r12), r9
+    mov     12(r12), r10
+    clr     r11
+    sub     r8, r11
+    mov     r11, 2(r12)
+    clr     r11
+    sub     r9, r11
+    mov     r11, 4(r12)
+    clr     r11
+    sub     r10, r11
+    mov     r11, 6(r12)
+    mov     @r12, r11               /* e_w */
+    mov     r11, &MPYS              /* e_w w0 + e_y w2 - e_z w1 */
+    mov     r5, &OP2
+    mov     r9, &MACS
+    mov     r7, &OP2
+    mov     6(r12), &MACS
+    mov     r6, &OP2
+    call    #.Lpk_r
+    mov     r15, 14(r12)
+    mov     r11, &MPYS              /* e_w w1 + e_z w0 - e_x w2 */
+    mov     r6, &OP2
+    mov     r10, &MACS
+    mov     r5, &OP2
+    mov     2(r12), &MACS
+    mov     r7, &OP2
+    call    #.Lpk_r
+    mov     r15, 16(r12)
+    mov     r11, &MPYS              /* e_w w2 + e_x w1 - e_y w0 */
+    mov     r7, &OP2
+    mov     r8, &MACS
+    mov     r6, &OP2
+    mov     4(r12), &MACS
+    mov     r5, &OP2
+    call    #.Lpk_r
+    mov     r15, 18(r12)
+    RESTORE_R4_R10
+    br      #dq__pf_gmat
+    .size dq__pf_kwg, . - dq__pf_kwg
+/* ---- end engineer C (round 7) ---- */

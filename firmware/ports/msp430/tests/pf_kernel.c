@@ -132,6 +132,36 @@ static void pfk_post_case(const uint16_t w[4], pf_post_t *p, int32_t qp[4], int1
     p->q16 = q16;
 }
 
+/* engineer C (round 7): a case of pf_kwg (dq__pf_kwg on the F1611): e_w in [0, 2^14),
+ * e_v in ±(2^14 − 1), u full int16 (−2^15 too), a_h full int16 ((−2^15)² now and then), a_t in
+ * ±(2^15 − 1); 1/8 aligned extremes, |K·w| ≈ 1.5·2^30 (kw saturates, both signs) */
+static void pfk_kwg_case(const uint16_t w[4], int16_t h[14], int16_t *ah)
+{
+    unsigned k;
+    pfk_s = (((uint32_t)w[1] << 16) | w[3]) ^ ((uint32_t)w[2] << 11) ^ ((uint32_t)w[0] << 23) ^ 0x3C6EF372u;
+    if (pfk_s == 0u) pfk_s = 0x2545F491u;
+    for (k = 0; k < 14u; k++) h[k] = 0x5A5A;
+    h[0] = (int16_t)(pfk_next() & 0x3FFFu);
+    for (k = 4u; k < 7u; k++) h[k] = (int16_t)((int16_t)(pfk_next() % 32767u) - 16383);
+    for (k = 10u; k < 13u; k++) h[k] = (int16_t)pfk_next();
+    h[13] = (int16_t)((int16_t)(pfk_next() % 65535u) - 32767);
+    *ah = (int16_t)pfk_next();
+    k = pfk_next() & 7u;
+    if (k == 0u) {
+        *ah = INT16_MIN;
+        h[10u + (pfk_next() % 3u)] = INT16_MIN;
+    } else if (k == 1u) {
+        /* aligned extremes: |K·w| ≈ 1.5·2^30, kw saturates (its sign from the draws) */
+        int16_t sg = (pfk_next() & 1u) ? 1 : -1;
+        h[0] = 16383;
+        h[4] = 0;
+        h[5] = 16383;                     /* kw_x = 3·sg·16383·32766 / 2^15 */
+        h[6] = -16383;
+        *ah = 32767;
+        for (k = 10u; k < 13u; k++) h[k] = (int16_t)(sg * 32767);
+    }
+}
+
 #ifndef PFK_HOST
 
 const uint16_t bench_kernel_record_words = 4;
@@ -157,6 +187,7 @@ static unsigned c7_r;                    /* engineer C (round 7): pf_post's resu
 static int32_t c7_v[3], c7_q[4];
 static int32_t c7_dl[4];                 /* ... and pf_dl's Δ and e term */
 static uint32_t c7_e;
+static int16_t c7_h[14], c7_G[9], c7_w[3];  /* ... and pf_kwg's */
 
 void bench_kernel_init(void)
 {
@@ -271,6 +302,11 @@ void bench_kernel_step(const int16_t *rec)
         }
         c7_e = pf_dl(a, b, c7_dl, w[3] & 4u);
     }
+    {
+        int16_t ah;
+        pfk_kwg_case(w, c7_h, &ah);
+        pf_kwg(c7_h, c7_G, ah, c7_w);
+    }
 }
 
 void bench_kernel_emit(void)
@@ -302,5 +338,9 @@ void bench_kernel_emit(void)
     for (k = 0; k < 4u; k++) bench_out_s32(c7_q[k]);
     for (k = 0; k < 4u; k++) bench_out_s32(c7_dl[k]);  /* (C, round 7) pf_dl */
     bench_out_u32(c7_e);
+    for (k = 0; k < 3u; k++) bench_out_s16(c7_w[k]);   /* (C, round 7) pf_kwg: w, h, G */
+    for (k = 1; k < 4u; k++) bench_out_s16(c7_h[k]);
+    for (k = 7; k < 10u; k++) bench_out_s16(c7_h[k]);
+    for (k = 0; k < 9u; k++) bench_out_s16(c7_G[k]);
 }
 #endif /* PFK_HOST */
