@@ -37,6 +37,14 @@
 
 #include "mpy16.h"
 
+/* engineer C (round 7): MOV @Rn+, &OP2 (5 cycles; LLVM's MSP430 assembler rejects @Rn+ sources
+ * with memory destinations, so the two words by hand: MOV, As = 3 (@Rn+), Ad = 1 with R2
+ * (absolute), word) */
+    .macro MOV_INC_OP2 reg
+    .word   0x40B2 | (\reg << 8)
+    .word   OP2
+    .endm
+
 /* pf_loop_t (pf.c; its offsets are checked there at compile time) */
 #define C_G    0
 #define C_N    18
@@ -97,15 +105,15 @@
     sub     #510, \out
     .endm
 
-/* \out = asr9_sat16(ev9[k] + G[3k..3k+2] . (R10, R11, R12)); temporaries R14, R15.
- * Local label 1. */
+/* \out = asr9_sat16(ev9[k] + G[3k..3k+2] . (R10, R11, R12)); the G row through R4 (+6),
+ * \evoff relative to the advanced R4 (round 7); temporaries R14, R15. Local label 1. */
     .macro FROW goff, evoff, out
     mov     r10, &MPYS
-    mov     \goff(r4), &OP2
+    MOV_INC_OP2 4
     mov     r11, &MACS
-    mov     \goff+2(r4), &OP2
+    MOV_INC_OP2 4
     mov     r12, &MACS
-    mov     \goff+4(r4), &OP2
+    MOV_INC_OP2 4
     mov     &RESLO, \out
     mov     &RESHI, r15
     add     \evoff(r4), \out
@@ -128,14 +136,14 @@
 1:
     .endm
 
-/* the same for row 0 (G at offset 0: the first G entry as @R4) */
+/* the same for row 0 */
     .macro FROW0 evoff, out
     mov     r10, &MPYS
-    mov     @r4, &OP2
+    MOV_INC_OP2 4
     mov     r11, &MACS
-    mov     2(r4), &OP2
+    MOV_INC_OP2 4
     mov     r12, &MACS
-    mov     4(r4), &OP2
+    MOV_INC_OP2 4
     mov     &RESLO, \out
     mov     &RESHI, r15
     add     \evoff(r4), \out
@@ -276,9 +284,10 @@ dq__pf_particles:
     mov     r11, 2(r6)
     mov     r12, 4(r6)
     add     #6, r6
-    FROW0   C_EV, r8                /* fx */
-    FROW    C_G+6, C_EV+4, r9       /* fy */
-    FROW    C_G+12, C_EV+8, r13     /* fz */
+    FROW0   C_EV-6, r8              /* fx (G through R4 = c + 6 .. c + 18: the ev9 offsets less) */
+    FROW    C_G+6, C_EV+4-12, r9    /* fy */
+    FROW    C_G+12, C_EV+8-18, r13  /* fz */
+    sub     #18, r4
     tst     C_BIG(r4)
     jnz     .Lpf_big
     mov     r8, &MPYS               /* the squares (<= 2^30) */
@@ -447,7 +456,7 @@ dq__pf_sums:
     jz      2f
     cmp     #16, r15
     jlo     1f
-    clr     r14
+    add     #6, r13                 /* l = 0: nothing to add */
     jmp     3f
 1:  mov     r14, &MPY               /* l >> d on the multiplier */
     rla     r15
@@ -455,18 +464,17 @@ dq__pf_sums:
     mov     &RESHI, r14
 2:  add     r14, r10                /* W */
     adc     r11
-    mov     r14, &MPYS              /* the three products l g_i (l < 2^15) */
-    mov     @r13, &OP2
+    mov     r14, &MPYS              /* the three products l g_i (l < 2^15), g through R13 */
+    MOV_INC_OP2 13
     add     &RESLO, r4
     addc    &RESHI, r5
-    mov     2(r13), &OP2
+    MOV_INC_OP2 13
     add     &RESLO, r6
     addc    &RESHI, r7
-    mov     4(r13), &OP2
+    MOV_INC_OP2 13
     add     &RESLO, r8
     addc    &RESHI, r9
-3:  add     #6, r13
-    dec     0(r1)
+3:  dec     0(r1)
     jnz     .Ls_next
 .Ls_done:
     mov     20(r1), r15             /* gam (9 words pushed + the return address) */
