@@ -156,6 +156,13 @@ HISTORY = [
     ("wip/vec5 merged on main (make mcu-bench, 600 updates; SLAU049 37,923, worst 38,516)", 39464),
     ("wip/tilt5: measure_tilt's small-tilt path (bound tests, tilt_th16, tilt_mul16's body) as one MPY16 assembly routine (same values; quick bench, 200 updates: main 40,639 there; SLAU049 38,983 -> 38,685)", 40299),
     ("wip/tilt5 merged on main (make mcu-bench, 600 updates; SLAU049 37,626, worst 38,219; mspdebug worst 39,762)", 39123),
+    # ---- wip/pf7 (engineer C, round 7; quick bench: 200 updates, 16 particles, clean updates;
+    # main measured the same way: 39,139 mspdebug / 37,641 SLAU049) ----------------------------
+    ("wip/pf7: pf_update's tail (1/sqrt W, g-bar, v = M g-bar, the path test, the first-order posterior) as one MPY16 routine dq__pf_post (same values; SLAU049 36,926)", 38420),
+    ("wip/pf7: Delta = q- -/+ q~ and the bound's e term as dq__pf_dl (SLAU049 36,733)", 38222),
+    ("wip/pf7: dq__pf_post's variable shifts by a computed jump into unrolled RRA/RRC pairs (SLAU049 36,711)", 38156),
+    ("wip/pf7: w = a_h u, -e_v, K w and G as one routine dq__pf_kwg ending in dq__pf_gmat (SLAU049 36,571)", 38001),
+    ("wip/pf7: MOV @Rn+, &OP2 (hand-encoded) for the particle loop's G rows and dq__pf_sums' g triple (SLAU049 36,411, worst 36,994)", 37841),
 ]
 
 
