@@ -655,8 +655,8 @@ static int16_t pf_particles_c(pf_loop_t *cx, uint32_t *lanes, int16_t *gp, pf_lw
  * mantissa unit; every sum below inside int32 by the block exponent), the block exponent E
  * (ep), q⁻ (Q30) and its Q15 copy q16 (>= −(2^15 − 1)). Out: v = M·ḡ (units 2^−(E+15)) always;
  * returns 0 with q_post written (|v| < 2^−10, the first-order posterior), or 1 (pf_update's
- * general case from v; q_post is then scratch: the assembly keeps ḡ there). Roundings: as the steps' comments (r, ḡ, ug5,
- * v16, h, c: round half up; ḡ saturated to int16). */
+ * general case from v; q_post is then scratch: the assembly keeps ḡ there). Roundings: as
+ * the steps' comments (r, ḡ, ug5, v16, h, c: round half up; ḡ saturated to int16). */
 typedef struct {
     uint32_t w;            /*  0: W */
     int32_t gam[3];        /*  4: Γ */
