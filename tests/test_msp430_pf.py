@@ -22,6 +22,8 @@ from msp430_support import block_records, image, mcu_build  # noqa: F401
 
 ROOT = Path(__file__).resolve().parents[1]
 A2_BYTES = 42          # engineer A2 (round 4): pf_shiftn's 16 bytes, pf_q15n's 8, pf_gmat's 18 at the end
+C7_BYTES = 86          # engineer C (round 7): then pf_post's flag, v, q_post (30), pf_dl's Δ, e (20),
+                       # pf_kwg's w, h[1..3], h[7..9], G (36)
 
 HARNESS = r"""
 #define PFK_HOST 1
@@ -115,7 +117,7 @@ def test_particle_loop_assembly_matches_host_c(mcu_build, host_loop):  # noqa: F
     bad, modes = [], {"big": 0, "inf": 0, "sat": 0, "word": 0, "byte": 0}
     for rec, out, exp in zip(recs, res.records, want):
         n = exp[0]
-        p = len(out) - (4 + 14 * n) - 16 - A2_BYTES   # (then qconjmul16, then A2's, below)
+        p = len(out) - (4 + 14 * n) - 16 - A2_BYTES - C7_BYTES   # (then qconjmul16, A2's, C7's)
         u = lambda q, k: int.from_bytes(out[q:q + k], "little")
         s = lambda q, k: int.from_bytes(out[q:q + k], "little", signed=True)
         got = [u(p, 2), s(p + 2, 2)]
@@ -170,7 +172,7 @@ def test_qconjmul16_assembly_matches_model(mcu_build):  # noqa: F811
     res = mspsim.run_bench(elf)
     recs = block_records(elf)
     assert len(res.records) == len(recs)
-    got = [[int.from_bytes(out[-16 - A2_BYTES + 4 * k:-12 - A2_BYTES + 4 * k], "little", signed=True)
+    got = [[int.from_bytes(out[-16 - A2_BYTES - C7_BYTES + 4 * k:-12 - A2_BYTES - C7_BYTES + 4 * k], "little", signed=True)
             for k in range(4)] for out in res.records]
     want = [_qconj_model(r) for r in recs]
     assert [g for g, w in zip(got, want) if g != w] == []
@@ -213,7 +215,7 @@ def test_batch_conversions_assembly_match_models(mcu_build):  # noqa: F811
         want += b"\x5a" * (16 - len(want))
         xq = [min(2 ** 31 - 1 - 16384, max(-2 ** 31 + 16385, v)) for v in x]
         q = [fx.pf4_rshr15_sat16(v, (w[3] & 2) != 0) for v in xq]
-        p = len(out) - A2_BYTES
+        p = len(out) - A2_BYTES - C7_BYTES
         got_sh = bytes(out[p:p + 16])
         got_q = [int.from_bytes(out[p + 16 + 2 * k:p + 18 + 2 * k], "little", signed=True) for k in range(4)]
         if got_sh != want or got_q != q:
@@ -252,7 +254,7 @@ def test_gmat_assembly_matches_model(mcu_build):  # noqa: F811
     assert len(res.records) == len(recs)
     bad, sat = [], [0, 0]
     for w, out in zip(recs, res.records):
-        p = len(out) - A2_BYTES + 24
+        p = len(out) - A2_BYTES - C7_BYTES + 24
         got = [int.from_bytes(out[p + 2 * k:p + 2 * k + 2], "little", signed=True) for k in range(9)]
         want = fx.pf4_gmat(_a2_gmat_inputs(w))
         if got != want:
@@ -261,3 +263,154 @@ def test_gmat_assembly_matches_model(mcu_build):  # noqa: F811
         sat[1] += want.count(-32768)
     assert bad[:3] == [] and not bad
     assert min(sat) > 5, sat
+
+
+# ---- engineer C (round 7): pf_update's tail, dq__pf_post -----------------------------------
+
+POST_HARNESS = r"""
+#define PFK_HOST 1
+#include "@PFK@"
+#include <stdio.h>
+#include <stdlib.h>
+int main(int argc, char **argv)
+{
+    int i;
+    for (i = 1; i + 3 < argc; i += 4) {
+        uint16_t w[4];
+        pf_post_t pp;
+        int32_t qp[4], q[4];
+        int16_t q16[4];
+        unsigned k, r;
+        for (k = 0; k < 4u; k++) w[k] = (uint16_t)atol(argv[i + (int)k]);
+        pfk_post_case(w, &pp, qp, q16);
+        for (k = 0; k < 4u; k++) q[k] = 0x5A5A5A5A;
+        r = pf_post(&pp, q);
+        printf("%u %ld %ld %ld %ld %ld %ld %ld %d", r, (long)pp.v[0], (long)pp.v[1], (long)pp.v[2],
+               (long)q[0], (long)q[1], (long)q[2], (long)q[3], (int)pp.ep);
+        {
+            int16_t h[14], G[9], w16[3], ah;
+            pfk_kwg_case(w, h, &ah);
+            pf_kwg(h, G, ah, w16);
+            for (k = 0; k < 3u; k++) printf(" %d", (int)w16[k]);
+            for (k = 1; k < 4u; k++) printf(" %d", (int)h[k]);
+            for (k = 7; k < 10u; k++) printf(" %d", (int)h[k]);
+            for (k = 0; k < 9u; k++) printf(" %d", (int)G[k]);
+            printf(" %d\n", (int)ah);
+        }
+    }
+    return 0;
+}
+"""
+
+
+@pytest.fixture(scope="module")
+def host_post(tmp_path_factory):
+    cc = shutil.which("gcc") or shutil.which("cc")
+    if cc is None:
+        pytest.skip("no host C compiler")
+    core = ROOT / "firmware" / "core"
+    d = tmp_path_factory.mktemp("pfpost")
+    src = d / "pf_post_harness.c"
+    src.write_text(POST_HARNESS.replace("@PFK@", str(ROOT / "firmware" / "ports" / "msp430" / "tests" / "pf_kernel.c")))
+    exe = d / "pf_post_harness"
+    cmd = [cc, "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Wno-unused-function",
+           "-O1", "-fsanitize=undefined", "-fno-sanitize-recover=all", f"-I{core / 'include'}",
+           f"-I{core / 'src'}", str(src), str(core / "src" / "qmath.c"), str(core / "src" / "tables.c"),
+           str(core / "src" / "rng.c"), "-o", str(exe)]
+    subprocess.run(cmd, check=True, capture_output=True)
+
+    def run(recs):
+        out = []
+        for k in range(0, len(recs), 500):
+            args = [str(exe)] + [str(v) for r in recs[k:k + 500] for v in r]
+            txt = subprocess.run(args, check=True, capture_output=True, text=True).stdout
+            out += [[int(v) for v in line.split()] for line in txt.split("\n") if line]
+        return out
+    return run
+
+
+def test_post_assembly_matches_host_c(mcu_build, host_post):  # noqa: F811
+    """dq__pf_post (pf_update's tail from W and Γ: 1/√W, ḡ, v = M·ḡ, the path decision and the
+    first-order posterior) = pf.c's portable pf_post (strict flags + UBSan) case by case: the
+    flag, v and (small path) q_post; both paths, W at both ends, Γ at ±510·W, E < 0."""
+    from dipahrs import mspsim
+    elf = image("pf_helpers")
+    res = mspsim.run_bench(elf)
+    recs = block_records(elf)
+    assert len(recs) > 800 and len(res.records) == len(recs)
+    want = host_post(recs)
+    assert len(want) == len(recs)
+    bad, seen = [], {"small": 0, "general": 0, "neg_ep_small": 0}
+    for rec, out, exp in zip(recs, res.records, want):
+        p = len(out) - C7_BYTES
+        got = [int.from_bytes(out[p:p + 2], "little")]
+        got += [int.from_bytes(out[p + 2 + 4 * k:p + 6 + 4 * k], "little", signed=True) for k in range(7)]
+        n = 8 if exp[0] == 0 else 4          # (returning 1, q_post is scratch: pf_update writes it)
+        if got[:n] != exp[:n]:
+            bad.append((rec, got, exp))
+        seen["small" if exp[0] == 0 else "general"] += 1
+        seen["neg_ep_small"] += exp[0] == 0 and exp[8] < 0
+        if exp[0] == 0:
+            assert all(q != 0x5A5A5A5A for q in exp[4:8])
+    assert bad[:3] == [] and not bad
+    assert seen["small"] > 100 and seen["general"] > 100 and seen["neg_ep_small"] > 3, seen
+
+
+def _dl_model(w):
+    a, b = [], []
+    for k in range(4):
+        u = (w[k] << 16) | w[(k + 1) & 3]
+        t = (w[(k + 2) & 3] << 16) | (w[(k + 3) & 3] ^ 0x5A5A)
+        a.append(u % 2147483647 - (2 ** 30 - 1))
+        b.append(t % 2147483647 - (2 ** 30 - 1))
+        if (w[2] >> k) & 1:
+            b[k] = 2 ** 30 - 1 if w[1] & 1 else -(2 ** 30 - 1)
+    dl = [x + y if w[3] & 4 else x - y for x, y in zip(a, b)]
+    return dl, (max(abs(d) for d in dl) >> 3) + 1
+
+
+def test_dl_assembly_matches_model(mcu_build):  # noqa: F811
+    """dq__pf_dl (Δ = q⁻ ∓ q̃ and (max|Δ_i| >> 3) + 1, the e term of the block exponent's bound)
+    = the integer model on the block's words: both signs σ, |q_i| < 2^30 (|Δ_i| up to
+    2^31 − 2 via the edges ±(2^30 − 1))."""
+    from dipahrs import mspsim
+    elf = image("pf_helpers")
+    res = mspsim.run_bench(elf)
+    recs = block_records(elf)
+    assert len(res.records) == len(recs)
+    bad, seen = [], {"neg": 0, "pos": 0, "edge": 0}
+    for w, out in zip(recs, res.records):
+        p = len(out) - C7_BYTES + 30
+        got = [int.from_bytes(out[p + 4 * k:p + 4 * k + 4], "little", signed=True) for k in range(4)]
+        got_e = int.from_bytes(out[p + 16:p + 20], "little")
+        dl, e = _dl_model(w)
+        if got != dl or got_e != e:
+            bad.append((w, got, got_e, dl, e))
+        seen["neg" if w[3] & 4 else "pos"] += 1
+        seen["edge"] += any(abs(d) >= 2 ** 31 - 2 ** 20 for d in dl)
+    assert bad[:3] == [] and not bad
+    assert min(seen["neg"], seen["pos"], seen["edge"]) > 20, seen
+
+
+def test_kwg_assembly_matches_host_c(mcu_build, host_post):  # noqa: F811
+    """dq__pf_kwg (w = a_h·u, −e_v, K·w = e_w·w + e_v × w rounded and saturated, then G through
+    dq__pf_gmat) = pf.c's portable pf_kwg on the block's seeded cases: every output word equal,
+    the (−2^15)² product of w and both saturations of K·w reached."""
+    from dipahrs import mspsim
+    elf = image("pf_helpers")
+    res = mspsim.run_bench(elf)
+    recs = block_records(elf)
+    assert len(res.records) == len(recs)
+    want = host_post(recs)
+    assert len(want) == len(recs)
+    bad, seen = [], {"w_max": 0, "kw_hi": 0, "kw_lo": 0}
+    for rec, out, exp in zip(recs, res.records, want):
+        p = len(out) - 36
+        got = [int.from_bytes(out[p + 2 * k:p + 2 * k + 2], "little", signed=True) for k in range(18)]
+        if got != exp[9:27]:
+            bad.append((rec, got, exp[9:]))
+        seen["w_max"] += exp[27] == -32768 and 32767 in exp[9:12]
+        seen["kw_hi"] += 32767 in exp[15:18]
+        seen["kw_lo"] += -32768 in exp[15:18]
+    assert bad[:3] == [] and not bad
+    assert min(seen.values()) > 5, seen

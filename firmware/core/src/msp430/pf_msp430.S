@@ -37,6 +37,14 @@
 
 #include "mpy16.h"
 
+/* engineer C (round 7): MOV @Rn+, &OP2 (5 cycles; LLVM's MSP430 assembler rejects @Rn+ sources
+ * with memory destinations, so the two words by hand: MOV, As = 3 (@Rn+), Ad = 1 with R2
+ * (absolute), word) */
+    .macro MOV_INC_OP2 reg
+    .word   0x40B2 | (\reg << 8)
+    .word   OP2
+    .endm
+
 /* pf_loop_t (pf.c; its offsets are checked there at compile time) */
 #define C_G    0
 #define C_N    18
@@ -97,15 +105,15 @@
     sub     #510, \out
     .endm
 
-/* \out = asr9_sat16(ev9[k] + G[3k..3k+2] . (R10, R11, R12)); temporaries R14, R15.
- * Local label 1. */
+/* \out = asr9_sat16(ev9[k] + G[3k..3k+2] . (R10, R11, R12)); the G row through R4 (+6),
+ * \evoff relative to the advanced R4 (round 7); temporaries R14, R15. Local label 1. */
     .macro FROW goff, evoff, out
     mov     r10, &MPYS
-    mov     \goff(r4), &OP2
+    MOV_INC_OP2 4
     mov     r11, &MACS
-    mov     \goff+2(r4), &OP2
+    MOV_INC_OP2 4
     mov     r12, &MACS
-    mov     \goff+4(r4), &OP2
+    MOV_INC_OP2 4
     mov     &RESLO, \out
     mov     &RESHI, r15
     add     \evoff(r4), \out
@@ -128,14 +136,14 @@
 1:
     .endm
 
-/* the same for row 0 (G at offset 0: the first G entry as @R4) */
+/* the same for row 0 */
     .macro FROW0 evoff, out
     mov     r10, &MPYS
-    mov     @r4, &OP2
+    MOV_INC_OP2 4
     mov     r11, &MACS
-    mov     2(r4), &OP2
+    MOV_INC_OP2 4
     mov     r12, &MACS
-    mov     4(r4), &OP2
+    MOV_INC_OP2 4
     mov     &RESLO, \out
     mov     &RESHI, r15
     add     \evoff(r4), \out
@@ -276,9 +284,10 @@ dq__pf_particles:
     mov     r11, 2(r6)
     mov     r12, 4(r6)
     add     #6, r6
-    FROW0   C_EV, r8                /* fx */
-    FROW    C_G+6, C_EV+4, r9       /* fy */
-    FROW    C_G+12, C_EV+8, r13     /* fz */
+    FROW0   C_EV-6, r8              /* fx (G through R4 = c + 6 .. c + 18: the ev9 offsets less) */
+    FROW    C_G+6, C_EV+4-12, r9    /* fy */
+    FROW    C_G+12, C_EV+8-18, r13  /* fz */
+    sub     #18, r4
     tst     C_BIG(r4)
     jnz     .Lpf_big
     mov     r8, &MPYS               /* the squares (<= 2^30) */
@@ -447,7 +456,7 @@ dq__pf_sums:
     jz      2f
     cmp     #16, r15
     jlo     1f
-    clr     r14
+    add     #6, r13                 /* l = 0: nothing to add */
     jmp     3f
 1:  mov     r14, &MPY               /* l >> d on the multiplier */
     rla     r15
@@ -455,18 +464,17 @@ dq__pf_sums:
     mov     &RESHI, r14
 2:  add     r14, r10                /* W */
     adc     r11
-    mov     r14, &MPYS              /* the three products l g_i (l < 2^15) */
-    mov     @r13, &OP2
+    mov     r14, &MPYS              /* the three products l g_i (l < 2^15), g through R13 */
+    MOV_INC_OP2 13
     add     &RESLO, r4
     addc    &RESHI, r5
-    mov     2(r13), &OP2
+    MOV_INC_OP2 13
     add     &RESLO, r6
     addc    &RESHI, r7
-    mov     4(r13), &OP2
+    MOV_INC_OP2 13
     add     &RESLO, r8
     addc    &RESHI, r9
-3:  add     #6, r13
-    dec     0(r1)
+3:  dec     0(r1)
     jnz     .Ls_next
 .Ls_done:
     mov     20(r1), r15             /* gam (9 words pushed + the return address) */
@@ -825,3 +833,594 @@ dq__pf_gmat:
     pop     r10
     ret
     .size dq__pf_gmat, . - dq__pf_gmat
+
+/* ---- engineer C (round 7): pf_update's per-sample tail as one routine --------------------
+ *
+ * unsigned dq__pf_post(pf_post_t *p, int32_t q_post[4])
+ *   pf.c's pf_post (the portable model, the same values; tests/test_msp430_pf.py compares the
+ *   two case by case): from W (p+0, in [2^14, 2^21)) and Γ (p+4):
+ *     mw, xw = norm16(W) (truncating); z = the 16-bit 1/sqrt of mw (seed table + one Newton
+ *     step, pf_invsqrt_u16's roundings, z <= 2^15); r = z^2 >= 2^30 ? 2^15 - 1 : z^2 >> 15;
+ *     v_i = floor((Γ_i r + 2^14) / 2^15) (exact 48-bit product; r < 2^15: no saturation);
+ *     ḡ_i = sat16(pf_shift(v_i, -(8 + xw))) (round half up);
+ *     ug5 = floor((u.ḡ + 2^15) / 2^16); v_i = a_t ḡ_i + 2 w_i ug5 (exact MPYS/MACS sums), to
+ *     p->v (p+16);
+ *     bl = the bit length of max |v_i| (of their OR: the same); bl > E + 5: returns 1
+ *     (q_post[0..1] then hold scratch: pf_update's general case writes q_post);
+ *     else sv = max(bl - 14, 0), v16_i = the low word of pf_shift(v_i, -sv);
+ *     c = q16 (x) (0, v16) (four exact sums), h = pf_shift(|v16|^2, 2 sv - 1 - 2E),
+ *     c_i = pf_shift(c_i, sv - E); racc = sum dq_i (int16)(floor((c_i + 2^6) / 2^7)),
+ *     dq_i = ((qp_i + 2^14) & 0x7FFF) - 2^14 on the low words; h += floor((racc + 2^22) / 2^23);
+ *     q_post_i = qp_i + c_i - floor((q16_i h + 2^14) / 2^15) (h's low word); returns 0.
+ *   pf_post_t: W 0, Γ 4, v 16, u 28, a_t 34, w 36, E 42, qp 44, q16 46 (checked in pf.c).
+ *   R4 = p, R5 = q_post (ḡ's scratch, then c in place); .Lps_shift is pf_shift on R11:R10
+ *   by R9 (clobbers R8, R9).
+ */
+    .section .text.dq__pf_post, "ax", @progbits
+    .p2align 1
+/* R11:R10 = pf_shift(R11:R10, R9): s >= 0: << s (modulo 2^32); s < -31: 0; else
+ * floor((x + 2^(k-1)) / 2^k), k = -s: floor(x / 2^(k-1)) by a word step, a byte step and
+ * 0..7 unrolled RRA/RRC pairs (entered by a computed jump), then floor((y + 1) / 2).
+ * Temporary R8. */
+.Lps_shift:
+    tst     r9
+    jge     .Lps_left
+    inv     r9                      /* k - 1 */
+    cmp     #31, r9
+    jhs     .Lps_zero
+    cmp     #16, r9
+    jlo     1f
+    mov     r11, r10                /* 16 steps */
+    rla     r11
+    subc    r11, r11
+    inv     r11
+    sub     #16, r9
+1:  cmp     #8, r9
+    jlo     2f
+    swpb    r10                     /* 8 steps */
+    mov.b   r10, r10
+    mov     r11, r8
+    swpb    r8
+    and     #0xff00, r8
+    bis     r8, r10
+    swpb    r11
+    sxt     r11
+    sub     #8, r9
+2:  rla     r9                      /* 0..7 RRA/RRC pairs: a computed jump (4 bytes a pair) */
+    rla     r9
+    mov     #.Lps_b0, r8
+    sub     r9, r8
+    br      r8
+    rra     r11
+    rrc     r10
+    rra     r11
+    rrc     r10
+    rra     r11
+    rrc     r10
+    rra     r11
+    rrc     r10
+    rra     r11
+    rrc     r10
+    rra     r11
+    rrc     r10
+    rra     r11
+    rrc     r10
+.Lps_b0:
+    inc     r10                     /* floor((y + 1) / 2) */
+    adc     r11
+    rra     r11
+    rrc     r10
+    ret
+.Lps_left:
+    jz      6f
+5:  rla     r10
+    rlc     r11
+    dec     r9
+    jnz     5b
+6:  ret
+.Lps_zero:
+    clr     r10
+    clr     r11
+    ret
+
+
+/* v_i = a_t ḡ_i + w_i ug5 + w_i ug5 (ug5 in R11) to \voff(R4) */
+    .macro PP_V gm, woff, voff
+    mov     34(r4), &MPYS
+    mov     \gm, &OP2
+    mov     \woff(r4), &MACS
+    mov     r11, &OP2
+    mov     \woff(r4), &MACS
+    mov     r11, &OP2
+    mov     &RESLO, \voff(r4)
+    mov     &RESHI, \voff+2(r4)
+    .endm
+
+
+/* \out = the low word of pf_shift(v, R7) for v at \voff(R4) */
+    .macro PP_V16 voff, out
+    mov     \voff(r4), r10
+    mov     \voff+2(r4), r11
+    mov     r7, r9
+    call    #.Lps_shift
+    mov     r10, \out
+    .endm
+
+
+
+
+    .global dq__pf_post
+    .type dq__pf_post, @function
+dq__pf_post:
+    SAVE_R4_R10
+    mov     r12, r4
+    mov     r13, r5
+    mov     @r4, r12                /* norm16(W): R13 = mw, R14 = xw */
+    mov     2(r4), r13
+    mov     #16, r14
+    tst     r13
+    jnz     1f
+    mov     r12, r13
+    clr     r12
+    clr     r14
+1:  cmp     #0x100, r13
+    jhs     2f
+    swpb    r13
+    mov     r12, r15
+    swpb    r15
+    mov.b   r15, r15
+    bis     r15, r13
+    mov.b   r12, r12
+    swpb    r12
+    sub     #8, r14
+2:  tst     r13
+    jn      3f
+    rla     r12
+    rlc     r13
+    dec     r14
+    jmp     2b
+3:  mov     r13, r15                /* z0 = seed[(mw >> 8) - 64], zz = its rounded square */
+    swpb    r15
+    mov.b   r15, r15
+    rla     r15
+    mov     dq_invsqrt_seed-128(r15), r10
+    mov     pf_zz_tab-128(r15), r11
+    mov     r13, &MPY               /* xzz = (mw zz + 2^15) >> 16 */
+    mov     r11, &OP2
+    mov     &RESLO, r12
+    mov     &RESHI, r11
+    rla     r12
+    adc     r11
+    clr     r12                     /* h = xzz >= 24576 ? 0 : 49152 - 2 xzz */
+    cmp     #24576, r11
+    jhs     4f
+    mov     #49152, r12
+    sub     r11, r12
+    sub     r11, r12
+4:  mov     r10, &MPY               /* z1 = (z0 h + 2^14) >> 15 */
+    mov     r12, &OP2
+    mov     &RESLO, r12
+    mov     &RESHI, r10
+    rla     r12
+    rlc     r10
+    rla     r12
+    adc     r10
+    mov     #0x7fff, r6             /* r = z1 >= 2^15 ? 2^15 - 1 : z1^2 >> 15 */
+    cmp     #0x8000, r10
+    jhs     5f
+    mov     r10, &MPY
+    mov     r10, &OP2
+    mov     &RESLO, r12
+    mov     &RESHI, r6
+    rla     r12
+    rlc     r6
+5:  mov     #-8, r7                 /* ḡ_i = sat16(pf_shift(v_i, -(8 + xw))) to q_post[0..2] */
+    sub     r14, r7
+    mov     r4, r14
+    add     #4, r14                 /* Γ */
+    mov     r5, r13
+    mov     #3, r15
+6:  mov     @r14+, r10              /* al r (unsigned, r < 2^15) */
+    mov     r10, &MPY
+    mov     r6, &OP2
+    mov     &RESLO, r8
+    mov     &RESHI, &RESLO          /* + ah r (signed) on the high word */
+    clr     &RESHI
+    mov     @r14+, r11
+    mov     r11, &MACS
+    mov     r6, &OP2
+    mov     &RESLO, r10
+    mov     &RESHI, r11
+    add     #0x4000, r8             /* + 2^14, bits 15..46: v_i */
+    adc     r10
+    adc     r11
+    rla     r8
+    rlc     r10
+    rlc     r11
+    mov     r7, r9
+    call    #.Lps_shift
+    mov     r10, r12                /* sat16: fits iff hi = the sign extension of lo */
+    mov     r10, r8
+    rla     r8
+    subc    r8, r8
+    inv     r8
+    cmp     r8, r11
+    jeq     7f
+    mov     #0x7fff, r12
+    tst     r11
+    jge     7f
+    mov     #0x8000, r12
+7:  mov     r12, 0(r13)
+    incd    r13
+    dec     r15
+    jnz     6b
+    mov     0(r5), r12              /* ḡ in R12, R13, R15 */
+    mov     2(r5), r13
+    mov     4(r5), r15
+    mov     28(r4), &MPYS           /* ug5 = (u.ḡ + 2^15) >> 16 */
+    mov     r12, &OP2
+    mov     30(r4), &MACS
+    mov     r13, &OP2
+    mov     32(r4), &MACS
+    mov     r15, &OP2
+    mov     &RESLO, r10
+    mov     &RESHI, r11
+    add     #0x8000, r10
+    adc     r11
+    PP_V    r12, 36, 16
+    PP_V    r13, 38, 20
+    PP_V    r15, 40, 24
+    clr     r12                     /* bl = the bit length of |v0| | |v1| | |v2| */
+    clr     r13
+    mov     r4, r14
+    add     #16, r14
+    mov     #3, r15
+6:  mov     @r14+, r10
+    mov     @r14+, r11
+    tst     r11
+    jge     7f
+    inv     r10
+    inv     r11
+    inc     r10
+    adc     r11
+7:  bis     r10, r12
+    bis     r11, r13
+    dec     r15
+    jnz     6b
+    mov     #32, r14
+    tst     r13
+    jnz     1f
+    mov     r12, r13
+    mov     #16, r14
+    tst     r13
+    jnz     1f
+    clr     r14                     /* v = 0 */
+    jmp     3f
+1:  cmp     #0x100, r13
+    jhs     2f
+    swpb    r13
+    sub     #8, r14
+2:  tst     r13
+    jn      3f
+    rla     r13
+    dec     r14
+    jmp     2b
+3:  mov     42(r4), r15             /* bl > E + 5: the general case (pf_update) */
+    add     #5, r15
+    cmp     r14, r15
+    jl      .Lpp_general
+    sub     #14, r14                /* sv = max(bl - 14, 0) */
+    jge     4f
+    clr     r14
+4:  clr     r7
+    sub     r14, r7
+    PP_V16  16, r12                 /* v16 */
+    PP_V16  20, r13
+    PP_V16  24, r15
+    mov     46(r4), r6              /* q16 */
+    clr     r8                      /* -v16 */
+    sub     r12, r8
+    clr     r9
+    sub     r13, r9
+    clr     r10
+    sub     r15, r10
+    mov     2(r6), &MPYS            /* c0 = -(q1 v0 + q2 v1 + q3 v2) */
+    mov     r8, &OP2
+    mov     4(r6), &MACS
+    mov     r9, &OP2
+    mov     6(r6), &MACS
+    mov     r10, &OP2
+    mov     &RESLO, 0(r5)
+    mov     &RESHI, 2(r5)
+    mov     @r6, &MPYS              /* c1 = q0 v0 + q2 v2 - q3 v1 */
+    mov     r12, &OP2
+    mov     4(r6), &MACS
+    mov     r15, &OP2
+    mov     6(r6), &MACS
+    mov     r9, &OP2
+    mov     &RESLO, 4(r5)
+    mov     &RESHI, 6(r5)
+    mov     @r6, &MPYS              /* c2 = q0 v1 + q3 v0 - q1 v2 */
+    mov     r13, &OP2
+    mov     6(r6), &MACS
+    mov     r12, &OP2
+    mov     2(r6), &MACS
+    mov     r10, &OP2
+    mov     &RESLO, 8(r5)
+    mov     &RESHI, 10(r5)
+    mov     @r6, &MPYS              /* c3 = q0 v2 + q1 v1 - q2 v0 */
+    mov     r15, &OP2
+    mov     2(r6), &MACS
+    mov     r13, &OP2
+    mov     4(r6), &MACS
+    mov     r8, &OP2
+    mov     &RESLO, 12(r5)
+    mov     &RESHI, 14(r5)
+    mov     r12, &MPYS              /* h = pf_shift(|v16|^2, 2 sv - 1 - 2E) */
+    mov     r12, &OP2
+    mov     r13, &MACS
+    mov     r13, &OP2
+    mov     r15, &MACS
+    mov     r15, &OP2
+    mov     &RESLO, r10
+    mov     &RESHI, r11
+    mov     r14, r9
+    sub     42(r4), r9
+    mov     r9, r7                  /* sv - E */
+    rla     r9
+    dec     r9
+    call    #.Lps_shift
+    mov     r10, r12                /* h in R13:R12 */
+    mov     r11, r13
+    mov     r5, r15                 /* c = pf_shift(c, sv - E) in place */
+    mov     #4, r14
+6:  mov     @r15+, r10
+    mov     @r15+, r11
+    mov     r7, r9
+    call    #.Lps_shift
+    mov     r10, -4(r15)
+    mov     r11, -2(r15)
+    dec     r14
+    jnz     6b
+    mov     44(r4), r15             /* racc = sum dq_i (int16)(floor((c_i + 2^6) / 2^7)) */
+    mov     r5, r14
+    mov     #4, r7
+    clr     &RESLO
+    clr     &RESHI
+6:  mov     @r15+, r8               /* dq = ((qp + 2^14) & 0x7FFF) - 2^14 (the low word) */
+    incd    r15
+    add     #0x4000, r8
+    and     #0x7fff, r8
+    sub     #0x4000, r8
+    mov     @r14+, r10
+    mov     @r14+, r11
+    add     #64, r10                /* bits 7..22 of c + 2^6 */
+    adc     r11
+    rla     r10
+    rlc     r11
+    swpb    r10
+    mov.b   r10, r10
+    swpb    r11
+    and     #0xff00, r11
+    bis     r11, r10
+    mov     r8, &MACS
+    mov     r10, &OP2
+    dec     r7
+    jnz     6b
+    mov     &RESHI, r11             /* h += floor((racc + 2^22) / 2^23) = y >> 1 + (y & 1), */
+    rra     r11                     /* y = floor(racc / 2^22) */
+    rra     r11
+    rra     r11
+    rra     r11
+    rra     r11
+    rra     r11
+    rra     r11
+    adc     r11
+    mov     r11, r10
+    rla     r10
+    subc    r10, r10
+    inv     r10
+    add     r11, r12
+    addc    r10, r13
+    mov     44(r4), r15             /* q_post_i = qp_i + c_i - floor((q16_i h + 2^14) / 2^15) */
+    mov     r5, r14
+    mov     #4, r13
+6:  mov     @r6+, r8
+    mov     r8, &MPYS
+    mov     r12, &OP2
+    mov     &RESLO, r10
+    mov     &RESHI, r11
+    add     #0x4000, r10
+    adc     r11
+    rla     r10
+    rlc     r11
+    mov     r11, r10                /* its sign extension */
+    rla     r10
+    subc    r10, r10
+    inv     r10
+    mov     @r15+, r8
+    mov     @r15+, r9
+    add     @r14, r8
+    addc    2(r14), r9
+    sub     r11, r8
+    subc    r10, r9
+    mov     r8, 0(r14)
+    mov     r9, 2(r14)
+    add     #4, r14
+    dec     r13
+    jnz     6b
+    clr     r12
+    RESTORE_R4_R10
+    ret
+.Lpp_general:
+    mov     #1, r12
+    RESTORE_R4_R10
+    ret
+    .size dq__pf_post, . - dq__pf_post
+/* ---- end engineer C (round 7) ---- */
+
+/* ---- engineer C (round 7): Δ and the e term of the bound --------------------------------
+ *
+ * uint32_t dq__pf_dl(const int32_t qp[4], const int32_t qm[4], int32_t dl[4], unsigned neg)
+ *   pf.c's pf_dl (the model): dl_i = neg ? qp_i + qm_i : qp_i - qm_i (modulo 2^32; exact for
+ *   the callers' |Δ_i| < 2^31), returns (max |dl_i| >> 3) + 1 (|.| as uint32, the shift
+ *   truncating). R12 = qp, R13 = qm, R14 = dl, R15 = neg; the max in R11:R10.
+ */
+    .section .text.dq__pf_dl, "ax", @progbits
+    .global dq__pf_dl
+    .p2align 1
+dq__pf_dl:
+    push    r10
+    push    r9
+    push    r8
+    push    r7
+    clr     r10
+    clr     r11
+    mov     #4, r9
+1:  mov     @r12+, r8
+    mov     @r12+, r7
+    tst     r15
+    jz      2f
+    add     @r13+, r8
+    addc    @r13+, r7
+    jmp     3f
+2:  sub     @r13+, r8
+    subc    @r13+, r7
+3:  mov     r8, 0(r14)
+    mov     r7, 2(r14)
+    add     #4, r14
+    tst     r7                      /* |d| */
+    jge     4f
+    inv     r8
+    inv     r7
+    inc     r8
+    adc     r7
+4:  cmp     r7, r11                 /* the max (unsigned) */
+    jlo     5f
+    jne     6f
+    cmp     r8, r10
+    jhs     6f
+5:  mov     r8, r10
+    mov     r7, r11
+6:  dec     r9
+    jnz     1b
+    clrc                            /* >> 3, + 1 */
+    rrc     r11
+    rrc     r10
+    clrc
+    rrc     r11
+    rrc     r10
+    clrc
+    rrc     r11
+    rrc     r10
+    inc     r10
+    adc     r11
+    mov     r10, r12
+    mov     r11, r13
+    pop     r7
+    pop     r8
+    pop     r9
+    pop     r10
+    ret
+    .size dq__pf_dl, . - dq__pf_dl
+/* ---- end engineer C (round 7) ---- */
+
+/* ---- engineer C (round 7): w, -e_v, K.w, then G -----------------------------------------
+ *
+ * void dq__pf_kwg(int16_t h[14], int16_t G[9], int16_t ah, int16_t w16[3])
+ *   pf.c's pf_kwg (the model): w_i = floor((ah u_i + 2^14) / 2^15) (u = h[10..12]; 2^15 - 1
+ *   for the one product 2^30) to w16; h[1..3] = -h[4..6]; h[7..9] = rshr15_sat16 of
+ *   K.w = e_w w + e_v x w (e_w = h[0], e_v = h[4..6]; three exact MPYS/MACS sums:
+ *   e_w w0 + e_y w2 - e_z w1, e_w w1 + e_z w0 - e_x w2, e_w w2 + e_x w1 - e_y w0); then
+ *   branches to dq__pf_gmat (R12 = h, R13 = G). w in R5..R7, e_v in R8..R10, e_w in R11;
+ *   the two roundings as local subroutines (.Lpk_w, .Lpk_r).
+ */
+    .section .text.dq__pf_kwg, "ax", @progbits
+    .p2align 1
+.Lpk_w:                             /* R4 = floor((R14 R4 + 2^14) / 2^15), 2^15 - 1 for 2^30 */
+    mov     r14, &MPYS
+    mov     r4, &OP2
+    mov     &RESLO, r11
+    mov     &RESHI, r4
+    add     #0x4000, r11
+    adc     r4
+    cmp     #0x4000, r4
+    jl      1f
+    mov     #0x7fff, r4
+    ret
+1:  rla     r11
+    rlc     r4
+    ret
+.Lpk_r:                             /* R15 = rshr15_sat16(RES); temporaries R14, R4 */
+    mov     &RESLO, r14
+    mov     &RESHI, r15
+    add     #0x4000, r14
+    adc     r15
+    mov     r15, r4
+    rla     r4
+    xor     r15, r4
+    jn      1f
+    rla     r14
+    rlc     r15
+    ret
+1:  tst     r15
+    mov     #0x7fff, r15
+    jge     2f
+    mov     #0x8000, r15
+2:  ret
+    .global dq__pf_kwg
+dq__pf_kwg:
+    SAVE_R4_R10
+    mov     20(r12), r4             /* w = a_h u */
+    call    #.Lpk_w
+    mov     r4, r5
+    mov     r4, 0(r15)
+    mov     22(r12), r4
+    call    #.Lpk_w
+    mov     r4, r6
+    mov     r4, 2(r15)
+    mov     24(r12), r4
+    call    #.Lpk_w
+    mov     r4, r7
+    mov     r4, 4(r15)
+    mov     8(r12), r8              /* e_v, -e_v to h[1..3] */
+    mov     10(r12), r9
+    mov     12(r12), r10
+    clr     r11
+    sub     r8, r11
+    mov     r11, 2(r12)
+    clr     r11
+    sub     r9, r11
+    mov     r11, 4(r12)
+    clr     r11
+    sub     r10, r11
+    mov     r11, 6(r12)
+    mov     @r12, r11               /* e_w */
+    mov     r11, &MPYS              /* e_w w0 + e_y w2 - e_z w1 */
+    mov     r5, &OP2
+    mov     r9, &MACS
+    mov     r7, &OP2
+    mov     6(r12), &MACS
+    mov     r6, &OP2
+    call    #.Lpk_r
+    mov     r15, 14(r12)
+    mov     r11, &MPYS              /* e_w w1 + e_z w0 - e_x w2 */
+    mov     r6, &OP2
+    mov     r10, &MACS
+    mov     r5, &OP2
+    mov     2(r12), &MACS
+    mov     r7, &OP2
+    call    #.Lpk_r
+    mov     r15, 16(r12)
+    mov     r11, &MPYS              /* e_w w2 + e_x w1 - e_y w0 */
+    mov     r7, &OP2
+    mov     r8, &MACS
+    mov     r6, &OP2
+    mov     4(r12), &MACS
+    mov     r5, &OP2
+    call    #.Lpk_r
+    mov     r15, 18(r12)
+    RESTORE_R4_R10
+    br      #dq__pf_gmat
+    .size dq__pf_kwg, . - dq__pf_kwg
+/* ---- end engineer C (round 7) ---- */
