@@ -24,6 +24,7 @@ ROOT = Path(__file__).resolve().parents[1]
 A2_BYTES = 42          # engineer A2 (round 4): pf_shiftn's 16 bytes, pf_q15n's 8, pf_gmat's 18 at the end
 C7_BYTES = 86          # engineer C (round 7): then pf_post's flag, v, q_post (30), pf_dl's Δ, e (20),
                        # pf_kwg's w, h[1..3], h[7..9], G (36)
+G8_BYTES = 76          # engineer G (round 8): then pf_e's result, gh[22], Δ (64), pf_ev9's ev9 (12)
 
 HARNESS = r"""
 #define PFK_HOST 1
@@ -117,7 +118,7 @@ def test_particle_loop_assembly_matches_host_c(mcu_build, host_loop):  # noqa: F
     bad, modes = [], {"big": 0, "inf": 0, "sat": 0, "word": 0, "byte": 0}
     for rec, out, exp in zip(recs, res.records, want):
         n = exp[0]
-        p = len(out) - (4 + 14 * n) - 16 - A2_BYTES - C7_BYTES   # (then qconjmul16, A2's, C7's)
+        p = len(out) - (4 + 14 * n) - 16 - A2_BYTES - C7_BYTES - G8_BYTES   # (then qconjmul16, A2's, C7's)
         u = lambda q, k: int.from_bytes(out[q:q + k], "little")
         s = lambda q, k: int.from_bytes(out[q:q + k], "little", signed=True)
         got = [u(p, 2), s(p + 2, 2)]
@@ -172,7 +173,7 @@ def test_qconjmul16_assembly_matches_model(mcu_build):  # noqa: F811
     res = mspsim.run_bench(elf)
     recs = block_records(elf)
     assert len(res.records) == len(recs)
-    got = [[int.from_bytes(out[-16 - A2_BYTES - C7_BYTES + 4 * k:-12 - A2_BYTES - C7_BYTES + 4 * k], "little", signed=True)
+    got = [[int.from_bytes(out[-16 - A2_BYTES - C7_BYTES - G8_BYTES + 4 * k:-12 - A2_BYTES - C7_BYTES - G8_BYTES + 4 * k], "little", signed=True)
             for k in range(4)] for out in res.records]
     want = [_qconj_model(r) for r in recs]
     assert [g for g, w in zip(got, want) if g != w] == []
@@ -215,7 +216,7 @@ def test_batch_conversions_assembly_match_models(mcu_build):  # noqa: F811
         want += b"\x5a" * (16 - len(want))
         xq = [min(2 ** 31 - 1 - 16384, max(-2 ** 31 + 16385, v)) for v in x]
         q = [fx.pf4_rshr15_sat16(v, (w[3] & 2) != 0) for v in xq]
-        p = len(out) - A2_BYTES - C7_BYTES
+        p = len(out) - A2_BYTES - C7_BYTES - G8_BYTES
         got_sh = bytes(out[p:p + 16])
         got_q = [int.from_bytes(out[p + 16 + 2 * k:p + 18 + 2 * k], "little", signed=True) for k in range(4)]
         if got_sh != want or got_q != q:
@@ -254,7 +255,7 @@ def test_gmat_assembly_matches_model(mcu_build):  # noqa: F811
     assert len(res.records) == len(recs)
     bad, sat = [], [0, 0]
     for w, out in zip(recs, res.records):
-        p = len(out) - A2_BYTES - C7_BYTES + 24
+        p = len(out) - A2_BYTES - C7_BYTES - G8_BYTES + 24
         got = [int.from_bytes(out[p + 2 * k:p + 2 * k + 2], "little", signed=True) for k in range(9)]
         want = fx.pf4_gmat(_a2_gmat_inputs(w))
         if got != want:
@@ -295,7 +296,24 @@ int main(int argc, char **argv)
             for (k = 1; k < 4u; k++) printf(" %d", (int)h[k]);
             for (k = 7; k < 10u; k++) printf(" %d", (int)h[k]);
             for (k = 0; k < 9u; k++) printf(" %d", (int)G[k]);
-            printf(" %d\n", (int)ah);
+            printf(" %d", (int)ah);
+        }
+        {
+            /* engineer G (round 8): pf_e, pf_ev9 (then the cases' qp, qm for coverage) */
+            int32_t ep[4], em[4], dl[4], ev9[3], dl9[4];
+            int16_t gh[22], sq[4];
+            int s;
+            uint32_t r;
+            pfk_e_case(w, ep, em, gh);
+            r = pf_e(ep, em, gh, dl);
+            printf(" %lu", (unsigned long)r);
+            for (k = 0; k < 22u; k++) printf(" %d", (int)gh[k]);
+            for (k = 0; k < 4u; k++) printf(" %ld", (long)dl[k]);
+            pfk_ev9_case(w, sq, dl9, &s);
+            pf_ev9(sq, dl9, ev9, s);
+            for (k = 0; k < 3u; k++) printf(" %ld", (long)ev9[k]);
+            for (k = 0; k < 4u; k++) printf(" %ld %ld", (long)ep[k], (long)em[k]);
+            printf(" %d\n", s);
         }
     }
     return 0;
@@ -342,7 +360,7 @@ def test_post_assembly_matches_host_c(mcu_build, host_post):  # noqa: F811
     assert len(want) == len(recs)
     bad, seen = [], {"small": 0, "general": 0, "neg_ep_small": 0}
     for rec, out, exp in zip(recs, res.records, want):
-        p = len(out) - C7_BYTES
+        p = len(out) - C7_BYTES - G8_BYTES
         got = [int.from_bytes(out[p:p + 2], "little")]
         got += [int.from_bytes(out[p + 2 + 4 * k:p + 6 + 4 * k], "little", signed=True) for k in range(7)]
         n = 8 if exp[0] == 0 else 4          # (returning 1, q_post is scratch: pf_update writes it)
@@ -380,7 +398,7 @@ def test_dl_assembly_matches_model(mcu_build):  # noqa: F811
     assert len(res.records) == len(recs)
     bad, seen = [], {"neg": 0, "pos": 0, "edge": 0}
     for w, out in zip(recs, res.records):
-        p = len(out) - C7_BYTES + 30
+        p = len(out) - C7_BYTES - G8_BYTES + 30
         got = [int.from_bytes(out[p + 4 * k:p + 4 * k + 4], "little", signed=True) for k in range(4)]
         got_e = int.from_bytes(out[p + 16:p + 20], "little")
         dl, e = _dl_model(w)
@@ -405,7 +423,7 @@ def test_kwg_assembly_matches_host_c(mcu_build, host_post):  # noqa: F811
     assert len(want) == len(recs)
     bad, seen = [], {"w_max": 0, "kw_hi": 0, "kw_lo": 0}
     for rec, out, exp in zip(recs, res.records, want):
-        p = len(out) - 36
+        p = len(out) - G8_BYTES - 36
         got = [int.from_bytes(out[p + 2 * k:p + 2 * k + 2], "little", signed=True) for k in range(18)]
         if got != exp[9:27]:
             bad.append((rec, got, exp[9:]))
@@ -414,3 +432,53 @@ def test_kwg_assembly_matches_host_c(mcu_build, host_post):  # noqa: F811
         seen["kw_lo"] += -32768 in exp[15:18]
     assert bad[:3] == [] and not bad
     assert min(seen.values()) > 5, seen
+
+
+# ---- engineer G (round 8): pf_update's front half, dq__pf_e / dq__pf_ev9 --------------------
+
+def _g8_words(out):
+    p = len(out) - G8_BYTES
+    vals = [int.from_bytes(out[p:p + 4], "little")]
+    vals += [int.from_bytes(out[p + 4 + 2 * k:p + 6 + 2 * k], "little", signed=True) for k in range(22)]
+    vals += [int.from_bytes(out[p + 48 + 4 * k:p + 52 + 4 * k], "little", signed=True) for k in range(7)]
+    return vals
+
+
+def _q15_sym(x):
+    y = (x + 2 ** 14) >> 15
+    return max(-32767, min(32767, y))
+
+
+def test_front_assembly_matches_host_c(mcu_build, host_post):  # noqa: F811
+    """dq__pf_e (q̃16, q⁻16, e_w, σ·e_v, σ·q̃16, Δ and the bound's e term | neg << 31) and
+    dq__pf_ev9 (ev9 = floor(σ·(q̃16* ⊗ Δ)_v / 2^5) + 2^8 via the mode-1 shift) = pf.c's portable
+    pf_e / pf_ev9 (strict flags + UBSan) case by case, every output word (gh's untouched words
+    too); both signs σ, the Q15 saturations, left and right shifts reached. The Q15 words are
+    also checked against Python integers (rshr15_sym16, the sign from the exact Q15 product)."""
+    from dipahrs import mspsim
+    elf = image("pf_helpers")
+    res = mspsim.run_bench(elf)
+    recs = block_records(elf)
+    assert len(recs) > 800 and len(res.records) == len(recs)
+    want = host_post(recs)
+    assert len(want) == len(recs)
+    bad, seen = [], {"neg": 0, "pos": 0, "sat": 0, "left": 0, "right": 0, "ev9_neg": 0}
+    for rec, out, exp in zip(recs, res.records, want):
+        got = _g8_words(out)
+        e = exp[28:28 + 30]
+        if got != e:
+            bad.append((rec, got, e))
+        qq = exp[58:66]
+        qp, qm = qq[0::2], qq[1::2]
+        qp16, qm16 = [_q15_sym(x) for x in qp], [_q15_sym(x) for x in qm]
+        t0 = sum(a * b for a, b in zip(qm16, qp16))
+        neg = t0 < 0
+        assert (e[0] >> 31) == neg and e[1] == _q15_sym(abs(t0)), (rec, e)
+        assert e[23:27] == [(p + m if neg else p - m) for p, m in zip(qp, qm)]
+        assert e[19:23] == qp16 and e[15:19] == [-v if neg else v for v in qm16]
+        seen["neg" if neg else "pos"] += 1
+        seen["sat"] += 32767 in qp16 + qm16 or -32767 in qp16 + qm16
+        seen["left" if exp[66] >= 0 else "right"] += 1
+        seen["ev9_neg"] += any(v < 0 for v in e[27:30])
+    assert bad[:3] == [] and not bad
+    assert min(seen.values()) > 20, seen

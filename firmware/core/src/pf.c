@@ -187,6 +187,7 @@ DQ_FORCE_INLINE int32_t pf_rshr_var(int32_t x, unsigned k)
 }
 
 #endif
+#if !DIPAHRS_MUL_ASM  /* (the F1611: dq__pf_ev9, engineer G round 8) */
 /* floor(x / 2^5) (= dq_asr32(x, 5)): five RRA/RRC pairs on the MSP430. */
 DQ_FORCE_INLINE int32_t pf_asr5(int32_t x)
 {
@@ -199,6 +200,7 @@ DQ_FORCE_INLINE int32_t pf_asr5(int32_t x)
     return dq_asr32(x, 5u);
 #endif
 }
+#endif
 
 #if !DIPAHRS_MUL_ASM  /* (the F1611: dq__pf_shiftn, dq__pf_post) */
 /* x · 2^s (s >= 0, no saturation needed: |x · 2^s| < 2^31 by the caller) or the rounded right
@@ -452,6 +454,7 @@ DQ_FORCE_INLINE int16_t rshr15_sat16(int32_t y)
 #endif
 }
 
+#if !DIPAHRS_MUL_ASM  /* (the F1611: dq__pf_q15n, dq__pf_e) */
 /* The same out of line, saturated to ±(2^15 − 1) (operands that are negated later; the
  * other out-of-line copy, rshr15_sat16_call, is gone: pf_q15n / dq_mul_s16_q15, A2 round 4). */
 static int16_t rshr15_sym16(int32_t y)
@@ -459,6 +462,7 @@ static int16_t rshr15_sym16(int32_t y)
     int16_t r = rshr15_sat16(y);
     return (r == INT16_MIN) ? (int16_t)-INT16_MAX : r;
 }
+#endif
 
 /* Engineer A2 (round 4): pf_update's per-sample conversions in batches (one call, one
  * decomposition of the shift per batch instead of one call per value; same values):
@@ -794,6 +798,50 @@ static void pf_kwg(int16_t h[14], int16_t G[9], int16_t ah, int16_t w16[3])
 
 /* ---- end engineer C (round 7) ---- */
 
+/* Engineer G (round 8): pf_update's per-sample front half in two routines, same values:
+ *   pf_e(qp, qm, gh, dl): q̃16 = rshr15_sym16(q̃) (gh[14..17]), q⁻16 = rshr15_sym16(q⁻)
+ *     (gh[18..21]), t = q̃16* ⊗ q⁻16 (exact Q30 sums, in dl), neg = t_w < 0, e_w =
+ *     rshr15_sym16(|t_w|) (gh[0]), e_v = σ·rshr15_sym16(t_v) (gh[4..6]), σ·q̃16 (gh[14..17]:
+ *     negating ±(2^15 − 1) is exact), then dl = Δ and the returned e term by pf_dl; returns
+ *     that term (< 2^29) | neg << 31.
+ *   pf_ev9(sq, dl, ev9, s): dm = (int16)pf_shift(dl, s) (PF_SH16), es = sq* ⊗ dm (no w; sq =
+ *     σ·q̃16, so es = σ·(q̃16* ⊗ Δ)_v, exact int32), ev9_i = floor(es_i / 2^5) + 2^8; dl is
+ *     scratch.
+ * The F1611: pf_msp430.S's dq__pf_e / dq__pf_ev9; the portable C below (host, F5437A) their model. */
+#if DIPAHRS_MUL_ASM
+uint32_t dq__pf_e(const int32_t qp[4], const int32_t qm[4], int16_t gh[22], int32_t dl[4]);
+void dq__pf_ev9(const int16_t sq[4], int32_t dl[4], int32_t ev9[3], int s);
+#define pf_e(qp, qm, gh, dl) dq__pf_e((qp), (qm), (gh), (dl))
+#define pf_ev9(sq, dl, ev9, s) dq__pf_ev9((sq), (dl), (ev9), (s))
+#else
+static uint32_t pf_e(const int32_t qp[4], const int32_t qm[4], int16_t gh[22], int32_t dl[4])
+{
+    int16_t *qm16 = gh + 14;
+    unsigned i, neg;
+    pf_q15n(qm, qm16, 4u, 1u);
+    pf_q15n(qp, gh + 18, 4u, 1u);
+    qconjmul16(qm16, gh + 18, dl, true);               /* t = q̃16* ⊗ q⁻16 (Q30) */
+    neg = (dl[0] < 0) ? 1u : 0u;
+    if (neg != 0u) dl[0] = -dl[0];
+    pf_q15n(dl, gh, 1u, 1u);
+    pf_q15n(dl + 1, gh + 4, 3u, 1u);
+    if (neg != 0u) {
+        for (i = 4u; i < 7u; i++) gh[i] = (int16_t)-gh[i];
+        for (i = 0; i < 4u; i++) qm16[i] = (int16_t)-qm16[i];
+    }
+    return pf_dl(qp, qm, dl, neg) | ((uint32_t)neg << 31);
+}
+static void pf_ev9(const int16_t sq[4], int32_t dl[4], int32_t ev9[3], int s)
+{
+    int16_t dm[4];
+    unsigned i;
+    pf_shiftn(dl, dm, 4u, PF_SH16, s);
+    qconjmul16(sq, dm, dl, false);
+    for (i = 0; i < 3u; i++) ev9[i] = pf_asr5(dl[i + 1u]) + 256;
+}
+#endif
+/* ---- end engineer G (round 8) ---- */
+
 /* s · k for the distortion shrink k in (0, 1] (Q30): k = 1 exactly leaves s; otherwise k to
  * Q15 (rounded) and one 32×16 product (relative 2^−15 of k: the spread's ~14-bit scales
  * a_t, a_h do not see it). */
@@ -815,10 +863,9 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
     int16_t *G = cx.G;
     int32_t *ev9 = cx.ev9;
     int32_t s_t = st->s_t_q30, s_h, ds, dl[4];
-    int16_t qm16[4], qp16[4];
-    bool neg;
-    int16_t gh[14];                              /* pf_gmat's inputs (u16, ek in place) */
-    int16_t *u16 = gh + 10, ew, *ek = gh + 4, at, ah, w16[3];
+    /* pf_gmat's inputs (u16, ek in place), then σ·q̃16 and q⁻16 (engineer G, round 8: pf_e) */
+    int16_t gh[22];
+    int16_t *u16 = gh + 10, *qm16 = gh + 14, *qp16 = gh + 18, at, ah, w16[3];
     uint32_t einf = 0, bq, eps32 = 0u;
     int ep, xmax = INT16_MIN, eps_x = 0, eps_sh = 0;
     pf_post_t post;
@@ -841,19 +888,9 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
      * the vector part is exactly σ·(q̃* ⊗ Δ)_v — computed below, after the block exponent,
      * with Q15 q̃ and Δ as mantissas in units 2^−(E−1) (Δ in Q30) (16×16 products). e_w and e_v for
      * K = e_w·I + [e_v]× only need Q15: from the Q15 product q̃16* ⊗ q⁻16. */
-    pf_q15n(qm, qm16, 4u, 1u);
-    pf_q15n(qp, qp16, 4u, 1u);
-    {
-        int32_t t[4];
-        qconjmul16(qm16, qp16, t, true);                /* q̃16* ⊗ q⁻16, Q30 */
-        neg = t[0] < 0;
-        ew = rshr15_sym16(neg ? -t[0] : t[0]);
-        pf_q15n(t + 1, ek, 3u, 1u);
-        if (neg) for (i = 0; i < 3u; i++) ek[i] = (int16_t)-ek[i];
-        /* Q30; |Δ|₂ <= √2 for unit q⁻, q̃ (whichever σ): no overflow. |e_v|∞ <= |Δ|₂ <=
-         * 2·max|Δ_i|: the e term of the bound, Q26 (engineer C, round 7: pf_dl) */
-        einf = pf_dl(qp, qm, dl, neg ? 1u : 0u);
-    }
+    /* (engineer G, round 8: q̃16, q⁻16, e_w, σ·e_v, σ·q̃16, Δ and the e term in one routine,
+     * pf_e; σ·q̃16 for ev9 below) */
+    einf = pf_e(qp, qm, gh, dl) & 0x7FFFFFFFu;
 
     /* Block exponent: B (Q26) bounds max|e_i| + 1.75·max|d_i| over every possible draw:
      * s_t·K1 and |ds|·K2 from the top 15 bits, rounded up (K in Q12, ceil) */
@@ -881,22 +918,15 @@ void pf_update(dipahrs_state_t *st, const int32_t qp[4], const int32_t qm[4], co
     {
         /* Δ in units 2^−(E−1): |Δ_i|·2^E < 2^14 by the bound; es = σ·(q̃16* ⊗ Δ)_v in units
          * 2^−(E+14) (|es| < 2^30); ev9 = e_v·2^(E+9) (floor) + 2^8 (f's rounding) */
-        int16_t dm[4];
-        int32_t es[4];
-        pf_shiftn(dl, dm, 4u, PF_SH16, ep - 31);
-        qconjmul16(qm16, dm, es, false);
-        for (i = 0; i < 3u; i++) {
-            int32_t x = neg ? -es[i + 1u] : es[i + 1u];
-            ev9[i] = pf_asr5(x) + 256;
-        }
+        /* (engineer G, round 8: pf_ev9 with σ·q̃16: es = σ·(q̃16* ⊗ Δ)_v exactly) */
+        pf_ev9(qm16, dl, ev9, ep - 31);
     }
 
     /* M = a_t·I + w uᵀ (w = a_h·u, Q9) is never formed: G = K·M = a_t·K + (K·w) uᵀ (Q9), each
      * entry one rounding of a two-product sum (|a_t·K_ij| + |(K·w)_i·u_j| < 2^30 by the bound) */
     /* (dq_mul_s16_q15 = rshr15_sat16 of the product: both saturate only (−2^15)² to 2^15 − 1) */
     /* (engineer C, round 7: w, −e_v, K·w and G in one routine, pf_kwg) */
-    gh[0] = ew;
-    gh[13] = at;
+    gh[13] = at;                                 /* (gh[0] = e_w: pf_e) */
     pf_kwg(gh, G, ah, w16);
 
     /* ε₁ in units of mantissa² (exact or truncated) */

@@ -1424,3 +1424,145 @@ dq__pf_kwg:
     br      #dq__pf_gmat
     .size dq__pf_kwg, . - dq__pf_kwg
 /* ---- end engineer C (round 7) ---- */
+
+/* ---- engineer G (round 8): pf_update's per-sample front half --------------------------------
+ *
+ * uint32_t dq__pf_e(const int32_t qp[4], const int32_t qm[4], int16_t gh[22], int32_t dl[4])
+ *   pf.c's pf_e (the model): q̃16 = rshr15_sym16(q̃) to gh[14..17], q⁻16 = rshr15_sym16(q⁻) to
+ *   gh[18..21] (Q30 -> Q15, round half up, saturated to ±(2^15 - 1)); t = q̃16* ⊗ q⁻16 (exact
+ *   Q30 sums, dq__pf_qconjmul16) in dl; σ = the sign of t_w (neg = t_w < 0); e_w =
+ *   rshr15_sym16(|t_w|) to gh[0]; e_v = σ·rshr15_sym16(t_v) to gh[4..6]; σ·q̃16 to gh[14..17]
+ *   (negated when neg: exact, |·| <= 2^15 - 1); then Δ and the bound's e term by dq__pf_dl
+ *   (dl overwritten). Returns dq__pf_dl's (max|Δ_i| >> 3) + 1 (< 2^29) | neg << 31.
+ *   R4 = qp, R5 = qm, R6 = gh, R7 = dl, R8 = neg; .Lpe_q15 converts R14 values from R15 to R11.
+ */
+    .section .text.dq__pf_e, "ax", @progbits
+    .p2align 1
+.Lpe_q15:                               /* rshr15_sym16 of R14 int32 at R15 -> int16 at R11 */
+1:  mov     @r15+, r12
+    mov     @r15+, r13
+    add     #0x4000, r12
+    adc     r13
+    add     #0x4000, r13            /* bits 31, 30 differ iff bit 31 is set now */
+    jn      3f
+    sub     #0x4000, r13
+    rla     r12
+    rlc     r13
+    cmp     #0x8000, r13
+    jne     2f
+4:  mov     #0x8001, r13            /* -2^15 -> -(2^15 - 1) */
+2:  mov     r13, 0(r11)
+    incd    r11
+    dec     r14
+    jnz     1b
+    ret
+3:  bit     #0x4000, r13            /* saturate: bit 30 now = the sign */
+    mov     #0x7fff, r13
+    jz      2b
+    jmp     4b
+.Lpe_neg:                               /* R14 int16 at R11 negated */
+1:  inv     0(r11)
+    inc     0(r11)
+    incd    r11
+    dec     r14
+    jnz     1b
+    ret
+    .global dq__pf_e
+    .type dq__pf_e, @function
+dq__pf_e:
+    PUSH_REGS r8, r7, r6, r5, r4
+    mov     r12, r4
+    mov     r13, r5
+    mov     r14, r6
+    mov     r15, r7
+    mov     r5, r15                 /* q̃16, q⁻16 */
+    mov     r6, r11
+    add     #28, r11
+    mov     #4, r14
+    call    #.Lpe_q15
+    mov     r4, r15
+    mov     #4, r14
+    call    #.Lpe_q15
+    mov     r6, r12                 /* t = q̃16* ⊗ q⁻16 in dl */
+    add     #28, r12
+    mov     r6, r13
+    add     #36, r13
+    mov     r7, r14
+    mov     #1, r15
+    call    #dq__pf_qconjmul16
+    clr     r8
+    tst     2(r7)
+    jge     1f
+    mov     #1, r8                  /* neg: t_w = -t_w */
+    inv     0(r7)
+    inv     2(r7)
+    inc     0(r7)
+    adc     2(r7)
+1:  mov     r7, r15                 /* e_w, e_v */
+    mov     r6, r11
+    mov     #1, r14
+    call    #.Lpe_q15
+    mov     r6, r11
+    add     #8, r11
+    mov     #3, r14
+    call    #.Lpe_q15
+    tst     r8
+    jz      2f
+    mov     r6, r11                 /* σ e_v, σ q̃16 */
+    add     #8, r11
+    mov     #3, r14
+    call    #.Lpe_neg
+    add     #14, r11
+    mov     #4, r14
+    call    #.Lpe_neg
+2:  mov     r4, r12                 /* Δ, the e term */
+    mov     r5, r13
+    mov     r7, r14
+    mov     r8, r15
+    call    #dq__pf_dl
+    tst     r8
+    jz      3f
+    bis     #0x8000, r13
+3:  POP_REGS r4, r5, r6, r7, r8
+    ret
+    .size dq__pf_e, . - dq__pf_e
+
+/* void dq__pf_ev9(const int16_t sq[4], int32_t dl[4], int32_t ev9[3], int s)
+ *   pf.c's pf_ev9 (the model): dm = the low words of pf_shift(dl_i, s) (dq__pf_shiftn mode 1;
+ *   here in ev9's words), es = sq* ⊗ dm (dq__pf_qconjmul16 without w, into dl[1..3]; sq = σ·q̃16,
+ *   so es = σ·(q̃16* ⊗ Δ)_v exactly), ev9_i = floor(es_i / 2^5) + 2^8.
+ */
+    .section .text.dq__pf_ev9, "ax", @progbits
+    .global dq__pf_ev9
+    .type dq__pf_ev9, @function
+    .p2align 1
+dq__pf_ev9:
+    PUSH_REGS r10, r9, r8
+    mov     r12, r10
+    mov     r13, r9
+    mov     r14, r8
+    mov     r13, r12                /* dm = (int16) pf_shift(dl, s) at ev9 */
+    mov     r14, r13
+    mov     #0x104, r14
+    call    #dq__pf_shiftn
+    mov     r10, r12                /* es = sq* ⊗ dm in dl[1..3] */
+    mov     r8, r13
+    mov     r9, r14
+    clr     r15
+    call    #dq__pf_qconjmul16
+    add     #4, r9
+    mov     #3, r10
+1:  mov     @r9+, r12
+    mov     @r9+, r13
+    SAR32   r12, r13, 5
+    add     #256, r12
+    adc     r13
+    mov     r12, 0(r8)
+    mov     r13, 2(r8)
+    add     #4, r8
+    dec     r10
+    jnz     1b
+    POP_REGS r8, r9, r10
+    ret
+    .size dq__pf_ev9, . - dq__pf_ev9
+/* ---- end engineer G (round 8) ---- */

@@ -162,6 +162,64 @@ static void pfk_kwg_case(const uint16_t w[4], int16_t h[14], int16_t *ah)
     }
 }
 
+/* engineer G (round 8): a case of pf_e and pf_ev9 (dq__pf_e / dq__pf_ev9 on the F1611).
+ * pf_e: q⁻, q̃ with |q_i| <= 2^30 (the four Q15 products' sum < 2^31): q̃ random, q⁻ random
+ *   at scales 2^−1..2^−12; 1/4 q̃ = ±q⁻ plus a small difference (both signs σ); 1/8 one
+ *   component of each at ±2^30, the rest at 2^−3 (the Q15 roundings saturate: 2^15 − 1,
+ *   −2^15 → −(2^15 − 1)); gh marked 0x5A5A.
+ * pf_ev9: sq in ±(2^15 − 1), s = −1..−17 with |Δ_i| < 2^(13 − s) (|dm| <= 2^13: the sums
+ *   < 2^31) or s = 0..2 with |Δ_i| < 2^(13 − s). */
+static void pfk_e_case(const uint16_t w[4], int32_t qp[4], int32_t qm[4], int16_t gh[22])
+{
+    unsigned k, mode;
+    pfk_s = (((uint32_t)w[2] << 16) | w[1]) ^ ((uint32_t)w[3] << 7) ^ ((uint32_t)w[0] << 19) ^ 0x9E3779B9u;
+    if (pfk_s == 0u) pfk_s = 0x2545F491u;
+    mode = pfk_next() & 7u;
+    for (k = 0; k < 4u; k++) {
+        unsigned sh = 1u + pfk_next() % 12u;       /* |q⁻16| <= 2^14: the sums < 2^31 */
+        qp[k] = (int32_t)(pfk_next32() % 2147483649u) - 1073741824;
+        qp[k] /= (int32_t)1 << sh;
+        qm[k] = (int32_t)(pfk_next32() % 2147483649u) - 1073741824;
+    }
+    if (mode < 2u) {                      /* q̃ = ±q⁻ + small */
+        for (k = 0; k < 4u; k++) {
+            int32_t d = (int32_t)(pfk_next() % 4097u) - 2048;
+            int32_t q = (qp[k] > 1073741824 - 2048) ? 1073741824 - 2048
+                        : ((qp[k] < -1073741824 + 2048) ? -1073741824 + 2048 : qp[k]);
+            qm[k] = ((mode == 0u) ? q : -q) + d;
+        }
+    } else if (mode == 2u) {              /* the Q15 saturations: one component ±2^30 each */
+        unsigned jp = pfk_next() & 3u, jm = pfk_next() & 3u;
+        for (k = 0; k < 4u; k++) {
+            qp[k] /= 8;
+            qm[k] /= 8;
+        }
+        qp[jp] = (pfk_next() & 1u) ? 1073741824 : -1073741824;
+        qm[jm] = (pfk_next() & 1u) ? 1073741824 : -1073741824;
+    }
+    for (k = 0; k < 22u; k++) gh[k] = 0x5A5A;
+}
+static void pfk_ev9_case(const uint16_t w[4], int16_t sq[4], int32_t dl[4], int *s)
+{
+    unsigned k, r;
+    int32_t lim;
+    pfk_s = (((uint32_t)w[3] << 16) | w[2]) ^ ((uint32_t)w[0] << 5) ^ ((uint32_t)w[1] << 17) ^ 0x7F4A7C15u;
+    if (pfk_s == 0u) pfk_s = 0x2545F491u;
+    r = pfk_next() % 20u;
+    *s = (r < 17u) ? -(int)(r + 1u) : (int)(r - 17u);
+    lim = (int32_t)1 << (13 - *s);
+    for (k = 0; k < 4u; k++) {
+        sq[k] = (int16_t)((int16_t)(pfk_next() % 65535u) - 32767);
+        dl[k] = (int32_t)(pfk_next32() % (2u * (uint32_t)lim - 1u)) - (lim - 1);
+    }
+    if ((pfk_next() & 7u) == 0u) {        /* extremes: sq = ±(2^15 − 1), |Δ| at the limit */
+        for (k = 0; k < 4u; k++) {
+            sq[k] = (pfk_next() & 1u) ? 32767 : -32767;
+            dl[k] = (pfk_next() & 1u) ? lim - 1 : -(lim - 1);
+        }
+    }
+}
+
 #ifndef PFK_HOST
 
 const uint16_t bench_kernel_record_words = 4;
@@ -188,6 +246,10 @@ static int32_t c7_v[3], c7_q[4];
 static int32_t c7_dl[4];                 /* ... and pf_dl's Δ and e term */
 static uint32_t c7_e;
 static int16_t c7_h[14], c7_G[9], c7_w[3];  /* ... and pf_kwg's */
+static uint32_t g8_r;                    /* engineer G (round 8): pf_e's result, gh, Δ ... */
+static int16_t g8_gh[22];
+static int32_t g8_dl[4];
+static int32_t g8_ev9[3];                /* ... and pf_ev9's */
 
 void bench_kernel_init(void)
 {
@@ -307,6 +369,16 @@ void bench_kernel_step(const int16_t *rec)
         pfk_kwg_case(w, c7_h, &ah);
         pf_kwg(c7_h, c7_G, ah, c7_w);
     }
+    {
+        /* engineer G (round 8): pf_e, pf_ev9 on pfk_e_case / pfk_ev9_case */
+        int32_t qp[4], qm[4], dl[4];
+        int16_t sq[4];
+        int s;
+        pfk_e_case(w, qp, qm, g8_gh);
+        g8_r = pf_e(qp, qm, g8_gh, g8_dl);
+        pfk_ev9_case(w, sq, dl, &s);
+        pf_ev9(sq, dl, g8_ev9, s);
+    }
 }
 
 void bench_kernel_emit(void)
@@ -342,5 +414,9 @@ void bench_kernel_emit(void)
     for (k = 1; k < 4u; k++) bench_out_s16(c7_h[k]);
     for (k = 7; k < 10u; k++) bench_out_s16(c7_h[k]);
     for (k = 0; k < 9u; k++) bench_out_s16(c7_G[k]);
+    bench_out_u32(g8_r);                               /* (G, round 8) pf_e: r, gh, Δ */
+    for (k = 0; k < 22u; k++) bench_out_s16(g8_gh[k]);
+    for (k = 0; k < 4u; k++) bench_out_s32(g8_dl[k]);
+    for (k = 0; k < 3u; k++) bench_out_s32(g8_ev9[k]); /* (G, round 8) pf_ev9 */
 }
 #endif /* PFK_HOST */
