@@ -165,6 +165,9 @@ HISTORY = [
     ("wip/pf7: dq__pf_post's variable shifts by a computed jump into unrolled RRA/RRC pairs (SLAU049 36,711)", 38156),
     ("wip/pf7: w = a_h u, -e_v, K w and G as one routine dq__pf_kwg ending in dq__pf_gmat (SLAU049 36,571)", 38001),
     ("wip/pf7: MOV @Rn+, &OP2 (hand-encoded) for the particle loop's G rows and dq__pf_sums' g triple (SLAU049 36,411, worst 36,994)", 37841),
+    # ---- wip/pf8 (engineer G, round 8; quick bench: 200 updates, 16 particles, clean updates;
+    # main measured the same way: 37,841 mspdebug / 36,411 SLAU049) ----------------------------
+    ("wip/pf8: pf_update's front half as dq__pf_e (q~16, q-16, e_w, sigma e_v, sigma q~16, Delta, the e term) and dq__pf_ev9 (Delta's shift, sigma q~16* (x) Delta, ev9), same values (SLAU049 36,304, worst 36,887)", 37730),
 ]
 
 
