@@ -76,6 +76,18 @@ def qconst_h() -> str:
     return "\n".join(lines)
 
 
+def _range_enc(v: int) -> tuple:
+    """(m, e) with int16 m and 0 <= e <= 31 such that (uint32)(int32)m << e == v mod 2^32 (v an
+    int32 or uint32 value), the smallest such e (settings.c's compact range table)."""
+    s = v - (1 << 32) if v >= (1 << 31) else v
+    if not -(1 << 31) <= s < (1 << 31):
+        raise SystemExit(f"gen_core: range bound {v} is not 32-bit")
+    for e in range(32):
+        if s % (1 << e) == 0 and -32768 <= s >> e <= 32767:
+            return s >> e, e
+    raise SystemExit(f"gen_core: range bound {v} has no 16-bit mantissa")
+
+
 def settings_c() -> str:
     rng = fx.c_ranges(10 ** 9)
     lines = [HEADER.format(src="dipahrs.reference.PARAMS + dipahrs.fixedpoint.SETTINGS_MAP"),
@@ -88,38 +100,64 @@ def settings_c() -> str:
               "/* The range table: one row per numeric field, in field order (the first field out of",
               "   range is the one reported). lo/hi inclusive; an int32 field is compared as",
               "   uint32 with its sign bit flipped (an order-preserving map), so one unsigned compare",
-              "   serves every kind. A table instead of code per field: about a quarter of the flash. */",
+              "   serves every kind. A table instead of code per field: about a quarter of the flash.",
+              "   Round 7 (engineer F, wip/fmeas): lo and hi (their uint32 bits, unbiased) each as a",
+              "   signed 16-bit mantissa m and a shift e, x = (uint32)(int32)m << e, e and the kind in",
+              "   one byte: 8-byte rows instead of 12 (300 -> 200 B); lo <= v <= hi in the biased order",
+              "   <=> (uint32)(v − lo) <= (uint32)(hi − lo) (the sign-bit flip adds 2^31 to v, lo and hi",
+              "   alike, so it cancels in the differences; lo <= hi), one unsigned compare for every",
+              "   kind. The encodings are computed here and checked against the DIPAHRS_LO_/HI_ macros",
+              "   at compile time (dq_range_enc_ok_). */",
               "enum { DQ_RANGE_U32 = 0, DQ_RANGE_S32 = 1, DQ_RANGE_U16 = 2 };",
-              "#define DQ_RANGE_BIAS(x) ((uint32_t)(x) ^ 0x80000000u)",
-              "typedef struct { uint32_t lo, hi; uint8_t off, kind, field; } dq_range_t;",
+              "#define DQ_RANGE_DEC(m, e) ((uint32_t)(int32_t)(m) << (e))",
+              "#define DQ_RANGE_E(e, kind) ((uint8_t)((e) | ((kind) << 5)))",
+              "typedef struct { int16_t lo, hi; uint8_t off, field, elo_kind, ehi; } dq_range_t;",
               "typedef char dq_range_off_fits_[(sizeof(dipahrs_settings_t) <= 255u) ? 1 : -1];",
+              "typedef char dq_range_row_8_[(sizeof(dq_range_t) == 8u) ? 1 : -1];",
               "static const dq_range_t dq_ranges[] = {"]
+    checks = []
     for f in fx.SETTINGS_MAP:
         if f.c_name not in rng:
             continue
         if f.ctype not in kinds:
             raise SystemExit(f"gen_core: no range kind for {f.c_name} ({f.ctype})")
         up = f.c_name.upper()
-        lo, hi = f"DIPAHRS_LO_{up}", f"DIPAHRS_HI_{up}"
+        lo_m, lo_e = _range_enc(rng[f.c_name][0])
+        sp_m, sp_e = _range_enc(rng[f.c_name][1])
+        lo_c, hi_c = f"DIPAHRS_LO_{up}", f"DIPAHRS_HI_{up}"
+        sp_ms = str(sp_m)
         if f.c_name == "particles":
-            hi = f"(({hi} < DIPAHRS_MAX_PARTICLES) ? {hi} : DIPAHRS_MAX_PARTICLES)"
-        if f.ctype == "int32_t":
-            lo, hi = f"DQ_RANGE_BIAS({lo})", f"DQ_RANGE_BIAS({hi})"
-        lines.append(f"    {{{lo}, {hi}, (uint8_t)offsetof(dipahrs_settings_t, {f.c_name}), "
-                     f"{kinds[f.ctype]}, DIPAHRS_FIELD_{up}}},")
+            # the cap is the build's DIPAHRS_MAX_PARTICLES (1..64): a 16-bit mantissa, e = 0
+            hi_c = f"(({hi_c} < DIPAHRS_MAX_PARTICLES) ? {hi_c} : DIPAHRS_MAX_PARTICLES)"
+            sp_ms, sp_e = f"(int16_t){hi_c}", 0
+        lines.append(f"    {{{lo_m}, {sp_ms}, (uint8_t)offsetof(dipahrs_settings_t, {f.c_name}), "
+                     f"DIPAHRS_FIELD_{up}, DQ_RANGE_E({lo_e}, {kinds[f.ctype]}), {sp_e}}},")
+        checks.append(f"    DQ_RANGE_DEC({lo_m}, {lo_e}) == (uint32_t){lo_c} && "
+                      f"DQ_RANGE_DEC({sp_ms}, {sp_e}) == (uint32_t){hi_c} &&")
     lines += ["};", "",
+              "/* every encoded bound is its DIPAHRS_LO_/HI_ value (a compile-time check) */",
+              "typedef char dq_range_enc_ok_[("] + checks + [
+              "    1) ? 1 : -1];", "",
               "/* Every numeric field within its range; returns 0 or DIPAHRS_ERROR_RANGE with the field. */",
+              "/* (uint32)(int32)m << e (the high word by a sign test: clang 14's MSP430 sign extension",
+              "   is seven RRA steps) */",
+              "static uint32_t range_dec(int16_t m, unsigned e)",
+              "{",
+              "    uint32_t x = (uint16_t)m;",
+              "    if (m < 0) x |= 0xFFFF0000u;",
+              "    return x << e;",
+              "}", "",
               "DQ_COLD int dipahrs_validate_settings_(const dipahrs_settings_t *s, dipahrs_field_t *bad_field)",
               "{",
               "    unsigned i;",
               "    for (i = 0; i < sizeof dq_ranges / sizeof dq_ranges[0]; i++) {",
               "        const dq_range_t *r = &dq_ranges[i];",
               "        const unsigned char *p = (const unsigned char *)s + r->off;",
-              "        uint32_t v;",
-              "        if (r->kind == DQ_RANGE_U16) v = *(const uint16_t *)(const void *)p;",
+              "        uint32_t v, lo;",
+              "        if (((unsigned)r->elo_kind >> 5) == DQ_RANGE_U16) v = *(const uint16_t *)(const void *)p;",
               "        else v = *(const uint32_t *)(const void *)p;   /* int32 read as its uint32 bits */",
-              "        if (r->kind == DQ_RANGE_S32) v ^= 0x80000000u;",
-              "        if (v < r->lo || v > r->hi) {",
+              "        lo = range_dec(r->lo, r->elo_kind & 31u);",
+              "        if (v - lo > range_dec(r->hi, r->ehi) - lo) {",
               "            if (bad_field) *bad_field = (dipahrs_field_t)r->field;",
               "            return (int)DIPAHRS_ERROR_RANGE;",
               "        }",

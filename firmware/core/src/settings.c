@@ -42,51 +42,98 @@ const dipahrs_settings_t dipahrs_default_settings = {
 /* The range table: one row per numeric field, in field order (the first field out of
    range is the one reported). lo/hi inclusive; an int32 field is compared as
    uint32 with its sign bit flipped (an order-preserving map), so one unsigned compare
-   serves every kind. A table instead of code per field: about a quarter of the flash. */
+   serves every kind. A table instead of code per field: about a quarter of the flash.
+   Round 7 (engineer F, wip/fmeas): lo and hi (their uint32 bits, unbiased) each as a
+   signed 16-bit mantissa m and a shift e, x = (uint32)(int32)m << e, e and the kind in
+   one byte: 8-byte rows instead of 12 (300 -> 200 B); lo <= v <= hi in the biased order
+   <=> (uint32)(v − lo) <= (uint32)(hi − lo) (the sign-bit flip adds 2^31 to v, lo and hi
+   alike, so it cancels in the differences; lo <= hi), one unsigned compare for every
+   kind. The encodings are computed here and checked against the DIPAHRS_LO_/HI_ macros
+   at compile time (dq_range_enc_ok_). */
 enum { DQ_RANGE_U32 = 0, DQ_RANGE_S32 = 1, DQ_RANGE_U16 = 2 };
-#define DQ_RANGE_BIAS(x) ((uint32_t)(x) ^ 0x80000000u)
-typedef struct { uint32_t lo, hi; uint8_t off, kind, field; } dq_range_t;
+#define DQ_RANGE_DEC(m, e) ((uint32_t)(int32_t)(m) << (e))
+#define DQ_RANGE_E(e, kind) ((uint8_t)((e) | ((kind) << 5)))
+typedef struct { int16_t lo, hi; uint8_t off, field, elo_kind, ehi; } dq_range_t;
 typedef char dq_range_off_fits_[(sizeof(dipahrs_settings_t) <= 255u) ? 1 : -1];
+typedef char dq_range_row_8_[(sizeof(dq_range_t) == 8u) ? 1 : -1];
 static const dq_range_t dq_ranges[] = {
-    {DIPAHRS_LO_CALIB_MS, DIPAHRS_HI_CALIB_MS, (uint8_t)offsetof(dipahrs_settings_t, calib_ms), DQ_RANGE_U32, DIPAHRS_FIELD_CALIB_MS},
-    {DQ_RANGE_BIAS(DIPAHRS_LO_GRAVITY_Q16), DQ_RANGE_BIAS(DIPAHRS_HI_GRAVITY_Q16), (uint8_t)offsetof(dipahrs_settings_t, gravity_q16), DQ_RANGE_S32, DIPAHRS_FIELD_GRAVITY_Q16},
-    {DQ_RANGE_BIAS(DIPAHRS_LO_ACC_TOL_Q16), DQ_RANGE_BIAS(DIPAHRS_HI_ACC_TOL_Q16), (uint8_t)offsetof(dipahrs_settings_t, acc_tol_q16), DQ_RANGE_S32, DIPAHRS_FIELD_ACC_TOL_Q16},
-    {DIPAHRS_LO_ACC_TAU_MS, DIPAHRS_HI_ACC_TAU_MS, (uint8_t)offsetof(dipahrs_settings_t, acc_tau_ms), DQ_RANGE_U32, DIPAHRS_FIELD_ACC_TAU_MS},
-    {DIPAHRS_LO_ACC_ORDER, DIPAHRS_HI_ACC_ORDER, (uint8_t)offsetof(dipahrs_settings_t, acc_order), DQ_RANGE_U16, DIPAHRS_FIELD_ACC_ORDER},
-    {DQ_RANGE_BIAS(DIPAHRS_LO_N_SIGMA_Q24), DQ_RANGE_BIAS(DIPAHRS_HI_N_SIGMA_Q24), (uint8_t)offsetof(dipahrs_settings_t, n_sigma_q24), DQ_RANGE_S32, DIPAHRS_FIELD_N_SIGMA_Q24},
-    {DQ_RANGE_BIAS(DIPAHRS_LO_NORM_FLOOR_FRAC_Q24), DQ_RANGE_BIAS(DIPAHRS_HI_NORM_FLOOR_FRAC_Q24), (uint8_t)offsetof(dipahrs_settings_t, norm_floor_frac_q24), DQ_RANGE_S32, DIPAHRS_FIELD_NORM_FLOOR_FRAC_Q24},
-    {DQ_RANGE_BIAS(DIPAHRS_LO_DIP_FLOOR_DEG_Q16), DQ_RANGE_BIAS(DIPAHRS_HI_DIP_FLOOR_DEG_Q16), (uint8_t)offsetof(dipahrs_settings_t, dip_floor_deg_q16), DQ_RANGE_S32, DIPAHRS_FIELD_DIP_FLOOR_DEG_Q16},
-    {DQ_RANGE_BIAS(DIPAHRS_LO_DIP_REF_DEG_Q16), DQ_RANGE_BIAS(DIPAHRS_HI_DIP_REF_DEG_Q16), (uint8_t)offsetof(dipahrs_settings_t, dip_ref_deg_q16), DQ_RANGE_S32, DIPAHRS_FIELD_DIP_REF_DEG_Q16},
-    {DQ_RANGE_BIAS(DIPAHRS_LO_SIGMA_TILT_Q24), DQ_RANGE_BIAS(DIPAHRS_HI_SIGMA_TILT_Q24), (uint8_t)offsetof(dipahrs_settings_t, sigma_tilt_q24), DQ_RANGE_S32, DIPAHRS_FIELD_SIGMA_TILT_Q24},
-    {DQ_RANGE_BIAS(DIPAHRS_LO_SIGMA_HEADING_Q24), DQ_RANGE_BIAS(DIPAHRS_HI_SIGMA_HEADING_Q24), (uint8_t)offsetof(dipahrs_settings_t, sigma_heading_q24), DQ_RANGE_S32, DIPAHRS_FIELD_SIGMA_HEADING_Q24},
-    {DQ_RANGE_BIAS(DIPAHRS_LO_K_MIN_Q24), DQ_RANGE_BIAS(DIPAHRS_HI_K_MIN_Q24), (uint8_t)offsetof(dipahrs_settings_t, k_min_q24), DQ_RANGE_S32, DIPAHRS_FIELD_K_MIN_Q24},
-    {DIPAHRS_LO_PARTICLES, ((DIPAHRS_HI_PARTICLES < DIPAHRS_MAX_PARTICLES) ? DIPAHRS_HI_PARTICLES : DIPAHRS_MAX_PARTICLES), (uint8_t)offsetof(dipahrs_settings_t, particles), DQ_RANGE_U16, DIPAHRS_FIELD_PARTICLES},
-    {DIPAHRS_LO_SEED, DIPAHRS_HI_SEED, (uint8_t)offsetof(dipahrs_settings_t, seed), DQ_RANGE_U32, DIPAHRS_FIELD_SEED},
-    {DQ_RANGE_BIAS(DIPAHRS_LO_LIK_EPS_REL_Q24), DQ_RANGE_BIAS(DIPAHRS_HI_LIK_EPS_REL_Q24), (uint8_t)offsetof(dipahrs_settings_t, lik_eps_rel_q24), DQ_RANGE_S32, DIPAHRS_FIELD_LIK_EPS_REL_Q24},
-    {DQ_RANGE_BIAS(DIPAHRS_LO_HEADING_GATE_DEG_Q16), DQ_RANGE_BIAS(DIPAHRS_HI_HEADING_GATE_DEG_Q16), (uint8_t)offsetof(dipahrs_settings_t, heading_gate_deg_q16), DQ_RANGE_S32, DIPAHRS_FIELD_HEADING_GATE_DEG_Q16},
-    {DIPAHRS_LO_HEADING_TAU_MS, DIPAHRS_HI_HEADING_TAU_MS, (uint8_t)offsetof(dipahrs_settings_t, heading_tau_ms), DQ_RANGE_U32, DIPAHRS_FIELD_HEADING_TAU_MS},
-    {DQ_RANGE_BIAS(DIPAHRS_LO_SOFT_SIGMA_Q24), DQ_RANGE_BIAS(DIPAHRS_HI_SOFT_SIGMA_Q24), (uint8_t)offsetof(dipahrs_settings_t, soft_sigma_q24), DQ_RANGE_S32, DIPAHRS_FIELD_SOFT_SIGMA_Q24},
-    {DIPAHRS_LO_MAX_REJECT_MS, DIPAHRS_HI_MAX_REJECT_MS, (uint8_t)offsetof(dipahrs_settings_t, max_reject_ms), DQ_RANGE_U32, DIPAHRS_FIELD_MAX_REJECT_MS},
-    {DIPAHRS_LO_MAG_TAU_MS, DIPAHRS_HI_MAG_TAU_MS, (uint8_t)offsetof(dipahrs_settings_t, mag_tau_ms), DQ_RANGE_U32, DIPAHRS_FIELD_MAG_TAU_MS},
-    {DIPAHRS_LO_BIAS_TAU_MS, DIPAHRS_HI_BIAS_TAU_MS, (uint8_t)offsetof(dipahrs_settings_t, bias_tau_ms), DQ_RANGE_U32, DIPAHRS_FIELD_BIAS_TAU_MS},
-    {DQ_RANGE_BIAS(DIPAHRS_LO_REST_GYR_Q24), DQ_RANGE_BIAS(DIPAHRS_HI_REST_GYR_Q24), (uint8_t)offsetof(dipahrs_settings_t, rest_gyr_q24), DQ_RANGE_S32, DIPAHRS_FIELD_REST_GYR_Q24},
-    {DQ_RANGE_BIAS(DIPAHRS_LO_REST_ACC_Q16), DQ_RANGE_BIAS(DIPAHRS_HI_REST_ACC_Q16), (uint8_t)offsetof(dipahrs_settings_t, rest_acc_q16), DQ_RANGE_S32, DIPAHRS_FIELD_REST_ACC_Q16},
-    {DIPAHRS_LO_REST_MIN_MS, DIPAHRS_HI_REST_MIN_MS, (uint8_t)offsetof(dipahrs_settings_t, rest_min_ms), DQ_RANGE_U32, DIPAHRS_FIELD_REST_MIN_MS},
-    {DQ_RANGE_BIAS(DIPAHRS_LO_MAG_LAG_Q24), DQ_RANGE_BIAS(DIPAHRS_HI_MAG_LAG_Q24), (uint8_t)offsetof(dipahrs_settings_t, mag_lag_q24), DQ_RANGE_S32, DIPAHRS_FIELD_MAG_LAG_Q24},
+    {500, 18750, (uint8_t)offsetof(dipahrs_settings_t, calib_ms), DIPAHRS_FIELD_CALIB_MS, DQ_RANGE_E(0, DQ_RANGE_U32), 5},
+    {18432, 21504, (uint8_t)offsetof(dipahrs_settings_t, gravity_q16), DIPAHRS_FIELD_GRAVITY_Q16, DQ_RANGE_E(5, DQ_RANGE_S32), 5},
+    {0, 20480, (uint8_t)offsetof(dipahrs_settings_t, acc_tol_q16), DIPAHRS_FIELD_ACC_TOL_Q16, DQ_RANGE_E(0, DQ_RANGE_S32), 6},
+    {50, 30000, (uint8_t)offsetof(dipahrs_settings_t, acc_tau_ms), DIPAHRS_FIELD_ACC_TAU_MS, DQ_RANGE_E(0, DQ_RANGE_U32), 1},
+    {1, 2, (uint8_t)offsetof(dipahrs_settings_t, acc_order), DIPAHRS_FIELD_ACC_ORDER, DQ_RANGE_E(0, DQ_RANGE_U16), 0},
+    {16384, 20480, (uint8_t)offsetof(dipahrs_settings_t, n_sigma_q24), DIPAHRS_FIELD_N_SIGMA_Q24, DQ_RANGE_E(9, DQ_RANGE_S32), 14},
+    {0, 16384, (uint8_t)offsetof(dipahrs_settings_t, norm_floor_frac_q24), DIPAHRS_FIELD_NORM_FLOOR_FRAC_Q24, DQ_RANGE_E(0, DQ_RANGE_S32), 10},
+    {0, 23040, (uint8_t)offsetof(dipahrs_settings_t, dip_floor_deg_q16), DIPAHRS_FIELD_DIP_FLOOR_DEG_Q16, DQ_RANGE_E(0, DQ_RANGE_S32), 7},
+    {-23040, 23040, (uint8_t)offsetof(dipahrs_settings_t, dip_ref_deg_q16), DIPAHRS_FIELD_DIP_REF_DEG_Q16, DQ_RANGE_E(8, DQ_RANGE_S32), 8},
+    {0, 20480, (uint8_t)offsetof(dipahrs_settings_t, sigma_tilt_q24), DIPAHRS_FIELD_SIGMA_TILT_Q24, DQ_RANGE_E(0, DQ_RANGE_S32), 13},
+    {0, 20480, (uint8_t)offsetof(dipahrs_settings_t, sigma_heading_q24), DIPAHRS_FIELD_SIGMA_HEADING_Q24, DQ_RANGE_E(0, DQ_RANGE_S32), 13},
+    {0, 16384, (uint8_t)offsetof(dipahrs_settings_t, k_min_q24), DIPAHRS_FIELD_K_MIN_Q24, DQ_RANGE_E(0, DQ_RANGE_S32), 10},
+    {1, (int16_t)((DIPAHRS_HI_PARTICLES < DIPAHRS_MAX_PARTICLES) ? DIPAHRS_HI_PARTICLES : DIPAHRS_MAX_PARTICLES), (uint8_t)offsetof(dipahrs_settings_t, particles), DIPAHRS_FIELD_PARTICLES, DQ_RANGE_E(0, DQ_RANGE_U16), 0},
+    {1, -1, (uint8_t)offsetof(dipahrs_settings_t, seed), DIPAHRS_FIELD_SEED, DQ_RANGE_E(0, DQ_RANGE_U32), 0},
+    {0, 25600, (uint8_t)offsetof(dipahrs_settings_t, lik_eps_rel_q24), DIPAHRS_FIELD_LIK_EPS_REL_Q24, DQ_RANGE_E(0, DQ_RANGE_S32), 16},
+    {0, 23040, (uint8_t)offsetof(dipahrs_settings_t, heading_gate_deg_q16), DIPAHRS_FIELD_HEADING_GATE_DEG_Q16, DQ_RANGE_E(0, DQ_RANGE_S32), 9},
+    {10, 10000, (uint8_t)offsetof(dipahrs_settings_t, heading_tau_ms), DIPAHRS_FIELD_HEADING_TAU_MS, DQ_RANGE_E(0, DQ_RANGE_U32), 0},
+    {0, 20480, (uint8_t)offsetof(dipahrs_settings_t, soft_sigma_q24), DIPAHRS_FIELD_SOFT_SIGMA_Q24, DQ_RANGE_E(0, DQ_RANGE_S32), 14},
+    {0, 28125, (uint8_t)offsetof(dipahrs_settings_t, max_reject_ms), DIPAHRS_FIELD_MAX_REJECT_MS, DQ_RANGE_E(0, DQ_RANGE_U32), 7},
+    {0, 30000, (uint8_t)offsetof(dipahrs_settings_t, mag_tau_ms), DIPAHRS_FIELD_MAG_TAU_MS, DQ_RANGE_E(0, DQ_RANGE_U32), 1},
+    {0, 28125, (uint8_t)offsetof(dipahrs_settings_t, bias_tau_ms), DIPAHRS_FIELD_BIAS_TAU_MS, DQ_RANGE_E(0, DQ_RANGE_U32), 7},
+    {0, 16384, (uint8_t)offsetof(dipahrs_settings_t, rest_gyr_q24), DIPAHRS_FIELD_REST_GYR_Q24, DQ_RANGE_E(0, DQ_RANGE_S32), 10},
+    {0, 20480, (uint8_t)offsetof(dipahrs_settings_t, rest_acc_q16), DIPAHRS_FIELD_REST_ACC_Q16, DQ_RANGE_E(0, DQ_RANGE_S32), 4},
+    {0, 30000, (uint8_t)offsetof(dipahrs_settings_t, rest_min_ms), DIPAHRS_FIELD_REST_MIN_MS, DQ_RANGE_E(0, DQ_RANGE_U32), 1},
+    {0, 20480, (uint8_t)offsetof(dipahrs_settings_t, mag_lag_q24), DIPAHRS_FIELD_MAG_LAG_Q24, DQ_RANGE_E(0, DQ_RANGE_S32), 14},
 };
 
+/* every encoded bound is its DIPAHRS_LO_/HI_ value (a compile-time check) */
+typedef char dq_range_enc_ok_[(
+    DQ_RANGE_DEC(500, 0) == (uint32_t)DIPAHRS_LO_CALIB_MS && DQ_RANGE_DEC(18750, 5) == (uint32_t)DIPAHRS_HI_CALIB_MS &&
+    DQ_RANGE_DEC(18432, 5) == (uint32_t)DIPAHRS_LO_GRAVITY_Q16 && DQ_RANGE_DEC(21504, 5) == (uint32_t)DIPAHRS_HI_GRAVITY_Q16 &&
+    DQ_RANGE_DEC(0, 0) == (uint32_t)DIPAHRS_LO_ACC_TOL_Q16 && DQ_RANGE_DEC(20480, 6) == (uint32_t)DIPAHRS_HI_ACC_TOL_Q16 &&
+    DQ_RANGE_DEC(50, 0) == (uint32_t)DIPAHRS_LO_ACC_TAU_MS && DQ_RANGE_DEC(30000, 1) == (uint32_t)DIPAHRS_HI_ACC_TAU_MS &&
+    DQ_RANGE_DEC(1, 0) == (uint32_t)DIPAHRS_LO_ACC_ORDER && DQ_RANGE_DEC(2, 0) == (uint32_t)DIPAHRS_HI_ACC_ORDER &&
+    DQ_RANGE_DEC(16384, 9) == (uint32_t)DIPAHRS_LO_N_SIGMA_Q24 && DQ_RANGE_DEC(20480, 14) == (uint32_t)DIPAHRS_HI_N_SIGMA_Q24 &&
+    DQ_RANGE_DEC(0, 0) == (uint32_t)DIPAHRS_LO_NORM_FLOOR_FRAC_Q24 && DQ_RANGE_DEC(16384, 10) == (uint32_t)DIPAHRS_HI_NORM_FLOOR_FRAC_Q24 &&
+    DQ_RANGE_DEC(0, 0) == (uint32_t)DIPAHRS_LO_DIP_FLOOR_DEG_Q16 && DQ_RANGE_DEC(23040, 7) == (uint32_t)DIPAHRS_HI_DIP_FLOOR_DEG_Q16 &&
+    DQ_RANGE_DEC(-23040, 8) == (uint32_t)DIPAHRS_LO_DIP_REF_DEG_Q16 && DQ_RANGE_DEC(23040, 8) == (uint32_t)DIPAHRS_HI_DIP_REF_DEG_Q16 &&
+    DQ_RANGE_DEC(0, 0) == (uint32_t)DIPAHRS_LO_SIGMA_TILT_Q24 && DQ_RANGE_DEC(20480, 13) == (uint32_t)DIPAHRS_HI_SIGMA_TILT_Q24 &&
+    DQ_RANGE_DEC(0, 0) == (uint32_t)DIPAHRS_LO_SIGMA_HEADING_Q24 && DQ_RANGE_DEC(20480, 13) == (uint32_t)DIPAHRS_HI_SIGMA_HEADING_Q24 &&
+    DQ_RANGE_DEC(0, 0) == (uint32_t)DIPAHRS_LO_K_MIN_Q24 && DQ_RANGE_DEC(16384, 10) == (uint32_t)DIPAHRS_HI_K_MIN_Q24 &&
+    DQ_RANGE_DEC(1, 0) == (uint32_t)DIPAHRS_LO_PARTICLES && DQ_RANGE_DEC((int16_t)((DIPAHRS_HI_PARTICLES < DIPAHRS_MAX_PARTICLES) ? DIPAHRS_HI_PARTICLES : DIPAHRS_MAX_PARTICLES), 0) == (uint32_t)((DIPAHRS_HI_PARTICLES < DIPAHRS_MAX_PARTICLES) ? DIPAHRS_HI_PARTICLES : DIPAHRS_MAX_PARTICLES) &&
+    DQ_RANGE_DEC(1, 0) == (uint32_t)DIPAHRS_LO_SEED && DQ_RANGE_DEC(-1, 0) == (uint32_t)DIPAHRS_HI_SEED &&
+    DQ_RANGE_DEC(0, 0) == (uint32_t)DIPAHRS_LO_LIK_EPS_REL_Q24 && DQ_RANGE_DEC(25600, 16) == (uint32_t)DIPAHRS_HI_LIK_EPS_REL_Q24 &&
+    DQ_RANGE_DEC(0, 0) == (uint32_t)DIPAHRS_LO_HEADING_GATE_DEG_Q16 && DQ_RANGE_DEC(23040, 9) == (uint32_t)DIPAHRS_HI_HEADING_GATE_DEG_Q16 &&
+    DQ_RANGE_DEC(10, 0) == (uint32_t)DIPAHRS_LO_HEADING_TAU_MS && DQ_RANGE_DEC(10000, 0) == (uint32_t)DIPAHRS_HI_HEADING_TAU_MS &&
+    DQ_RANGE_DEC(0, 0) == (uint32_t)DIPAHRS_LO_SOFT_SIGMA_Q24 && DQ_RANGE_DEC(20480, 14) == (uint32_t)DIPAHRS_HI_SOFT_SIGMA_Q24 &&
+    DQ_RANGE_DEC(0, 0) == (uint32_t)DIPAHRS_LO_MAX_REJECT_MS && DQ_RANGE_DEC(28125, 7) == (uint32_t)DIPAHRS_HI_MAX_REJECT_MS &&
+    DQ_RANGE_DEC(0, 0) == (uint32_t)DIPAHRS_LO_MAG_TAU_MS && DQ_RANGE_DEC(30000, 1) == (uint32_t)DIPAHRS_HI_MAG_TAU_MS &&
+    DQ_RANGE_DEC(0, 0) == (uint32_t)DIPAHRS_LO_BIAS_TAU_MS && DQ_RANGE_DEC(28125, 7) == (uint32_t)DIPAHRS_HI_BIAS_TAU_MS &&
+    DQ_RANGE_DEC(0, 0) == (uint32_t)DIPAHRS_LO_REST_GYR_Q24 && DQ_RANGE_DEC(16384, 10) == (uint32_t)DIPAHRS_HI_REST_GYR_Q24 &&
+    DQ_RANGE_DEC(0, 0) == (uint32_t)DIPAHRS_LO_REST_ACC_Q16 && DQ_RANGE_DEC(20480, 4) == (uint32_t)DIPAHRS_HI_REST_ACC_Q16 &&
+    DQ_RANGE_DEC(0, 0) == (uint32_t)DIPAHRS_LO_REST_MIN_MS && DQ_RANGE_DEC(30000, 1) == (uint32_t)DIPAHRS_HI_REST_MIN_MS &&
+    DQ_RANGE_DEC(0, 0) == (uint32_t)DIPAHRS_LO_MAG_LAG_Q24 && DQ_RANGE_DEC(20480, 14) == (uint32_t)DIPAHRS_HI_MAG_LAG_Q24 &&
+    1) ? 1 : -1];
+
 /* Every numeric field within its range; returns 0 or DIPAHRS_ERROR_RANGE with the field. */
+/* (uint32)(int32)m << e (the high word by a sign test: clang 14's MSP430 sign extension
+   is seven RRA steps) */
+static uint32_t range_dec(int16_t m, unsigned e)
+{
+    uint32_t x = (uint16_t)m;
+    if (m < 0) x |= 0xFFFF0000u;
+    return x << e;
+}
+
 DQ_COLD int dipahrs_validate_settings_(const dipahrs_settings_t *s, dipahrs_field_t *bad_field)
 {
     unsigned i;
     for (i = 0; i < sizeof dq_ranges / sizeof dq_ranges[0]; i++) {
         const dq_range_t *r = &dq_ranges[i];
         const unsigned char *p = (const unsigned char *)s + r->off;
-        uint32_t v;
-        if (r->kind == DQ_RANGE_U16) v = *(const uint16_t *)(const void *)p;
+        uint32_t v, lo;
+        if (((unsigned)r->elo_kind >> 5) == DQ_RANGE_U16) v = *(const uint16_t *)(const void *)p;
         else v = *(const uint32_t *)(const void *)p;   /* int32 read as its uint32 bits */
-        if (r->kind == DQ_RANGE_S32) v ^= 0x80000000u;
-        if (v < r->lo || v > r->hi) {
+        lo = range_dec(r->lo, r->elo_kind & 31u);
+        if (v - lo > range_dec(r->hi, r->ehi) - lo) {
             if (bad_field) *bad_field = (dipahrs_field_t)r->field;
             return (int)DIPAHRS_ERROR_RANGE;
         }
