@@ -227,6 +227,7 @@ _HARNESS_C = r"""
 volatile uint16_t h_op, h_n;
 volatile int32_t h_a, h_b, h_q[4], h_r[9];
 volatile int64_t h_x, h_r64;
+volatile uint16_t h_w[256];
 void h_done(void) __attribute__((noinline));
 void h_done(void) { __asm__ volatile(""); }
 int main(void)
@@ -250,6 +251,9 @@ int main(void)
         else if (op == 9) h_r64 = (int64_t)dq_udiv64_32((uint64_t)h_x, (uint32_t)h_b);
         else if (op == 10) h_r64 = dq_sdiv64_32_round(h_x, (uint32_t)h_b);
         else if (op == 11) h_r[0] = (int32_t)dq_isqrt64((uint64_t)h_x);
+        else if (op == 12) {
+            for (i = 0; i < 256u; i++) h_w[i] = dq_invsqrt_u16((uint16_t)((uint16_t)h_a + i));
+        }
         h_done();
     }
 }
@@ -353,6 +357,14 @@ def test_msp430_setup_helpers_bit_exact(mcu_build, tmp_path):  # noqa: F811
             check(("sdiv64", x, d), call(10, x=x, b=s32(d)), s64(-mag if x < 0 else mag))
         for n in (0, 1, 31, 32, 33, 62):
             check(("floor_shr64", x, n), call(0, x=x, n=n), x >> n)
+    # dq_invsqrt_u16's MSP430 word form (round 7: ADD/ADC and RLA/RLC roundings) = the model, every m
+    for m0 in range(1 << 14, 1 << 16, 256):
+        iss.write("h_op", struct.pack("<H", 12))
+        iss.write("h_a", struct.pack("<i", m0))
+        iss.run_until(["h_done"])
+        got = struct.unpack("<256H", iss.read("h_w", 512))
+        exp = tuple(fx.invsqrt_u16(m) for m in range(m0, m0 + 256))
+        check(("invsqrt_u16", m0), got, exp)
     for ux in [(1 << 64) - 1, (1 << 64) - 2, 1 << 63, (1 << 62) - 1, 1 << 32, (1 << 32) - 1] + list(range(20)):
         check(("isqrt", ux), call(11, x=s64(ux)) & M32, math.isqrt(ux))
     for it in range(250):

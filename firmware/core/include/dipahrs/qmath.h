@@ -333,19 +333,45 @@ extern const uint16_t dq_invsqrt_seed[192];
  * z = 1/(2·√(m/2^16)) in Q15, in (2^14, 2^15]. Same table, one Newton step on 16×16
  * products: zz = z0² (Q15, rounded), xzz = x·zz (Q15, rounded), z1 = z0·(1.5 − 2·xzz)
  * (rounded, clamped to 2^15); relative error < 8e-5 (tested). */
+/* floor((p + 2^(k−1)) / 2^k) for k = 15 (p + 2^14 < 2^31) and k = 16 (p + 2^15 < 2^32), the
+ * quotient < 2^16 (round 7, engineer F: on the MSP430 an ADD/ADC pair and, for k = 15, an RLA/RLC
+ * pair taking the high word; clang 14 made a compare for the carry and seven RRA steps) */
+DQ_FORCE_INLINE uint16_t dq__rnd_shr15(uint32_t p)
+{
+#if defined(__MSP430__)
+    uint16_t lo = (uint16_t)p, hi = (uint16_t)(p >> 16);
+    __asm__("add #16384, %0\n\tadc %1\n\trla %0\n\trlc %1" : "+r"(lo), "+r"(hi));
+    return hi;
+#else
+    return (uint16_t)((p + 16384u) >> 15);
+#endif
+}
+
+DQ_FORCE_INLINE uint16_t dq__rnd_shr16(uint32_t p)
+{
+#if defined(__MSP430__)
+    uint16_t lo = (uint16_t)p, hi = (uint16_t)(p >> 16);
+    __asm__("add #32768, %0\n\tadc %1" : "+r"(lo), "+r"(hi));
+    return hi;
+#else
+    return (uint16_t)((p + 32768u) >> 16);
+#endif
+}
+
 static inline uint16_t dq_invsqrt_u16(uint16_t m)
 {
-    uint32_t i = (uint32_t)(m >> 8), zz, xzz, z1;
-    uint16_t z0;
-    int32_t h;
+    /* round 7 (engineer F): the same values in 16-bit words: z0 < 2^15, so zz = z0²'s rounding
+     * < 2^15 and xzz = m·zz's < 2^15; 2·xzz < 2^16, h = max(0, 3·2^14 − 2·xzz) <= 3·2^14; z1 =
+     * z0·h's rounding < 2^16 (z0·h < 2^31) */
+    unsigned i = (unsigned)(m >> 8);
+    uint16_t z0, zz, x2, h, z1;
     i = (i < 64u) ? 0u : i - 64u;
     z0 = dq_invsqrt_seed[i];
-    zz = (dq_mul_u16(z0, z0) + 16384u) >> 15;
-    xzz = (dq_mul_u16(m, (uint16_t)zz) + 32768u) >> 16;
-    h = (int32_t)3 * 16384 - 2 * (int32_t)xzz;
-    if (h < 0) h = 0;
-    z1 = (dq_mul_u16(z0, (uint16_t)h) + 16384u) >> 15;
-    return (uint16_t)((z1 > 32768u) ? 32768u : z1);
+    zz = dq__rnd_shr15(dq_mul_u16(z0, z0));
+    x2 = (uint16_t)(dq__rnd_shr16(dq_mul_u16(m, zz)) << 1);
+    h = (x2 >= (uint16_t)(3u * 16384u)) ? 0u : (uint16_t)(3u * 16384u - x2);
+    z1 = dq__rnd_shr15(dq_mul_u16(z0, h));
+    return (z1 > 32768u) ? (uint16_t)32768u : z1;
 }
 
 /* ---- vectors ---------------------------------------------------------------------------- */
