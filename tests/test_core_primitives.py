@@ -251,6 +251,11 @@ int main(void)
         else if (op == 9) h_r64 = (int64_t)dq_udiv64_32((uint64_t)h_x, (uint32_t)h_b);
         else if (op == 10) h_r64 = dq_sdiv64_32_round(h_x, (uint32_t)h_b);
         else if (op == 11) h_r[0] = (int32_t)dq_isqrt64((uint64_t)h_x);
+        else if (op == 13) {
+            for (i = 0; i < 4u; i++) q[i] = h_q[i];
+            dq_quat_normalize(q, r);
+            for (i = 0; i < 4u; i++) h_r[i] = r[i];
+        }
         else if (op == 12) {
             for (i = 0; i < 256u; i++) h_w[i] = dq_invsqrt_u16((uint16_t)((uint16_t)h_a + i));
         }
@@ -314,6 +319,8 @@ def test_msp430_setup_helpers_bit_exact(mcu_build, tmp_path):  # noqa: F811
             return struct.unpack("<q", iss.read("h_r64", 8))[0]
         if op == 4:
             return list(struct.unpack("<9i", iss.read("h_r", 36)))
+        if op == 13:
+            return list(struct.unpack("<4i", iss.read("h_r", 16)))
         return struct.unpack("<i", iss.read("h_r", 4))[0]
 
     def rotmat(q):
@@ -357,6 +364,24 @@ def test_msp430_setup_helpers_bit_exact(mcu_build, tmp_path):  # noqa: F811
             check(("sdiv64", x, d), call(10, x=x, b=s32(d)), s64(-mag if x < 0 else mag))
         for n in (0, 1, 31, 32, 33, 62):
             check(("floor_shr64", x, n), call(0, x=x, n=n), x >> n)
+    # dq_quat_normalize's MSP430 word form (round 7) = the host build's portable C: near-unit
+    # quaternions at |q| ~ 1, 1/2, 1/4 (k = 0, 1, 2) across the window's edges
+    # |q|^2 = 2^30 -/+ 65535, the general path, zero
+    def host_normalize(q):
+        out = FFI.new("int32_t[4]")
+        LIB.dq_quat_normalize(_arr(q, 4), out)
+        return list(out)
+
+    nq = [[0, 0, 0, 0], [1 << 30, 0, 0, 0], [0, 0, 0, -(1 << 30)], [1 << 29, 0, 0, 0], [1 << 28, 0, 0, 0],
+          [(1 << 30) - 1, 0, 0, 0], [-(1 << 31), 0, 0, 0], [(1 << 31) - 1] * 4, [3, -4, 0, 0]]
+    for sh in (0, 1, 2):
+        for _ in range(40):
+            v = [rnd.gauss(0, 1) for _ in range(4)]
+            nv = math.sqrt(sum(t * t for t in v))
+            eps = rnd.choice([0.0, 3e-5, -3e-5, 6.1e-5, -6.1e-5, 1e-4, -1e-4, rnd.uniform(-2e-4, 2e-4)])
+            nq.append([int(round(t / nv * (1 + eps) * (1 << (30 - sh)))) for t in v])
+    for q in nq:
+        check(("normalize", tuple(q)), call(13, q=q), host_normalize(q))
     # dq_invsqrt_u16's MSP430 word form (round 7: ADD/ADC and RLA/RLC roundings) = the model, every m
     for m0 in range(1 << 14, 1 << 16, 256):
         iss.write("h_op", struct.pack("<H", 12))

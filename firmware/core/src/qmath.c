@@ -262,6 +262,37 @@ int32_t dq_vec2_unit(int32_t x, int32_t y, int32_t *ux, int32_t *uy)
  * takes the full block-normalised path (unit_n). */
 void dq_quat_normalize(const int32_t in[4], int32_t out[4])
 {
+#if defined(__MSP430__)
+    /* round 7 (engineer F): the same steps on the two 16-bit words: the sum by ADD/ADDC, the
+     * 4^k scaling by RLA/RLC pairs on the high word's test (x < 2^29 <=> hi < 2^13), the window
+     * [2^30 − 65535, 2^30 + 65535] as hi = 2^14 or (hi = 2^14 − 1 and lo != 0), z = 2^30 +
+     * floor((2^30 − x + 1) / 2) by SUB/SUBC, ADD/ADC and RRA/RRC, in_i·2^k by RLA/RLC steps */
+    uint32_t x = (uint32_t)dq_dot3_q30(in, in);
+    uint16_t lo = (uint16_t)x, hi = (uint16_t)(x >> 16);
+    unsigned i, k = 0;
+    {
+        uint32_t y = (uint32_t)dq_mul_s32_s32_q30(in[3], in[3]);
+        __asm__("add %2, %0\n\taddc %3, %1" : "+r"(lo), "+r"(hi) : "r"((uint16_t)y), "r"((uint16_t)(y >> 16)));
+    }
+    while (hi < 0x2000u && k < 2u) {
+        __asm__("rla %0\n\trlc %1\n\trla %0\n\trlc %1" : "+r"(lo), "+r"(hi));
+        k++;
+    }
+    if (hi == 0x4000u || (hi == 0x3FFFu && lo != 0u)) {
+        int32_t z;
+        uint16_t zl = 0u, zh = 0x4000u;                 /* 2^30 − x (|.| <= 65535), + 1, / 2, + 2^30 */
+        __asm__("sub %2, %0\n\tsubc %3, %1\n\tadd #1, %0\n\tadc %1\n\trra %1\n\trrc %0\n\tadd #0x4000, %1"
+                : "+r"(zl), "+r"(zh) : "r"(lo), "r"(hi));
+        z = (int32_t)(((uint32_t)zh << 16) | zl);
+        for (i = 0; i < 4u; i++) {
+            uint16_t ql = (uint16_t)(uint32_t)in[i], qh = (uint16_t)((uint32_t)in[i] >> 16);
+            unsigned j;
+            for (j = k; j != 0u; j--) __asm__("rla %0\n\trlc %1" : "+r"(ql), "+r"(qh));
+            out[i] = dq_mul_s32_s32_q30(dq_u2s32(((uint32_t)qh << 16) | ql), z);   /* in == out is fine */
+        }
+        return;
+    }
+#else
     uint32_t x = (uint32_t)dq_dot3_q30(in, in) + (uint32_t)dq_mul_s32_s32_q30(in[3], in[3]);
     unsigned i, k = 0;
     while (x < ((uint32_t)1 << 29) && k < 2u) { x <<= 2; k++; }
@@ -270,7 +301,8 @@ void dq_quat_normalize(const int32_t in[4], int32_t out[4])
         for (i = 0; i < 4u; i++) out[i] = dq_mul_s32_s32_q30(dq_u2s32((uint32_t)in[i] << k), z);   /* in == out is fine */
         return;
     }
-    if (unit_n(in, out, 4u, 0u) == 0 && out[0] == 0 && out[1] == 0 && out[2] == 0 && out[3] == 0) {
+#endif
+    if (unit_n(in, out, 4u, 0u) == 0 && (out[0] | out[1] | out[2] | out[3]) == 0) {
         out[0] = DQ_ONE_Q30;
     }
 }
@@ -580,23 +612,31 @@ int32_t dq_asin_ba(int32_t s)
     int32_t t;
     uint32_t c = 0;
     unsigned h = 0;
-    if (s > DQ_ONE_Q30) s = DQ_ONE_Q30;
-    if (s < -DQ_ONE_Q30) s = -DQ_ONE_Q30;
+    /* s outside [−2^30, 2^30]  <=>  s + 2^30 (mod 2^32) > 2^31: one unsigned compare (round 7) */
+    if ((uint32_t)s + (uint32_t)DQ_ONE_Q30 > 0x80000000u) s = (s < 0) ? -DQ_ONE_Q30 : DQ_ONE_Q30;
     t = DQ_ONE_Q30 - dq_mul_s32_s32_q30(s, s);
     if (t > 0) {
         uint16_t m16;
+#if defined(__MSP430__)
+        /* round 7 (engineer F): the doublings and floor(t·4^h / 2^14) as RLA/RLC pairs on the
+         * two words (the same values: t·4^h < 2^31, and 2^16 − 1 for t = 2^30) */
+        uint16_t lo = (uint16_t)t, hi = (uint16_t)((uint32_t)t >> 16);
+#define DQ_ASIN_X4 "rla %0\n\trlc %1\n\trla %0\n\trlc %1"
+        while (hi < 0x1000u) { __asm__(DQ_ASIN_X4 : "+r"(lo), "+r"(hi)); h++; }
+        if (hi >= 0x4000u) m16 = 65535u;
+        else { __asm__(DQ_ASIN_X4 : "+r"(lo), "+r"(hi)); m16 = hi; }
+#undef DQ_ASIN_X4
+        c = dq_mul_u16(m16, dq_invsqrt_u16(m16));                  /* <= 2^30 */
+        lo = (uint16_t)c;
+        hi = (uint16_t)(c >> 16);
+        for (; h != 0u; h--) __asm__("clrc\n\trrc %1\n\trrc %0" : "+r"(lo), "+r"(hi));
+        c = ((uint32_t)hi << 16) | lo;
+#else
         uint32_t tu = (uint32_t)t;
         while (tu < ((uint32_t)1 << 28)) { tu += tu; tu += tu; h++; }
         /* floor(t / 2^14), 2^16 − 1 for t = 2^30 (s = 0) */
         m16 = (tu >= ((uint32_t)1 << 30)) ? 65535u : (uint16_t)((tu << 2) >> 16);
         c = dq_mul_u16(m16, dq_invsqrt_u16(m16));                  /* <= 2^30 */
-#if defined(__MSP430__)
-        {
-            uint16_t lo = (uint16_t)c, hi = (uint16_t)(c >> 16);
-            for (; h != 0u; h--) __asm__("clrc\n\trrc %1\n\trrc %0" : "+r"(lo), "+r"(hi));
-            c = ((uint32_t)hi << 16) | lo;
-        }
-#else
         c >>= h;
 #endif
     }

@@ -600,4 +600,49 @@ int32_t dq__shared_mul_s32_s16_q15(int32_t a, int16_t b);
 #define DQ_MUL_SHARED 0
 #endif
 
+/* ---- measurement/detection flash, round 7 (engineer F, wip/fmeas) ------------------------- */
+
+/* dq__geu32(a, b): 1 if a >= b (uint32), else 0. On the MSP430 a CMP/SUBC pair and the carry
+ * (clang 14 compares the two words separately: ~12 instructions and a branch per 32-bit
+ * compare); the same value everywhere. */
+DQ_FORCE_INLINE unsigned dq__geu32(uint32_t a, uint32_t b)
+{
+#if defined(__MSP430__)
+    uint16_t ah = (uint16_t)(a >> 16);
+    unsigned r;
+    __asm__("cmp %3, %2\n\tsubc %4, %1\n\tclr %0\n\tadc %0"
+            : "=&r"(r), "+r"(ah) : "r"((uint16_t)a), "r"((uint16_t)b), "r"((uint16_t)(b >> 16)));
+    return r;
+#else
+    return (a >= b) ? 1u : 0u;
+#endif
+}
+
+/* dq__abs32w(x): |x| as uint32 (dq_abs32's value; 2^31 for INT32_MIN). On the MSP430 the
+ * two's complement negation of both words under a sign test (clang 14's is ~16 instructions). */
+DQ_FORCE_INLINE uint32_t dq__abs32w(int32_t x)
+{
+#if defined(__MSP430__)
+    uint16_t lo = (uint16_t)(uint32_t)x, hi = (uint16_t)((uint32_t)x >> 16);
+    __asm__("tst %1\n\tjge 1f\n\tinv %0\n\tinv %1\n\tinc %0\n\tadc %1\n1:" : "+r"(lo), "+r"(hi));
+    return ((uint32_t)hi << 16) | lo;
+#else
+    return dq_abs32(x);
+#endif
+}
+
+/* dq__gtz32(x): nonzero if x > 0 (int32), else 0 (on the MSP430 the high word's sign, then
+ * lo | hi; clang 14's signed 32-bit compare with 0 is ~10 instructions). */
+DQ_FORCE_INLINE unsigned dq__gtz32(int32_t x)
+{
+#if defined(__MSP430__)
+    unsigned r;
+    __asm__("clr %0\n\ttst %2\n\tjl 1f\n\tmov %1, %0\n\tbis %2, %0\n1:"
+            : "=&r"(r) : "r"((uint16_t)(uint32_t)x), "r"((uint16_t)((uint32_t)x >> 16)));
+    return r;
+#else
+    return (x > 0) ? 1u : 0u;
+#endif
+}
+
 #endif /* DIPAHRS_QMATH_H */
