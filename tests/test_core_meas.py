@@ -3,6 +3,7 @@ dip and TRIAD atan2) and dq_asin_ba on top of it — bit-exact against the Pytho
 dipahrs.fixedpoint and within their documented error bounds of the exact functions, edge
 cases included (zero vector, axes, ±π wrap, octant and π/4-rotation boundaries, extremes)."""
 import math
+import os
 import random
 
 import pytest
@@ -526,3 +527,116 @@ def test_meas_chain_bit_exact_on_the_msp430(mcu_build):
     assert any(5 * a > 2 * b for a, b in zip(lo, hi)) and any(0 < 5 * a <= 2 * b for a, b in zip(lo, hi))
     assert any(5 * a == 2 * b for a, b in zip(lo, hi) if a)
     assert any(abs(a) < 2 ** 24 for a, _ in yx) and any(abs(a) >= 2 ** 28 for a, _ in yx)
+
+
+# ------------------------------------------- measure_quat's blend path on the MSP430 (round 7)
+_MQ_HARNESS_C = r"""
+#include "dipahrs/dipahrs.h"
+void measure_quat(const dipahrs_state_t *st, const int32_t q_prior[4], const int32_t q_tilt[4],
+                  int32_t dpsi_ba, int32_t k_q30, int32_t q_meas[4]);
+static dipahrs_state_t h_st;
+volatile int32_t h_qp[4], h_qt[4], h_dpsi, h_k, h_out[4];
+volatile uint16_t h_kh;
+void h_done(void) __attribute__((noinline));
+void h_done(void) { __asm__ volatile(""); }
+int main(void)
+{
+    for (;;) {
+        int32_t qp[4], qt[4], out[4];
+        unsigned i;
+        for (i = 0; i < 4u; i++) { qp[i] = h_qp[i]; qt[i] = h_qt[i]; }
+        h_st.settings.k_heading = h_kh != 0u;
+        measure_quat(&h_st, qp, qt, h_dpsi, h_k, out);
+        for (i = 0; i < 4u; i++) h_out[i] = out[i];
+        h_done();
+    }
+}
+"""
+
+
+def _mq_model(k_heading, qp, qt, dpsi, k):
+    """measure_quat from the host build's primitives: k_heading: R_z(k·δψ) ⊗ q_tilt; else the
+    Eq. 20 blend k·q_f + (1 − k)·q⁻ (q_f = R_z(δψ) ⊗ q_tilt, sign-aligned with q⁻), normalised."""
+    def q30(a, b):
+        return fx.sat32((a * b + (1 << 29)) >> 30)
+
+    def s32(v):
+        v &= (1 << 32) - 1
+        return v - (1 << 32) if v >> 31 else v
+
+    def rotz(a, q):
+        out = FFI.new("int32_t[4]")
+        LIB.quat_rot_z_mul(a, list(q), out)
+        return list(out)
+
+    if k_heading:
+        return rotz(dpsi if k == 1 << 30 else q30(dpsi, k), qt)
+    qf = rotz(dpsi, qt)
+    if sum(q30(a, b) for a, b in zip(qf, qp)) < 0:
+        qf = [s32(-a) for a in qf]
+    v = [s32(q30(k, a) + q30((1 << 30) - k, b)) for a, b in zip(qf, qp)]
+    out = FFI.new("int32_t[4]")
+    LIB.dq_quat_normalize(v, out)
+    return list(out)
+
+
+@pytest.mark.skipif(os.environ.get("DIPAHRS_CORE_VARIANT") == "ubsan",
+                    reason="MSP430 code: run once, in the release pass")
+def test_measure_quat_both_paths_bit_exact_on_the_msp430(mcu_build, tmp_path):  # noqa: F811
+    """measure_quat (both k_heading paths; the blend's 48-bit sign accumulator, its negation and
+    the word adds) in the cycle-counting ISS = the model built from the host build."""
+    import struct
+    import subprocess
+    from msp430_support import ROOT
+    from dipahrs.msp430iss import Iss
+
+    f1 = ROOT / "build" / "mcu" / "msp430f1611"
+    ld = ROOT / "firmware" / "ports" / "msp430" / "ld"
+    (tmp_path / "h.c").write_text(_MQ_HARNESS_C)
+    cc = ["clang", "--target=msp430", "-mmcu=msp430f1611", "-std=c99", "-Wall", "-Wextra", "-Werror",
+          "-pedantic", "-ffreestanding", "-Os", "-ffunction-sections", "-fdata-sections",
+          f"-I{ROOT / 'firmware' / 'core' / 'include'}", f"-I{ROOT / 'firmware' / 'ports' / 'msp430' / 'include'}",
+          "-c", str(tmp_path / "h.c"), "-o", str(tmp_path / "h.o")]
+    p = subprocess.run(cc, capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    objs = [f1 / "core" / n for n in ("measure.o", "qmath.o", "tables.o")]
+    objs += sorted((f1 / "rt").glob("*_msp430.o"))
+    link = ["ld.lld", "-T", str(ld / "msp430f1611.ld"), "-L", str(ld), "--gc-sections", "-o",
+            str(tmp_path / "h.elf"), str(f1 / "rt" / "crt0.o"), str(tmp_path / "h.o"),
+            *map(str, objs), str(f1 / "libdqrt.a")]
+    p = subprocess.run(link, capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    iss = Iss(tmp_path / "h.elf")
+    iss.run_until(["h_done"])
+    rnd = random.Random(20261217)
+
+    def unit(scale=1.0):
+        v = [rnd.gauss(0, 1) for _ in range(4)]
+        n = math.sqrt(sum(t * t for t in v))
+        return [int(round(t / n * scale * (1 << 30))) for t in v]
+
+    cases = []
+    for it in range(160):
+        qp = unit()
+        qt = [-a for a in qp] if it % 5 == 0 else unit()
+        dpsi = rnd.choice([0, 1 << 20, -(1 << 28), rnd.randrange(-(1 << 31), 1 << 31)])
+        k = rnd.choice([1 << 30, 0, 1, (1 << 30) - 1, 1 << 29, rnd.randrange(0, (1 << 30) + 1)])
+        cases.append((it % 4 == 0, qp, qt, dpsi, k))
+    bad, negs = [], 0
+    for kh, qp, qt, dpsi, k in cases:
+        iss.write("h_kh", struct.pack("<H", int(kh)))
+        iss.write("h_qp", struct.pack("<4i", *qp))
+        iss.write("h_qt", struct.pack("<4i", *qt))
+        iss.write("h_dpsi", struct.pack("<i", dpsi))
+        iss.write("h_k", struct.pack("<i", k))
+        iss.run_until(["h_done"])
+        got = list(struct.unpack("<4i", iss.read("h_out", 16)))
+        exp = _mq_model(kh, qp, qt, dpsi, k)
+        if got != exp:
+            bad.append(((kh, qp, qt, dpsi, k), got, exp))
+        if not kh:
+            out = FFI.new("int32_t[4]")
+            LIB.quat_rot_z_mul(dpsi, qt, out)
+            negs += sum(fx.sat32((a * b + (1 << 29)) >> 30) for a, b in zip(out, qp)) < 0
+    assert bad == [], bad[:3]
+    assert 0 < negs < sum(not c[0] for c in cases)      # both signs of the alignment reached

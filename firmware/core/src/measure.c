@@ -224,11 +224,31 @@ void measure_quat(const dipahrs_state_t *st, const int32_t q_prior[4], const int
         return;
     }
     quat_rot_z_mul(dpsi_ba, q_tilt, qf);
+#if defined(__MSP430__)
+    {
+        /* round 7 (engineer F): the exact sum in a 48-bit accumulator (ADD/ADDC/ADDC of each
+         * product and its sign word, instead of int64 adds); its sign is d's */
+        uint16_t s0 = 0u, s1 = 0u, s2 = 0u, e;
+        (void)d;
+        for (i = 0; i < 4u; i++) {
+            uint32_t p = (uint32_t)dq_mul_s32_s32_q30(qf[i], q_prior[i]);
+            __asm__("mov %5, %3\n\tadd %3, %3\n\tsubc %3, %3\n\tinv %3\n\t"
+                    "add %4, %0\n\taddc %5, %1\n\taddc %3, %2"
+                    : "+r"(s0), "+r"(s1), "+r"(s2), "=&r"(e) : "r"((uint16_t)p), "r"((uint16_t)(p >> 16)));
+        }
+        if (s2 >= 0x8000u) for (i = 0; i < 4u; i++) qf[i] = dq_u2s32(dq__neg32w((uint32_t)qf[i]));
+    }
+    for (i = 0; i < 4u; i++) {
+        v[i] = dq_u2s32(dq__add32w((uint32_t)dq_mul_s32_s32_q30(k_q30, qf[i]),
+                                   (uint32_t)dq_mul_s32_s32_q30(DQ_ONE_Q30 - k_q30, q_prior[i])));
+    }
+#else
     d = 0;
     for (i = 0; i < 4u; i++) d += dq_mul_s32_s32_q30(qf[i], q_prior[i]);
     if (d < 0) for (i = 0; i < 4u; i++) qf[i] = -qf[i];
     for (i = 0; i < 4u; i++) {
         v[i] = dq_mul_s32_s32_q30(k_q30, qf[i]) + dq_mul_s32_s32_q30(DQ_ONE_Q30 - k_q30, q_prior[i]);
     }
+#endif
     dq_quat_normalize(v, q_meas);
 }

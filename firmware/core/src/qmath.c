@@ -155,7 +155,7 @@ static unsigned bitlen_w(uint32_t m)
     return bl;
 }
 
-#if !DQ_DET_ASM   /* unused with det_msp430.S's dq__msp430_unit_w (round 4, engineer B2) */
+/* (round 7: also unit_n's 2^(30−k) operand scalings, n <= 2, on every build) */
 static uint32_t shl_w(uint32_t x, unsigned n)
 {
 #if defined(__MSP430__)
@@ -166,7 +166,6 @@ static uint32_t shl_w(uint32_t x, unsigned n)
     return x << n;
 #endif
 }
-#endif
 
 static uint32_t rshr_w(uint32_t x, unsigned n)
 {
@@ -191,7 +190,7 @@ static int32_t unit_n(const int32_t *v, int32_t *u, unsigned n, unsigned i0)
     int32_t n2x;
     unsigned i, k;
     int s;
-    for (i = 0; i < n; i++) m |= dq_abs32(v[i]);   /* bit length of the OR = of the max */
+    for (i = 0; i < n; i++) m |= dq__abs32w(v[i]);   /* bit length of the OR = of the max */
     if (m == 0u) {
         for (i = 0; i < n; i++) u[i] = 0;
         return 0;
@@ -229,13 +228,14 @@ static int32_t unit_n(const int32_t *v, int32_t *u, unsigned n, unsigned i0)
      * operands fit: |w_i| <= 2^29, and k = 28 means n2s < 2^58, so |w_i| < 2^29. The MSP430
      * has no barrel shifter: the Q30 product's constant shifts are a few instructions, the
      * general-shift product's variable ones are helper calls. */
-    if (k == 29u) {
-        for (i = i0; i < n; i++) u[i] = dq_mul_s32_s32_q30(dq_u2s32((uint32_t)w[i] << 1), z);
-        /* norm = floor((n2x·z + 2^28) / 2^29); 2·n2x fits unless n2x = 2^30 (then general) */
-        norm = (n2x < DQ_ONE_Q30) ? dq_mul_s32_s32_q30(n2x * 2, z) : dq_mul_s32_s32_shr(n2x, z, 29u);
-    } else {
-        for (i = i0; i < n; i++) u[i] = dq_mul_s32_s32_q30(dq_u2s32((uint32_t)w[i] << 2), z);
-        norm = dq_mul_s32_s32_q30(n2x, z);
+    /* round 7 (engineer F): one loop for both k, the scalings as shl_w (RLA/RLC steps on the
+     * MSP430): 2w and 2·n2x (k = 29), 4w and n2x (k = 28) */
+    {
+        const unsigned c = (k == 29u) ? 1u : 2u;
+        for (i = i0; i < n; i++) u[i] = dq_mul_s32_s32_q30(dq_u2s32(shl_w((uint32_t)w[i], c)), z);
+        /* norm = floor((n2x·z + 2^(k−1)) / 2^k); 2·n2x fits unless n2x = 2^30 (then general) */
+        norm = (k == 29u && n2x >= DQ_ONE_Q30) ? dq_mul_s32_s32_shr(n2x, z, 29u)
+                                                : dq_mul_s32_s32_q30(dq_u2s32(shl_w((uint32_t)n2x, 2u - c)), z);
     }
     /* norm >= 0: dq_shift32(norm, −s) (s <= 28) */
     return (s > 0) ? (int32_t)rshr_w((uint32_t)norm, (unsigned)s) : dq_shift32(norm, -s);

@@ -645,4 +645,28 @@ DQ_FORCE_INLINE unsigned dq__gtz32(int32_t x)
 #endif
 }
 
+/* dq__add32w(a, b): a + b modulo 2^32 (ADD/ADDC on the MSP430; clang 14 makes the carry by a
+ * compare). dq__neg32w(x): 0 − x modulo 2^32 (INV/INV/INC/ADC). */
+DQ_FORCE_INLINE uint32_t dq__add32w(uint32_t a, uint32_t b)
+{
+#if defined(__MSP430__)
+    uint16_t lo = (uint16_t)a, hi = (uint16_t)(a >> 16);
+    __asm__("add %2, %0\n\taddc %3, %1" : "+r"(lo), "+r"(hi) : "r"((uint16_t)b), "r"((uint16_t)(b >> 16)));
+    return ((uint32_t)hi << 16) | lo;
+#else
+    return a + b;
+#endif
+}
+
+DQ_FORCE_INLINE uint32_t dq__neg32w(uint32_t x)
+{
+#if defined(__MSP430__)
+    uint16_t lo = (uint16_t)x, hi = (uint16_t)(x >> 16);
+    __asm__("inv %0\n\tinv %1\n\tinc %0\n\tadc %1" : "+r"(lo), "+r"(hi));
+    return ((uint32_t)hi << 16) | lo;
+#else
+    return 0u - x;
+#endif
+}
+
 #endif /* DIPAHRS_QMATH_H */
