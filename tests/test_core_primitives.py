@@ -358,7 +358,7 @@ def test_msp430_setup_helpers_bit_exact(mcu_build, tmp_path):  # noqa: F811
         for n in (0, 1, 2, 30, 31, 32, 40):
             check(("asl32", a, n), call(1, a=a, n=n), fx.sat32(a << n))
         check(("bitlen", a), call(3, a=a), (a & M32).bit_length())
-    for x in (0, 1, -1, (1 << 63) - 1, -(1 << 63) + 1, 1 << 62, -(1 << 62), 12345678901234, -12345678901234):
+    for x in (0, 1, -1, (1 << 63) - 1, -(1 << 63) + 1, -(1 << 63), 1 << 62, -(1 << 62), 12345678901234, -12345678901234):
         for d in (1, 3, 180, 1 << 23, (1 << 32) - 1):
             mag = (abs(x) + (d >> 1)) // d
             check(("sdiv64", x, d), call(10, x=x, b=s32(d)), s64(-mag if x < 0 else mag))

@@ -77,6 +77,23 @@ DQ_COLD uint64_t dq_udiv64_32(uint64_t n, uint32_t d)
 
 DQ_COLD int64_t dq_sdiv64_32_round(int64_t n, uint32_t d)
 {
+#if defined(__MSP430__)
+    /* round 7 (engineer F): the same steps on the four 16-bit words (little-endian: w[0] low):
+     * |n| by INV/INC/ADC, + floor(d/2) by ADD/ADDC/ADC/ADC, the quotient's sign the same way */
+    union { uint64_t u; uint16_t w[4]; } x;
+    uint16_t hl = (uint16_t)d, hh = (uint16_t)(d >> 16);
+    bool neg;
+    x.u = (uint64_t)n;
+    neg = x.w[3] >= 0x8000u;
+#define DQ_NEG64_ "inv %0\n\tinv %1\n\tinv %2\n\tinv %3\n\tinc %0\n\tadc %1\n\tadc %2\n\tadc %3"
+    if (neg) __asm__(DQ_NEG64_ : "+r"(x.w[0]), "+r"(x.w[1]), "+r"(x.w[2]), "+r"(x.w[3]));
+    __asm__("clrc\n\trrc %5\n\trrc %4\n\tadd %4, %0\n\taddc %5, %1\n\tadc %2\n\tadc %3"
+            : "+r"(x.w[0]), "+r"(x.w[1]), "+r"(x.w[2]), "+r"(x.w[3]), "+r"(hl), "+r"(hh));
+    x.u = dq_udiv64_32(x.u, d);
+    if (neg) __asm__(DQ_NEG64_ : "+r"(x.w[0]), "+r"(x.w[1]), "+r"(x.w[2]), "+r"(x.w[3]));
+#undef DQ_NEG64_
+    return (int64_t)x.u;
+#else
     /* round 6: |n| + d/2 on the two 32-bit words (carry by compare), the same values as the
      * 64-bit form (|n| + d/2 < 2^64: no wrap for |n| <= 2^63) */
     uint64_t u = (uint64_t)n, q;
@@ -90,6 +107,7 @@ DQ_COLD int64_t dq_sdiv64_32_round(int64_t n, uint32_t d)
     if (lo < h) hi++;
     q = dq_udiv64_32(((uint64_t)hi << 32) | lo, d);
     return neg ? -(int64_t)q : (int64_t)q;
+#endif
 }
 
 /* floor(sqrt(x)), x in 0..2^64 - 1, exact (cold: calib_finish's sigma, once). Integer Newton
