@@ -223,12 +223,17 @@ DQ_SHARED int32_t dq_mul_s32_s32_shr(int32_t a, int32_t b, unsigned n)
      * floor((floor(P' / 2^(n−1)) + 1) / 2) (word moves for 16 bits, one-bit RRC steps, the +1 and
      * the last halving as an ADD/ADC and RRC chain); R saturated to INT32_MAX (+) or 2^31 (−).
      * The same values. */
-    const uint32_t ua = dq_abs32(a), ub = dq_abs32(b);
-    const uint16_t al = (uint16_t)ua, ah = (uint16_t)(ua >> 16), bl = (uint16_t)ub, bh = (uint16_t)(ub >> 16);
-    const bool ng = (a < 0) != (b < 0);
+    /* round 7 (engineer F): the magnitudes by INV/INC/ADC under a sign test, the sign from the
+     * high words' XOR, the results' tests and negation on the words */
+#define DQ_ABS32W_ "tst %1\n\tjge 1f\n\tinv %0\n\tinv %1\n\tinc %0\n\tadc %1\n1:"
+    uint16_t al = (uint16_t)(uint32_t)a, ah = (uint16_t)((uint32_t)a >> 16);
+    uint16_t bl = (uint16_t)(uint32_t)b, bh = (uint16_t)((uint32_t)b >> 16);
+    const bool ng = ((ah ^ bh) & 0x8000u) != 0u;
     uint16_t w0, w1, w2, w3;
     unsigned k = n - 1u;
-    uint32_t r;
+    __asm__(DQ_ABS32W_ : "+r"(al), "+r"(ah));
+    __asm__(DQ_ABS32W_ : "+r"(bl), "+r"(bh));
+#undef DQ_ABS32W_
     DQ__IRQ_SAVE();
     DQ__MPY = al;
     DQ__OP2 = bl;
@@ -258,10 +263,9 @@ DQ_SHARED int32_t dq_mul_s32_s32_shr(int32_t a, int32_t b, unsigned n)
     }
     __asm__("add #1, %0\n\tadc %1\n\tadc %2\n\tadc %3\n\tclrc\n\trrc %3\n\trrc %2\n\trrc %1\n\trrc %0"
             : "+r"(w0), "+r"(w1), "+r"(w2), "+r"(w3));
-    if ((w2 | w3) != 0u) return ng ? INT32_MIN : INT32_MAX;
-    r = ((uint32_t)w1 << 16) | w0;
-    if (!ng) return (w1 >= 0x8000u) ? INT32_MAX : (int32_t)r;
-    return (r >= 0x80000000u) ? INT32_MIN : -(int32_t)r;
+    if ((w2 | w3) != 0u || w1 >= 0x8000u) return ng ? INT32_MIN : INT32_MAX;   /* R >= 2^31 */
+    if (ng) __asm__("inv %0\n\tinv %1\n\tinc %0\n\tadc %1" : "+r"(w0), "+r"(w1));
+    return dq_u2s32(((uint32_t)w1 << 16) | w0);
 #else
     return dq_mul_s32_s32_rshr(a, b, n);     /* mul.h: portable int64 (or the MPY's 48-bit top) */
 #endif
