@@ -391,13 +391,17 @@ void dq_rotmat(const int32_t q[4], int32_t r[9])
     static const uint8_t ab[9] = {0x21u, 0x83u, 0x74u, 0x83u, 0x20u, 0x65u, 0x74u, 0x65u, 0x10u};
 #define DQ_ROTMAT_SUB 0x62u
     uint32_t p[9];
-    unsigned k;
+    unsigned k, sub = DQ_ROTMAT_SUB;
     for (k = 0; k < 9u; k++) p[k] = (uint32_t)dq_mul_s32_s32_q30(q[pq[k] >> 4], q[pq[k] & 15u]);
-    for (k = 0; k < 9u; k++) {
-        uint32_t a = p[ab[k] & 15u], b = p[ab[k] >> 4];
-        uint32_t t = (((DQ_ROTMAT_SUB >> k) & 1u) != 0u) ? a - b : a + b;
-        t += t;
-        r[k] = dq_u2s32(((k & 3u) == 0u) ? (uint32_t)DQ_ONE_Q30 - t : t);
+    /* round 7 (engineer F): the sums modulo 2^32 as dq__add32w / dq__neg32w (ADD/ADDC, INV/INC/ADC
+     * on the MSP430), the subtraction mask shifted per entry: the same bits */
+    for (k = 0; k < 9u; k++, sub >>= 1) {
+        uint32_t b = p[ab[k] >> 4], t;
+        if ((sub & 1u) != 0u) b = dq__neg32w(b);
+        t = dq__add32w(p[ab[k] & 15u], b);
+        t = dq__add32w(t, t);
+        if ((k & 3u) == 0u) t = dq__add32w((uint32_t)DQ_ONE_Q30, dq__neg32w(t));
+        r[k] = dq_u2s32(t);
     }
 #undef DQ_ROTMAT_SUB
 }
