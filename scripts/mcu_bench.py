@@ -158,6 +158,9 @@ HISTORY = [
     ("wip/tilt5 merged on main (make mcu-bench, 600 updates; SLAU049 37,626, worst 38,219; mspdebug worst 39,762)", 39123),
     # engineer A (round 6, wip/fcal): rest-calibration flash; quick bench, 200 updates (main 39,139 there)
     ("wip/fcal: calib.c for size, same values (F1611 image 42,352 -> 39,846 B; clean updates unchanged; calibration sample SLAU049 21,421 -> 20,863)", 39139),
+    # engineer F (round 7, wip/fmeas): measurement / detection / shared-helper flash; quick bench, 200 updates (main 39,139 there)
+    ("wip/fmeas: dq_invsqrt_u16 in 16-bit words (ADD/ADC, RLA/RLC roundings; same values; SLAU049 37,641 -> 37,560)", 39034),
+    ("wip/fmeas: 32-bit compares/abs/adds as word forms in detect_distortion, ratio_quotient, asin, normalize, unit_n, measure_quat, shr, sdiv64, rotmat (same values; F1611 image 37,110 -> 35,910 B; SLAU049 37,480, worst 38,065)", 38939),
 ]
 
 
