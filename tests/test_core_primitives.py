@@ -251,6 +251,12 @@ int main(void)
         else if (op == 9) h_r64 = (int64_t)dq_udiv64_32((uint64_t)h_x, (uint32_t)h_b);
         else if (op == 10) h_r64 = dq_sdiv64_32_round(h_x, (uint32_t)h_b);
         else if (op == 11) h_r[0] = (int32_t)dq_isqrt64((uint64_t)h_x);
+        else if (op == 14) {
+            int32_t b4[4];
+            for (i = 0; i < 4u; i++) { q[i] = h_q[i]; b4[i] = h_r[4 + i]; }
+            dq_quat_mul_conj(q, b4, r);
+            for (i = 0; i < 4u; i++) h_r[i] = r[i];
+        }
         else if (op == 13) {
             for (i = 0; i < 4u; i++) q[i] = h_q[i];
             dq_quat_normalize(q, r);
@@ -319,7 +325,7 @@ def test_msp430_setup_helpers_bit_exact(mcu_build, tmp_path):  # noqa: F811
             return struct.unpack("<q", iss.read("h_r64", 8))[0]
         if op == 4:
             return list(struct.unpack("<9i", iss.read("h_r", 36)))
-        if op == 13:
+        if op in (13, 14):
             return list(struct.unpack("<4i", iss.read("h_r", 16)))
         return struct.unpack("<i", iss.read("h_r", 4))[0]
 
@@ -382,6 +388,19 @@ def test_msp430_setup_helpers_bit_exact(mcu_build, tmp_path):  # noqa: F811
             nq.append([int(round(t / nv * (1 + eps) * (1 << (30 - sh)))) for t in v])
     for q in nq:
         check(("normalize", tuple(q)), call(13, q=q), host_normalize(q))
+    # dq_quat_mul_conj's saturated negations (round 7: one dq__neg32w loop) = dq_quat_mul of the
+    # host build with b* (INT32_MIN -> INT32_MAX)
+    def host_mul(a, b):
+        out = FFI.new("int32_t[4]")
+        LIB.dq_quat_mul(_arr(a, 4), _arr(b, 4), out)
+        return list(out)
+
+    for it in range(60):
+        a = [rnd.choice([r32() >> 1, -(1 << 31), (1 << 31) - 1, 0]) if it % 3 == 0 else r32() >> 1 for _ in range(4)]
+        b = [rnd.choice([-(1 << 31), (1 << 31) - 1, -(1 << 30), 1, -1, 0, r32() >> 1]) for _ in range(4)]
+        iss.write("h_r", struct.pack("<8i", 0, 0, 0, 0, *b))
+        bc = [b[0]] + [(1 << 31) - 1 if v == -(1 << 31) else -v for v in b[1:]]
+        check(("quat_mul_conj", tuple(a), tuple(b)), call(14, q=a), host_mul(a, bc))
     # dq_invsqrt_u16's MSP430 word form (round 7: ADD/ADC and RLA/RLC roundings) = the model, every m
     for m0 in range(1 << 14, 1 << 16, 256):
         iss.write("h_op", struct.pack("<H", 12))

@@ -364,11 +364,15 @@ void dq_quat_mul(const int32_t a[4], const int32_t b[4], int32_t out[4])
 
 void dq_quat_mul_conj(const int32_t a[4], const int32_t b[4], int32_t out[4])
 {
+    /* round 7 (engineer F): the saturated negations as one loop of dq__neg32w (INV/INC/ADC on
+     * the MSP430), INT32_MIN -> INT32_MAX; the same values */
     int32_t bc[4];
+    unsigned i;
     bc[0] = b[0];
-    bc[1] = (b[1] == INT32_MIN) ? INT32_MAX : -b[1];
-    bc[2] = (b[2] == INT32_MIN) ? INT32_MAX : -b[2];
-    bc[3] = (b[3] == INT32_MIN) ? INT32_MAX : -b[3];
+    for (i = 1; i < 4u; i++) {
+        const uint32_t v = (uint32_t)b[i];
+        bc[i] = (v == 0x80000000u) ? INT32_MAX : dq_u2s32(dq__neg32w(v));
+    }
     dq_quat_mul(a, bc, out);
 }
 
@@ -635,9 +639,9 @@ int32_t dq_asin_ba(int32_t s)
     uint32_t c = 0;
     unsigned h = 0;
     /* s outside [−2^30, 2^30]  <=>  s + 2^30 (mod 2^32) > 2^31: one unsigned compare (round 7) */
-    if ((uint32_t)s + (uint32_t)DQ_ONE_Q30 > 0x80000000u) s = (s < 0) ? -DQ_ONE_Q30 : DQ_ONE_Q30;
+    if (!dq__geu32(0x80000000u, dq__add32w((uint32_t)s, (uint32_t)DQ_ONE_Q30))) s = (s < 0) ? -DQ_ONE_Q30 : DQ_ONE_Q30;
     t = DQ_ONE_Q30 - dq_mul_s32_s32_q30(s, s);
-    if (t > 0) {
+    if (dq__gtz32(t)) {                                            /* t > 0 */
         uint16_t m16;
 #if defined(__MSP430__)
         /* round 7 (engineer F): the doublings and floor(t·4^h / 2^14) as RLA/RLC pairs on the
