@@ -160,7 +160,7 @@ HISTORY = [
     ("wip/fcal: calib.c for size, same values (F1611 image 42,352 -> 39,846 B; clean updates unchanged; calibration sample SLAU049 21,421 -> 20,863)", 39139),
     # engineer F (round 7, wip/fmeas): measurement / detection / shared-helper flash; quick bench, 200 updates (main 39,139 there)
     ("wip/fmeas: dq_invsqrt_u16 in 16-bit words (ADD/ADC, RLA/RLC roundings; same values; SLAU049 37,641 -> 37,560)", 39034),
-    ("wip/fmeas: 32-bit compares/abs/adds as word forms in detect_distortion, ratio_quotient, asin, normalize, unit_n, measure_quat, shr, sdiv64, rotmat (same values; F1611 image 37,110 -> 35,910 B; SLAU049 37,480, worst 38,065)", 38939),
+    ("wip/fmeas: 32-bit compares/abs/adds as word forms in detect_distortion, ratio_quotient, asin, normalize, unit_n, measure_quat, shr, sdiv64, rotmat, quat_mul_conj; compact range table (same values; F1611 image 37,110 -> 35,764 B; SLAU049 37,474, worst 38,059)", 38927),
 ]
 
 
