@@ -168,6 +168,9 @@ HISTORY = [
     # ---- wip/pf8 (engineer G, round 8; quick bench: 200 updates, 16 particles, clean updates;
     # main measured the same way: 37,841 mspdebug / 36,411 SLAU049) ----------------------------
     ("wip/pf8: pf_update's front half as dq__pf_e (q~16, q-16, e_w, sigma e_v, sigma q~16, Delta, the e term) and dq__pf_ev9 (Delta's shift, sigma q~16* (x) Delta, ev9), same values (SLAU049 36,304, worst 36,887)", 37730),
+    # engineer F (round 7, wip/fmeas): measurement / detection / shared-helper flash; quick bench, 200 updates (main 39,139 there)
+    ("wip/fmeas: dq_invsqrt_u16 in 16-bit words (ADD/ADC, RLA/RLC roundings; same values; SLAU049 37,641 -> 37,560)", 39034),
+    ("wip/fmeas: 32-bit compares/abs/adds as word forms in detect_distortion, ratio_quotient, asin, normalize, unit_n, measure_quat, shr, sdiv64, rotmat, quat_mul_conj; compact range table (same values; F1611 image 37,110 -> 35,764 B; SLAU049 37,474, worst 38,059)", 38927),
 ]
 
 

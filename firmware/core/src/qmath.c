@@ -77,6 +77,23 @@ DQ_COLD uint64_t dq_udiv64_32(uint64_t n, uint32_t d)
 
 DQ_COLD int64_t dq_sdiv64_32_round(int64_t n, uint32_t d)
 {
+#if defined(__MSP430__)
+    /* round 7 (engineer F): the same steps on the four 16-bit words (little-endian: w[0] low):
+     * |n| by INV/INC/ADC, + floor(d/2) by ADD/ADDC/ADC/ADC, the quotient's sign the same way */
+    union { uint64_t u; uint16_t w[4]; } x;
+    uint16_t hl = (uint16_t)d, hh = (uint16_t)(d >> 16);
+    bool neg;
+    x.u = (uint64_t)n;
+    neg = x.w[3] >= 0x8000u;
+#define DQ_NEG64_ "inv %0\n\tinv %1\n\tinv %2\n\tinv %3\n\tinc %0\n\tadc %1\n\tadc %2\n\tadc %3"
+    if (neg) __asm__(DQ_NEG64_ : "+r"(x.w[0]), "+r"(x.w[1]), "+r"(x.w[2]), "+r"(x.w[3]));
+    __asm__("clrc\n\trrc %5\n\trrc %4\n\tadd %4, %0\n\taddc %5, %1\n\tadc %2\n\tadc %3"
+            : "+r"(x.w[0]), "+r"(x.w[1]), "+r"(x.w[2]), "+r"(x.w[3]), "+r"(hl), "+r"(hh));
+    x.u = dq_udiv64_32(x.u, d);
+    if (neg) __asm__(DQ_NEG64_ : "+r"(x.w[0]), "+r"(x.w[1]), "+r"(x.w[2]), "+r"(x.w[3]));
+#undef DQ_NEG64_
+    return (int64_t)x.u;
+#else
     /* round 6: |n| + d/2 on the two 32-bit words (carry by compare), the same values as the
      * 64-bit form (|n| + d/2 < 2^64: no wrap for |n| <= 2^63) */
     uint64_t u = (uint64_t)n, q;
@@ -90,6 +107,7 @@ DQ_COLD int64_t dq_sdiv64_32_round(int64_t n, uint32_t d)
     if (lo < h) hi++;
     q = dq_udiv64_32(((uint64_t)hi << 32) | lo, d);
     return neg ? -(int64_t)q : (int64_t)q;
+#endif
 }
 
 /* floor(sqrt(x)), x in 0..2^64 - 1, exact (cold: calib_finish's sigma, once). Integer Newton
@@ -155,7 +173,7 @@ static unsigned bitlen_w(uint32_t m)
     return bl;
 }
 
-#if !DQ_DET_ASM   /* unused with det_msp430.S's dq__msp430_unit_w (round 4, engineer B2) */
+/* (round 7: also unit_n's 2^(30−k) operand scalings, n <= 2, on every build) */
 static uint32_t shl_w(uint32_t x, unsigned n)
 {
 #if defined(__MSP430__)
@@ -166,7 +184,6 @@ static uint32_t shl_w(uint32_t x, unsigned n)
     return x << n;
 #endif
 }
-#endif
 
 static uint32_t rshr_w(uint32_t x, unsigned n)
 {
@@ -191,7 +208,7 @@ static int32_t unit_n(const int32_t *v, int32_t *u, unsigned n, unsigned i0)
     int32_t n2x;
     unsigned i, k;
     int s;
-    for (i = 0; i < n; i++) m |= dq_abs32(v[i]);   /* bit length of the OR = of the max */
+    for (i = 0; i < n; i++) m |= dq__abs32w(v[i]);   /* bit length of the OR = of the max */
     if (m == 0u) {
         for (i = 0; i < n; i++) u[i] = 0;
         return 0;
@@ -229,13 +246,14 @@ static int32_t unit_n(const int32_t *v, int32_t *u, unsigned n, unsigned i0)
      * operands fit: |w_i| <= 2^29, and k = 28 means n2s < 2^58, so |w_i| < 2^29. The MSP430
      * has no barrel shifter: the Q30 product's constant shifts are a few instructions, the
      * general-shift product's variable ones are helper calls. */
-    if (k == 29u) {
-        for (i = i0; i < n; i++) u[i] = dq_mul_s32_s32_q30(dq_u2s32((uint32_t)w[i] << 1), z);
-        /* norm = floor((n2x·z + 2^28) / 2^29); 2·n2x fits unless n2x = 2^30 (then general) */
-        norm = (n2x < DQ_ONE_Q30) ? dq_mul_s32_s32_q30(n2x * 2, z) : dq_mul_s32_s32_shr(n2x, z, 29u);
-    } else {
-        for (i = i0; i < n; i++) u[i] = dq_mul_s32_s32_q30(dq_u2s32((uint32_t)w[i] << 2), z);
-        norm = dq_mul_s32_s32_q30(n2x, z);
+    /* round 7 (engineer F): one loop for both k, the scalings as shl_w (RLA/RLC steps on the
+     * MSP430): 2w and 2·n2x (k = 29), 4w and n2x (k = 28) */
+    {
+        const unsigned c = (k == 29u) ? 1u : 2u;
+        for (i = i0; i < n; i++) u[i] = dq_mul_s32_s32_q30(dq_u2s32(shl_w((uint32_t)w[i], c)), z);
+        /* norm = floor((n2x·z + 2^(k−1)) / 2^k); 2·n2x fits unless n2x = 2^30 (then general) */
+        norm = (k == 29u && n2x >= DQ_ONE_Q30) ? dq_mul_s32_s32_shr(n2x, z, 29u)
+                                                : dq_mul_s32_s32_q30(dq_u2s32(shl_w((uint32_t)n2x, 2u - c)), z);
     }
     /* norm >= 0: dq_shift32(norm, −s) (s <= 28) */
     return (s > 0) ? (int32_t)rshr_w((uint32_t)norm, (unsigned)s) : dq_shift32(norm, -s);
@@ -262,6 +280,37 @@ int32_t dq_vec2_unit(int32_t x, int32_t y, int32_t *ux, int32_t *uy)
  * takes the full block-normalised path (unit_n). */
 void dq_quat_normalize(const int32_t in[4], int32_t out[4])
 {
+#if defined(__MSP430__)
+    /* round 7 (engineer F): the same steps on the two 16-bit words: the sum by ADD/ADDC, the
+     * 4^k scaling by RLA/RLC pairs on the high word's test (x < 2^29 <=> hi < 2^13), the window
+     * [2^30 − 65535, 2^30 + 65535] as hi = 2^14 or (hi = 2^14 − 1 and lo != 0), z = 2^30 +
+     * floor((2^30 − x + 1) / 2) by SUB/SUBC, ADD/ADC and RRA/RRC, in_i·2^k by RLA/RLC steps */
+    uint32_t x = (uint32_t)dq_dot3_q30(in, in);
+    uint16_t lo = (uint16_t)x, hi = (uint16_t)(x >> 16);
+    unsigned i, k = 0;
+    {
+        uint32_t y = (uint32_t)dq_mul_s32_s32_q30(in[3], in[3]);
+        __asm__("add %2, %0\n\taddc %3, %1" : "+r"(lo), "+r"(hi) : "r"((uint16_t)y), "r"((uint16_t)(y >> 16)));
+    }
+    while (hi < 0x2000u && k < 2u) {
+        __asm__("rla %0\n\trlc %1\n\trla %0\n\trlc %1" : "+r"(lo), "+r"(hi));
+        k++;
+    }
+    if (hi == 0x4000u || (hi == 0x3FFFu && lo != 0u)) {
+        int32_t z;
+        uint16_t zl = 0u, zh = 0x4000u;                 /* 2^30 − x (|.| <= 65535), + 1, / 2, + 2^30 */
+        __asm__("sub %2, %0\n\tsubc %3, %1\n\tadd #1, %0\n\tadc %1\n\trra %1\n\trrc %0\n\tadd #0x4000, %1"
+                : "+r"(zl), "+r"(zh) : "r"(lo), "r"(hi));
+        z = (int32_t)(((uint32_t)zh << 16) | zl);
+        for (i = 0; i < 4u; i++) {
+            uint16_t ql = (uint16_t)(uint32_t)in[i], qh = (uint16_t)((uint32_t)in[i] >> 16);
+            unsigned j;
+            for (j = k; j != 0u; j--) __asm__("rla %0\n\trlc %1" : "+r"(ql), "+r"(qh));
+            out[i] = dq_mul_s32_s32_q30(dq_u2s32(((uint32_t)qh << 16) | ql), z);   /* in == out is fine */
+        }
+        return;
+    }
+#else
     uint32_t x = (uint32_t)dq_dot3_q30(in, in) + (uint32_t)dq_mul_s32_s32_q30(in[3], in[3]);
     unsigned i, k = 0;
     while (x < ((uint32_t)1 << 29) && k < 2u) { x <<= 2; k++; }
@@ -270,7 +319,8 @@ void dq_quat_normalize(const int32_t in[4], int32_t out[4])
         for (i = 0; i < 4u; i++) out[i] = dq_mul_s32_s32_q30(dq_u2s32((uint32_t)in[i] << k), z);   /* in == out is fine */
         return;
     }
-    if (unit_n(in, out, 4u, 0u) == 0 && out[0] == 0 && out[1] == 0 && out[2] == 0 && out[3] == 0) {
+#endif
+    if (unit_n(in, out, 4u, 0u) == 0 && (out[0] | out[1] | out[2] | out[3]) == 0) {
         out[0] = DQ_ONE_Q30;
     }
 }
@@ -314,11 +364,15 @@ void dq_quat_mul(const int32_t a[4], const int32_t b[4], int32_t out[4])
 
 void dq_quat_mul_conj(const int32_t a[4], const int32_t b[4], int32_t out[4])
 {
+    /* round 7 (engineer F): the saturated negations as one loop of dq__neg32w (INV/INC/ADC on
+     * the MSP430), INT32_MIN -> INT32_MAX; the same values */
     int32_t bc[4];
+    unsigned i;
     bc[0] = b[0];
-    bc[1] = (b[1] == INT32_MIN) ? INT32_MAX : -b[1];
-    bc[2] = (b[2] == INT32_MIN) ? INT32_MAX : -b[2];
-    bc[3] = (b[3] == INT32_MIN) ? INT32_MAX : -b[3];
+    for (i = 1; i < 4u; i++) {
+        const uint32_t v = (uint32_t)b[i];
+        bc[i] = (v == 0x80000000u) ? INT32_MAX : dq_u2s32(dq__neg32w(v));
+    }
     dq_quat_mul(a, bc, out);
 }
 
@@ -341,13 +395,17 @@ void dq_rotmat(const int32_t q[4], int32_t r[9])
     static const uint8_t ab[9] = {0x21u, 0x83u, 0x74u, 0x83u, 0x20u, 0x65u, 0x74u, 0x65u, 0x10u};
 #define DQ_ROTMAT_SUB 0x62u
     uint32_t p[9];
-    unsigned k;
+    unsigned k, sub = DQ_ROTMAT_SUB;
     for (k = 0; k < 9u; k++) p[k] = (uint32_t)dq_mul_s32_s32_q30(q[pq[k] >> 4], q[pq[k] & 15u]);
-    for (k = 0; k < 9u; k++) {
-        uint32_t a = p[ab[k] & 15u], b = p[ab[k] >> 4];
-        uint32_t t = (((DQ_ROTMAT_SUB >> k) & 1u) != 0u) ? a - b : a + b;
-        t += t;
-        r[k] = dq_u2s32(((k & 3u) == 0u) ? (uint32_t)DQ_ONE_Q30 - t : t);
+    /* round 7 (engineer F): the sums modulo 2^32 as dq__add32w / dq__neg32w (ADD/ADDC, INV/INC/ADC
+     * on the MSP430), the subtraction mask shifted per entry: the same bits */
+    for (k = 0; k < 9u; k++, sub >>= 1) {
+        uint32_t b = p[ab[k] >> 4], t;
+        if ((sub & 1u) != 0u) b = dq__neg32w(b);
+        t = dq__add32w(p[ab[k] & 15u], b);
+        t = dq__add32w(t, t);
+        if ((k & 3u) == 0u) t = dq__add32w((uint32_t)DQ_ONE_Q30, dq__neg32w(t));
+        r[k] = dq_u2s32(t);
     }
 #undef DQ_ROTMAT_SUB
 }
@@ -580,23 +638,31 @@ int32_t dq_asin_ba(int32_t s)
     int32_t t;
     uint32_t c = 0;
     unsigned h = 0;
-    if (s > DQ_ONE_Q30) s = DQ_ONE_Q30;
-    if (s < -DQ_ONE_Q30) s = -DQ_ONE_Q30;
+    /* s outside [−2^30, 2^30]  <=>  s + 2^30 (mod 2^32) > 2^31: one unsigned compare (round 7) */
+    if (!dq__geu32(0x80000000u, dq__add32w((uint32_t)s, (uint32_t)DQ_ONE_Q30))) s = (s < 0) ? -DQ_ONE_Q30 : DQ_ONE_Q30;
     t = DQ_ONE_Q30 - dq_mul_s32_s32_q30(s, s);
-    if (t > 0) {
+    if (dq__gtz32(t)) {                                            /* t > 0 */
         uint16_t m16;
+#if defined(__MSP430__)
+        /* round 7 (engineer F): the doublings and floor(t·4^h / 2^14) as RLA/RLC pairs on the
+         * two words (the same values: t·4^h < 2^31, and 2^16 − 1 for t = 2^30) */
+        uint16_t lo = (uint16_t)t, hi = (uint16_t)((uint32_t)t >> 16);
+#define DQ_ASIN_X4 "rla %0\n\trlc %1\n\trla %0\n\trlc %1"
+        while (hi < 0x1000u) { __asm__(DQ_ASIN_X4 : "+r"(lo), "+r"(hi)); h++; }
+        if (hi >= 0x4000u) m16 = 65535u;
+        else { __asm__(DQ_ASIN_X4 : "+r"(lo), "+r"(hi)); m16 = hi; }
+#undef DQ_ASIN_X4
+        c = dq_mul_u16(m16, dq_invsqrt_u16(m16));                  /* <= 2^30 */
+        lo = (uint16_t)c;
+        hi = (uint16_t)(c >> 16);
+        for (; h != 0u; h--) __asm__("clrc\n\trrc %1\n\trrc %0" : "+r"(lo), "+r"(hi));
+        c = ((uint32_t)hi << 16) | lo;
+#else
         uint32_t tu = (uint32_t)t;
         while (tu < ((uint32_t)1 << 28)) { tu += tu; tu += tu; h++; }
         /* floor(t / 2^14), 2^16 − 1 for t = 2^30 (s = 0) */
         m16 = (tu >= ((uint32_t)1 << 30)) ? 65535u : (uint16_t)((tu << 2) >> 16);
         c = dq_mul_u16(m16, dq_invsqrt_u16(m16));                  /* <= 2^30 */
-#if defined(__MSP430__)
-        {
-            uint16_t lo = (uint16_t)c, hi = (uint16_t)(c >> 16);
-            for (; h != 0u; h--) __asm__("clrc\n\trrc %1\n\trrc %0" : "+r"(lo), "+r"(hi));
-            c = ((uint32_t)hi << 16) | lo;
-        }
-#else
         c >>= h;
 #endif
     }

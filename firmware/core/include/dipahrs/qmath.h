@@ -223,12 +223,17 @@ DQ_SHARED int32_t dq_mul_s32_s32_shr(int32_t a, int32_t b, unsigned n)
      * floor((floor(P' / 2^(n−1)) + 1) / 2) (word moves for 16 bits, one-bit RRC steps, the +1 and
      * the last halving as an ADD/ADC and RRC chain); R saturated to INT32_MAX (+) or 2^31 (−).
      * The same values. */
-    const uint32_t ua = dq_abs32(a), ub = dq_abs32(b);
-    const uint16_t al = (uint16_t)ua, ah = (uint16_t)(ua >> 16), bl = (uint16_t)ub, bh = (uint16_t)(ub >> 16);
-    const bool ng = (a < 0) != (b < 0);
+    /* round 7 (engineer F): the magnitudes by INV/INC/ADC under a sign test, the sign from the
+     * high words' XOR, the results' tests and negation on the words */
+#define DQ_ABS32W_ "tst %1\n\tjge 1f\n\tinv %0\n\tinv %1\n\tinc %0\n\tadc %1\n1:"
+    uint16_t al = (uint16_t)(uint32_t)a, ah = (uint16_t)((uint32_t)a >> 16);
+    uint16_t bl = (uint16_t)(uint32_t)b, bh = (uint16_t)((uint32_t)b >> 16);
+    const bool ng = ((ah ^ bh) & 0x8000u) != 0u;
     uint16_t w0, w1, w2, w3;
     unsigned k = n - 1u;
-    uint32_t r;
+    __asm__(DQ_ABS32W_ : "+r"(al), "+r"(ah));
+    __asm__(DQ_ABS32W_ : "+r"(bl), "+r"(bh));
+#undef DQ_ABS32W_
     DQ__IRQ_SAVE();
     DQ__MPY = al;
     DQ__OP2 = bl;
@@ -258,10 +263,9 @@ DQ_SHARED int32_t dq_mul_s32_s32_shr(int32_t a, int32_t b, unsigned n)
     }
     __asm__("add #1, %0\n\tadc %1\n\tadc %2\n\tadc %3\n\tclrc\n\trrc %3\n\trrc %2\n\trrc %1\n\trrc %0"
             : "+r"(w0), "+r"(w1), "+r"(w2), "+r"(w3));
-    if ((w2 | w3) != 0u) return ng ? INT32_MIN : INT32_MAX;
-    r = ((uint32_t)w1 << 16) | w0;
-    if (!ng) return (w1 >= 0x8000u) ? INT32_MAX : (int32_t)r;
-    return (r >= 0x80000000u) ? INT32_MIN : -(int32_t)r;
+    if ((w2 | w3) != 0u || w1 >= 0x8000u) return ng ? INT32_MIN : INT32_MAX;   /* R >= 2^31 */
+    if (ng) __asm__("inv %0\n\tinv %1\n\tinc %0\n\tadc %1" : "+r"(w0), "+r"(w1));
+    return dq_u2s32(((uint32_t)w1 << 16) | w0);
 #else
     return dq_mul_s32_s32_rshr(a, b, n);     /* mul.h: portable int64 (or the MPY's 48-bit top) */
 #endif
@@ -333,19 +337,45 @@ extern const uint16_t dq_invsqrt_seed[192];
  * z = 1/(2·√(m/2^16)) in Q15, in (2^14, 2^15]. Same table, one Newton step on 16×16
  * products: zz = z0² (Q15, rounded), xzz = x·zz (Q15, rounded), z1 = z0·(1.5 − 2·xzz)
  * (rounded, clamped to 2^15); relative error < 8e-5 (tested). */
+/* floor((p + 2^(k−1)) / 2^k) for k = 15 (p + 2^14 < 2^31) and k = 16 (p + 2^15 < 2^32), the
+ * quotient < 2^16 (round 7, engineer F: on the MSP430 an ADD/ADC pair and, for k = 15, an RLA/RLC
+ * pair taking the high word; clang 14 made a compare for the carry and seven RRA steps) */
+DQ_FORCE_INLINE uint16_t dq__rnd_shr15(uint32_t p)
+{
+#if defined(__MSP430__)
+    uint16_t lo = (uint16_t)p, hi = (uint16_t)(p >> 16);
+    __asm__("add #16384, %0\n\tadc %1\n\trla %0\n\trlc %1" : "+r"(lo), "+r"(hi));
+    return hi;
+#else
+    return (uint16_t)((p + 16384u) >> 15);
+#endif
+}
+
+DQ_FORCE_INLINE uint16_t dq__rnd_shr16(uint32_t p)
+{
+#if defined(__MSP430__)
+    uint16_t lo = (uint16_t)p, hi = (uint16_t)(p >> 16);
+    __asm__("add #32768, %0\n\tadc %1" : "+r"(lo), "+r"(hi));
+    return hi;
+#else
+    return (uint16_t)((p + 32768u) >> 16);
+#endif
+}
+
 static inline uint16_t dq_invsqrt_u16(uint16_t m)
 {
-    uint32_t i = (uint32_t)(m >> 8), zz, xzz, z1;
-    uint16_t z0;
-    int32_t h;
+    /* round 7 (engineer F): the same values in 16-bit words: z0 < 2^15, so zz = z0²'s rounding
+     * < 2^15 and xzz = m·zz's < 2^15; 2·xzz < 2^16, h = max(0, 3·2^14 − 2·xzz) <= 3·2^14; z1 =
+     * z0·h's rounding < 2^16 (z0·h < 2^31) */
+    unsigned i = (unsigned)(m >> 8);
+    uint16_t z0, zz, x2, h, z1;
     i = (i < 64u) ? 0u : i - 64u;
     z0 = dq_invsqrt_seed[i];
-    zz = (dq_mul_u16(z0, z0) + 16384u) >> 15;
-    xzz = (dq_mul_u16(m, (uint16_t)zz) + 32768u) >> 16;
-    h = (int32_t)3 * 16384 - 2 * (int32_t)xzz;
-    if (h < 0) h = 0;
-    z1 = (dq_mul_u16(z0, (uint16_t)h) + 16384u) >> 15;
-    return (uint16_t)((z1 > 32768u) ? 32768u : z1);
+    zz = dq__rnd_shr15(dq_mul_u16(z0, z0));
+    x2 = (uint16_t)(dq__rnd_shr16(dq_mul_u16(m, zz)) << 1);
+    h = (x2 >= (uint16_t)(3u * 16384u)) ? 0u : (uint16_t)(3u * 16384u - x2);
+    z1 = dq__rnd_shr15(dq_mul_u16(z0, h));
+    return (z1 > 32768u) ? (uint16_t)32768u : z1;
 }
 
 /* ---- vectors ---------------------------------------------------------------------------- */
@@ -573,5 +603,74 @@ int32_t dq__shared_mul_s32_s16_q15(int32_t a, int16_t b);
 #else
 #define DQ_MUL_SHARED 0
 #endif
+
+/* ---- measurement/detection flash, round 7 (engineer F, wip/fmeas) ------------------------- */
+
+/* dq__geu32(a, b): 1 if a >= b (uint32), else 0. On the MSP430 a CMP/SUBC pair and the carry
+ * (clang 14 compares the two words separately: ~12 instructions and a branch per 32-bit
+ * compare); the same value everywhere. */
+DQ_FORCE_INLINE unsigned dq__geu32(uint32_t a, uint32_t b)
+{
+#if defined(__MSP430__)
+    uint16_t ah = (uint16_t)(a >> 16);
+    unsigned r;
+    __asm__("cmp %3, %2\n\tsubc %4, %1\n\tclr %0\n\tadc %0"
+            : "=&r"(r), "+r"(ah) : "r"((uint16_t)a), "r"((uint16_t)b), "r"((uint16_t)(b >> 16)));
+    return r;
+#else
+    return (a >= b) ? 1u : 0u;
+#endif
+}
+
+/* dq__abs32w(x): |x| as uint32 (dq_abs32's value; 2^31 for INT32_MIN). On the MSP430 the
+ * two's complement negation of both words under a sign test (clang 14's is ~16 instructions). */
+DQ_FORCE_INLINE uint32_t dq__abs32w(int32_t x)
+{
+#if defined(__MSP430__)
+    uint16_t lo = (uint16_t)(uint32_t)x, hi = (uint16_t)((uint32_t)x >> 16);
+    __asm__("tst %1\n\tjge 1f\n\tinv %0\n\tinv %1\n\tinc %0\n\tadc %1\n1:" : "+r"(lo), "+r"(hi));
+    return ((uint32_t)hi << 16) | lo;
+#else
+    return dq_abs32(x);
+#endif
+}
+
+/* dq__gtz32(x): nonzero if x > 0 (int32), else 0 (on the MSP430 the high word's sign, then
+ * lo | hi; clang 14's signed 32-bit compare with 0 is ~10 instructions). */
+DQ_FORCE_INLINE unsigned dq__gtz32(int32_t x)
+{
+#if defined(__MSP430__)
+    unsigned r;
+    __asm__("clr %0\n\ttst %2\n\tjl 1f\n\tmov %1, %0\n\tbis %2, %0\n1:"
+            : "=&r"(r) : "r"((uint16_t)(uint32_t)x), "r"((uint16_t)((uint32_t)x >> 16)));
+    return r;
+#else
+    return (x > 0) ? 1u : 0u;
+#endif
+}
+
+/* dq__add32w(a, b): a + b modulo 2^32 (ADD/ADDC on the MSP430; clang 14 makes the carry by a
+ * compare). dq__neg32w(x): 0 − x modulo 2^32 (INV/INV/INC/ADC). */
+DQ_FORCE_INLINE uint32_t dq__add32w(uint32_t a, uint32_t b)
+{
+#if defined(__MSP430__)
+    uint16_t lo = (uint16_t)a, hi = (uint16_t)(a >> 16);
+    __asm__("add %2, %0\n\taddc %3, %1" : "+r"(lo), "+r"(hi) : "r"((uint16_t)b), "r"((uint16_t)(b >> 16)));
+    return ((uint32_t)hi << 16) | lo;
+#else
+    return a + b;
+#endif
+}
+
+DQ_FORCE_INLINE uint32_t dq__neg32w(uint32_t x)
+{
+#if defined(__MSP430__)
+    uint16_t lo = (uint16_t)x, hi = (uint16_t)(x >> 16);
+    __asm__("inv %0\n\tinv %1\n\tinc %0\n\tadc %1" : "+r"(lo), "+r"(hi));
+    return ((uint32_t)hi << 16) | lo;
+#else
+    return 0u - x;
+#endif
+}
 
 #endif /* DIPAHRS_QMATH_H */
