@@ -10,7 +10,7 @@ import numpy as np
 from dipahrs import fixedpoint as fx
 from msp430_support import mcu_build  # noqa: F401  (the session build of the MSP430 images)
 
-DET_WORDS = 30
+DET_WORDS = 34
 REST_GYR_Q23_MAX = 1 << 23          # settings: rest_gyr_q24 <= 2^24, rest_gyr_q23 = rest_gyr_q24 / 2
 
 
@@ -71,8 +71,23 @@ def _det_cases():
     out = []
     for i, ((w, n), v) in enumerate(zip(cases, vs)):
         sh = 0 if i % 3 == 0 else rng.choice((1, 5, 9, 13, 15, 16, 17, 20, 27, 28))
-        out.append(([x >> sh for x in w], n, v, sh, _rest_case(rng, i)))   # |(x >> sh)·2^sh| <= 2^29
+        out.append(([x >> sh for x in w], n, v, sh, _rest_case(rng, i),   # |(x >> sh)·2^sh| <= 2^29
+                    _ratio_case(rng, i)))
     return out
+
+
+def _ratio_case(rng, i):
+    """(n, d) for detect.c's dq__ratio_quotient: quotients 0..127 (its seven steps), around
+    128·d (the delegation), d up to and beyond 2^25, d = 0, n up to 2^32 − 1."""
+    k = i % 8
+    if k == 7:
+        return rng.choice(((rng.getrandbits(32), 0), (0, 0), (0xFFFFFFFF, 1), (0xFFFFFFFF, (1 << 25) - 1),
+                           (rng.getrandbits(32), (1 << 25) + rng.randrange(1 << 20)),
+                           (rng.getrandbits(32), rng.randrange(1 << 25, 1 << 32))))
+    d = rng.randrange(1, 1 << rng.choice((1, 8, 16, 20, 24, 25)))
+    if k == 6:
+        return 128 * d + rng.randrange(-2, 3), d
+    return min(0xFFFFFFFF, d * rng.randrange(128) + rng.randrange(d)), d
 
 
 def _rest_case(rng, i):
@@ -96,7 +111,7 @@ def _rest_case(rng, i):
     return g, b, rg
 
 
-def _det_record(w, n, v, sh, rest):
+def _det_record(w, n, v, sh, rest, ratio):
     rec = []
     for x in w:
         rec += _s32(x)
@@ -105,19 +120,21 @@ def _det_record(w, n, v, sh, rest):
         rec += _s32(x)
     rec.append(sh)
     g, b, rg = rest
-    for x in g + b + [rg]:
+    for x in g + b + [rg, *ratio]:
         rec += _s32(x)
     assert len(rec) == DET_WORDS
     return rec
 
 
-def _det_expected(w, n, v, sh, rest):
+def _det_expected(w, n, v, sh, rest, ratio):
     u, nu = fx.unit_n(v)
     ws = [x << sh for x in w[:n]] + [0] * (4 - n)
     g, b, rg = rest
     d = [x - y for x, y in zip(g, b)]
     d2 = 0xFFFFFFFF if any(abs(x) >= rg for x in d) else fx.rest_d2(d)
-    return [fx.u2s(fx.unit_sq2x(ws[:n])), nu, u[2], nu, *u, *ws, fx.u2s(d2)]
+    rn, rd = ratio
+    return [fx.u2s(fx.unit_sq2x(ws[:n])), nu, u[2], nu, *u, *ws, fx.u2s(d2),
+            fx.u2s(rn // rd if rd else 0xFFFFFFFF)]
 
 
 def test_det_unit_w_rest_d2_and_unit_z_bit_exact_on_the_msp430(mcu_build):
@@ -125,10 +142,11 @@ def test_det_unit_w_rest_d2_and_unit_z_bit_exact_on_the_msp430(mcu_build):
     dq__msp430_unit_w (shifts 0..28 with the word move, both k branches, the S = 2^58
     boundary, |w_i| = 2^29, n = 1..4) and
     dq_vec3_unit_z / dq_vec3_unit (which run it on this build) in the simulated MSP430F1611
-    (mspdebug) give the Python models' values; dq_vec3_unit_z's (|v|, u_z) are dq_vec3_unit's."""
+    (mspdebug) give the Python models' values; dq_vec3_unit_z's (|v|, u_z) are dq_vec3_unit's;
+    detect.c's dq__ratio_quotient (its MSP430 word form) gives floor(n / d)."""
     from msp430_support import image, run_records
     cases = _det_cases()
-    got = run_records(image("det_helpers"), [_det_record(*c) for c in cases], DET_WORDS, 12,
+    got = run_records(image("det_helpers"), [_det_record(*c) for c in cases], DET_WORDS, 13,
                       info="det helpers")
     bad = [(c, g, e) for c, g, e in zip(cases, got, (_det_expected(*c) for c in cases)) if g != tuple(e)]
     assert bad == []
@@ -143,3 +161,8 @@ def test_det_unit_w_rest_d2_and_unit_z_bit_exact_on_the_msp430(mcu_build):
     ds = [abs(x - y) for c in cases for x, y in zip(c[4][0], c[4][1]) if max(abs(p - q) for p, q in zip(c[4][0], c[4][1])) < c[4][2]]
     assert any(a < 65536 for a in ds) and any(a >= 65536 for a in ds)
     assert any(abs(x - y) == c[4][2] - 1 for c in cases for x, y in zip(c[4][0], c[4][1]))
+    # dq__ratio_quotient: most of the 0..127 quotients, the delegations (>= 128, d >= 2^25, d = 0)
+    rq = [(n // d if d else None, d) for n, d in (c[5] for c in cases)]
+    assert len({q for q, _ in rq if q is not None and q < 128}) > 100
+    assert any(q is not None and q >= 128 and d < 1 << 25 for q, d in rq)
+    assert any(d >= 1 << 25 for _, d in rq) and any(d == 0 for _, d in rq)

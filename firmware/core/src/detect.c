@@ -12,11 +12,12 @@ bool detect_quasistatic(const dipahrs_config_t *cfg, int32_t acc_norm_q16)
     return acc_norm_q16 >= cfg->qs_lo_q16 && acc_norm_q16 <= cfg->qs_hi_q16;
 }
 
-/* floor(n / d) for the ratio of the test that fired (round 4, engineer B2): the same value as
+/* dq__ratio_quotient (internal.h; tests/test_core_det.py runs it in the det_helpers image):
+ * floor(n / d) for the ratio of the test that fired (round 4, engineer B2): the same value as
  * dq_udiv32 (d = 0 and quotients >= 128 are delegated to it). d < 2^25: 64·d and 128·d fit 32
  * bits; n < 128·d: seven restoring steps, dd = 64·d, 32·d, ..., d (exact halvings, no variable
  * 32-bit shifts); dq_udiv32's 32-bit shift-and-subtract loop took ~1,900 cycles on the MSP430. */
-static uint32_t ratio_quotient(uint32_t n, uint32_t d)
+uint32_t dq__ratio_quotient(uint32_t n, uint32_t d)
 {
     unsigned i, q = 0;
     if (d == 0u || dq__geu32(d, (uint32_t)1 << 25)) return dq_udiv32(n, d);
@@ -87,7 +88,7 @@ detect_result_t detect_distortion(dipahrs_state_t *st, const int32_t m_w[3], uin
         }
     }
     if (r.fired != DIPAHRS_FIRED_HEADING) st->reject_us = 0;
-    if (r.fired != DIPAHRS_FIRED_NONE) r.ratio_n = ratio_quotient(dev, unit);
+    if (r.fired != DIPAHRS_FIRED_NONE) r.ratio_n = dq__ratio_quotient(dev, unit);
     return r;
 }
 

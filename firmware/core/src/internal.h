@@ -60,6 +60,8 @@ typedef struct {
 /* m_w: the field in the tilt-corrected earth frame (R(q_tilt)·m), where 'down' is −e_z: the
  * dip is atan2(−m_z, |m_xy|), the strength |m_w| = |m| */
 detect_result_t detect_distortion(dipahrs_state_t *st, const int32_t m_w[3], uint32_t dt_us);
+/* floor(n / d) (d = 0: UINT32_MAX, as dq_udiv32), fast for d < 2^25 and quotients < 128 */
+uint32_t dq__ratio_quotient(uint32_t n, uint32_t d);
 int32_t distortion_weight_q30(uint8_t fired, uint32_t ratio_n);
 
 /* measure.c */

@@ -7,21 +7,22 @@
  *
  * Record (16 words): w[4] (int32, low word first, words 0..7; |w_i|·2^s <= 2^29), nw (word 8,
  * 1..4), v[3] (words 9..14), s (word 15, 0..28), g[3] (words 16..21), b[3] (words 22..27),
- * rg (words 28..29). Emits, in order (all 32-bit):
+ * rg (words 28..29), rn (words 30..31), rd (words 32..33). Emits, in order (all 32-bit):
  *   r = dq__msp430_unit_w(w, ws, nw, s)
  *   n, uz            n = dq_vec3_unit_z(v, &uz)
  *   n, u[3]          n = dq_vec3_unit(v, u)
  *   ws[4]            (ws[i] = 0 for i >= nw)
  *   dq__msp430_rest_d2(g, b, rg)
+ *   dq__ratio_quotient(rn, rd)       (detect.c's ratio division, its MSP430 word form)
  */
 #include <stdint.h>
 
 #include "bench.h"
 #include "../../../core/src/internal.h"
 
-const uint16_t bench_kernel_record_words = 30;
+const uint16_t bench_kernel_record_words = 34;
 
-static int32_t r_out[12];
+static int32_t r_out[13];
 
 void bench_kernel_init(void)
 {
@@ -53,10 +54,11 @@ void bench_kernel_step(const int16_t *rec)
     for (i = 0; i < 3u; i++) g[i] = s32_of(rec + 16u + 2u * i);
     for (i = 0; i < 3u; i++) b[i] = s32_of(rec + 22u + 2u * i);
     r_out[11] = (int32_t)dq__msp430_rest_d2(g, b, (uint32_t)s32_of(rec + 28));
+    r_out[12] = (int32_t)dq__ratio_quotient((uint32_t)s32_of(rec + 30), (uint32_t)s32_of(rec + 32));
 }
 
 void bench_kernel_emit(void)
 {
     unsigned i;
-    for (i = 0; i < 12u; i++) bench_out_s32(r_out[i]);
+    for (i = 0; i < 13u; i++) bench_out_s32(r_out[i]);
 }
