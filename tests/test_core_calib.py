@@ -164,7 +164,8 @@ def _run_both(cnt, settings, dt_us=5000):
 # the unit vector, the tilt quaternion, the heading field and the product (a few 2^-30 each) and
 # the int64 → int32 reduction of the sums (relative 2^-29): measured worst 2e-4° over 350
 # seeded cases; 2e-3° leaves a factor 10 and is 60 times below this branch's equivalence budget
-# (max 0.12°). Exactly upside down TRIAD itself is ill-conditioned (the tilt axis is the noise's
+# (max 0.12°). Round 7 (engineer E): calib_output's heading by dq_atan2_fast_ba (max error 2e-6 rad,
+# 1.2e-4°; was dq_atan2_ba, 3e-8 rad) — still a factor 10 below the bound. Exactly upside down TRIAD itself is ill-conditioned (the tilt axis is the noise's
 # direction; fixed and float triad() alike): there only the tilt is compared (next test).
 CAL_MAX_DEG = 2e-3
 

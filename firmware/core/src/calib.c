@@ -395,7 +395,11 @@ static int32_t half(int32_t x)
  * atan2 needs e only up to the positive factor h. Same rotation as triad(), other roundings
  * (a few Q30 LSB in e, far below the output's resolution: tests/test_core_calib.py bounds the
  * output against the reference's); near upside down (h < 1/16, where e loses bits) it is
- * triad() itself. The final calibration (calib_finish) uses calib_triad64, unchanged. */
+ * triad() itself. The final calibration (calib_finish) uses calib_triad64, unchanged.
+ * Round 7 (engineer E): the heading angle by dq_atan2_fast_ba (as triad() uses; max error 2e-6 rad)
+ * instead of dq_atan2_ba (3e-8 rad): calib.c was dq_atan2_ba's only caller, its 514 bytes leave the
+ * image; the calibration-phase output moves by up to ~2e-6 rad, the end state (calib_finish) and
+ * every filter output after it are unchanged. */
 void calib_output(const int64_t acc[3], const int64_t mag[3], int32_t q[4])
 {
     int32_t a[3], m[3], u[3], qt[4], e[2], h, w = 0;
@@ -435,7 +439,7 @@ void calib_output(const int64_t acc[3], const int64_t mag[3], int32_t q[4])
     for (j = 0; j < 2u; j++) {
         e[j] = dq_mul_s32_s32_q30(h, m[j] - dq_mul_s32_s32_q30(u[j], m[2])) - dq_mul_s32_s32_q30(u[j], w);
     }
-    quat_rot_z_mul(dq_atan2_ba(e[0], e[1]), qt, q);   /* (0, 0) → 0 */
+    quat_rot_z_mul(dq_atan2_fast_ba(e[0], e[1]), qt, q);   /* (0, 0) → 0 */
 }
 
 /* round(*s / n) (half away from zero), saturated to int32; n > 0. */

@@ -116,6 +116,12 @@ static void set_dt(dipahrs_state_t *st, uint32_t dt_us)
     static const uint16_t alpha_off[4] = {
         (uint16_t)offsetof(dipahrs_state_t, alpha_acc), (uint16_t)offsetof(dipahrs_state_t, alpha_psi),
         (uint16_t)offsetof(dipahrs_state_t, beta_mag), (uint16_t)offsetof(dipahrs_state_t, a_bias)};
+    static const uint16_t dt_off[3] = {
+        (uint16_t)offsetof(dipahrs_state_t, lag_dt_q30), (uint16_t)offsetof(dipahrs_state_t, s_t_q30),
+        (uint16_t)offsetof(dipahrs_state_t, s_h_q30)};
+    static const uint8_t set_off[3] = {
+        (uint8_t)offsetof(dipahrs_settings_t, mag_lag_q24), (uint8_t)offsetof(dipahrs_settings_t, sigma_tilt_q24),
+        (uint8_t)offsetof(dipahrs_settings_t, sigma_heading_q24)};
     const dipahrs_settings_t *s = &st->settings;
     const dipahrs_config_t *c = &st->cfg;
     uint64_t p;
@@ -128,9 +134,12 @@ static void set_dt(dipahrs_state_t *st, uint32_t dt_us)
         *(int32_t *)(void *)((unsigned char *)st + alpha_off[i]) =
             alpha_q30(dt_us, DQ_CU32_AT(c, DQ_US_OFF[3u + i]), ((const uint8_t *)c)[DQ_SH_OFF[i]]);
     }
-    st->lag_dt_q30 = dq_mul_s32_s32_shr(s->mag_lag_q24, st->dt_q30, 24u);
-    st->s_t_q30 = dq_mul_s32_s32_shr(s->sigma_tilt_q24, st->dt_q30, 24u);
-    st->s_h_q30 = dq_mul_s32_s32_shr(s->sigma_heading_q24, st->dt_q30, 24u);
+    /* lag_dt, s_t, s_h = (mag_lag, sigma_tilt, sigma_heading)·dt (Q24 · Q30 → Q30, rounded as
+     * dq_mul_s32_s32_shr; round 7, engineer E: one loop over member offsets, the same values) */
+    for (i = 0; i < 3u; i++) {
+        *(int32_t *)(void *)((unsigned char *)st + dt_off[i]) =
+            dq_mul_s32_s32_shr(*(const int32_t *)(const void *)((const unsigned char *)s + set_off[i]), st->dt_q30, 24u);
+    }
     /* ε₁ = (½·eps_rel·σ_t·dt)² as a 16-bit mantissa and exponent */
     p = (uint64_t)(uint32_t)s->lik_eps_rel_q24 * (uint32_t)st->s_t_q30;   /* ½·eps_rel·s_t · 2^55 */
     if (p == 0u) {
@@ -259,14 +268,15 @@ static void propagate(const int32_t q[4], const int32_t gyr_q23[3], int32_t half
         quat_add_mul14(q, p, qq);
     } else {
         /* |2h_i| <= 2^29.7 and |4h_i| <= 2^30.7 fit int32: h²/2^28 = (2h)²/2^30, h·s/2^28 = (4h)·s/2^30 */
-        hh = dq_mul_s32_s32_q30(h[0] * 2, h[0] * 2) + dq_mul_s32_s32_q30(h[1] * 2, h[1] * 2)
-           + dq_mul_s32_s32_q30(h[2] * 2, h[2] * 2);                        /* Q28, <= 7.68 */
-        p[0] = ((int32_t)1 << 28) - dq_asr32(hh, 1u) - (int32_t)((uint32_t)hh & 1u);
+        hh = 0;
+        for (i = 0; i < 3u; i++) hh += dq_mul_s32_s32_q30(h[i] * 2, h[i] * 2);   /* Q28, <= 7.68 */
         s = ((int32_t)1 << 28) - dq_mul_s32_s32_q30(hh, 178956971);         /* 1 − hh/6 */
-        for (i = 0; i < 3u; i++) p[i + 1u] = dq_mul_s32_s32_q30(h[i] * 4, s);
-        if (hh < ((int32_t)1 << 24)) {
-            /* |h| < 1/4: p·4 (Q30) fits, and q ⊗ p is a near-unit Q30 quaternion */
-            for (i = 0; i < 4u; i++) p[i] *= 4;
+        /* p_0 = 2^28 − ceil(hh/2) (= − floor(hh/2) − [hh odd]; hh + 1 fits), p_i = (4h)·s/2^30;
+         * |h| < 1/4 (hh < 2^24): p·4 (Q30) fits, and q ⊗ p is a near-unit Q30 quaternion (round 7,
+         * engineer E: one loop, the same values) */
+        for (i = 0; i < 4u; i++) {
+            int32_t v = (i == 0u) ? ((int32_t)1 << 28) - dq_asr32(hh + 1, 1u) : dq_mul_s32_s32_q30(h[i - 1u] * 4, s);
+            p[i] = (hh < ((int32_t)1 << 24)) ? v * 4 : v;
         }
         dq_quat_mul(q, p, qq);                          /* hh >= 2^24: Q28 · Q30 → |qq| ≈ 1/4 */
         if (hh >= ((int32_t)1 << 24)) {
@@ -291,9 +301,12 @@ static void propagate(const int32_t q[4], const int32_t gyr_q23[3], int32_t half
  * sign is not a's */
 static int32_t add_sat32(int32_t a, int32_t b, bool sub)
 {
-    int32_t r = dq_u2s32(sub ? (uint32_t)a - (uint32_t)b : (uint32_t)a + (uint32_t)b);
-    if (((a < 0) != (b < 0)) == sub && (r < 0) != (a < 0)) return (a < 0) ? INT32_MIN : INT32_MAX;
-    return r;
+    /* (round 7, engineer E: as one add with carry, a − b = a + ~b + 1; the overflow bit is
+     * ((a ^ r) & (b' ^ r))'s sign, the saturated value 2^31 − 1 + [a < 0]: the same values) */
+    uint32_t ua = (uint32_t)a, ub = sub ? ~(uint32_t)b : (uint32_t)b;
+    uint32_t r = ua + ub + (uint32_t)sub;
+    if ((((ua ^ r) & (ub ^ r)) >> 31) != 0u) r = 0x7FFFFFFFu + (ua >> 31);
+    return dq_u2s32(r);
 }
 
 /* out = a × b by Q30 products (a Q30, b any Q), each difference saturated to int32 (within
@@ -480,25 +493,53 @@ static void track_bias(dipahrs_state_t *st, const int32_t gyr_q23[3], int32_t ac
     }
 }
 
-static void set_out(dipahrs_state_t *st, const int32_t q[4], bool distorted, uint8_t fired, bool quasi,
-                    bool calibrating, int32_t k, int32_t norm_dev, int32_t dip_dev, int32_t dpsi)
+/* d[0..3] = s[0..3] (one out-of-line copy for the quaternion copies off the correction path) */
+static void quat_copy(int32_t d[4], const int32_t s[4])
+{
+    unsigned i;
+    for (i = 0; i < 4u; i++) d[i] = s[i];
+}
+
+/* The output of a sample without correction (restart, the calibration phase, gyro-only dead
+ * reckoning): q, the flags given (DIPAHRS_OUT_QUASISTATIC / DIPAHRS_OUT_CALIBRATING), nothing
+ * fired, k = 1, the deviations and dpsi 0. (Round 7, engineer E: its three callers passed the
+ * same six constants; one three-argument function, the same fields.) */
+static void set_out(dipahrs_state_t *st, const int32_t q[4], uint8_t flags)
 {
     dipahrs_output_t *o = &st->out;
-    unsigned i;
-    for (i = 0; i < 4u; i++) o->q[i] = q[i];
-    o->flags = (uint8_t)((distorted ? DIPAHRS_OUT_DISTORTED : 0u) | (quasi ? DIPAHRS_OUT_QUASISTATIC : 0u)
-                         | (calibrating ? DIPAHRS_OUT_CALIBRATING : 0u));
-    o->fired = fired;
-    o->k_q30 = k;
-    o->norm_dev_q16 = norm_dev;
-    o->dip_dev_ba = dip_dev;
-    o->dpsi_ba = dpsi;
+    quat_copy(o->q, q);
+    o->flags = flags;
+    o->fired = DIPAHRS_FIRED_NONE;
+    o->k_q30 = DQ_ONE_Q30;
+    o->norm_dev_q16 = 0;
+    o->dip_dev_ba = 0;
+    o->dpsi_ba = 0;
+}
+
+/* One rest-calibration sample (update_one's calibration phase; round 7, engineer E: a function of
+ * its own, and the end test t_cal·2 + dt >= calib·2 in 32-bit words instead of 64-bit sums, the
+ * same truth value: t >= c, or else d = c − t > 0 and 2d <= dt, i.e. d <= floor(dt / 2)). */
+static void calib_step(dipahrs_state_t *st, const int32_t gyr_raw[3], const int32_t acc[3],
+                       const int32_t mag[3], uint32_t dt_us)
+{
+    int32_t q[4], unit[3], an;
+    uint32_t t, c;
+    an = dq_vec3_unit(acc, unit);                       /* calibration: exact norm and direction */
+    calib_accumulate(st, gyr_raw, acc, mag, unit, an, dt_us);
+    calib_output(st->sum_acc, st->sum_mag, q);
+    t = st->t_cal_us;
+    c = st->cfg.calib_us;
+    if (t >= c || c - t <= (dt_us >> 1)) {              /* t_cal >= calib − dt/2, in integers */
+        calib_finish(st);
+        quat_copy(q, st->q);
+    }
+    set_out(st, q, (uint8_t)((detect_quasistatic(&st->cfg, an) ? DIPAHRS_OUT_QUASISTATIC : 0u) | DIPAHRS_OUT_CALIBRATING));
 }
 
 static void update_one(dipahrs_state_t *st, const dipahrs_raw_t *raw, uint32_t dt_us)
 {
     const dipahrs_settings_t *s = &st->settings;
-    int32_t gyr_raw[3], acc[3], mag[3], gyr[3], unit[3], q_prior[4], a_w[3], up_e[3];
+    int32_t gyr_raw[3], acc[3], mag[3], gyr[3], q_prior[4], a_w[3], up_e[3];
     int32_t q_tilt[4], m_w[3], q_meas[4], up_s[3], an, dpsi_inst, dpsi, k, shrink;
     int32_t *const q_post = st->q;                      /* pf_update writes the state directly (it
                                                          * does not read st->q): no final copy */
@@ -512,16 +553,7 @@ static void update_one(dipahrs_state_t *st, const dipahrs_raw_t *raw, uint32_t d
     calib_apply(&st->cal[DIPAHRS_SENSOR_MAG], raw->mag, mag);
     if (dt_us != st->dt_us) set_dt(st, dt_us);
     if (st->phase == PHASE_CALIBRATING) {
-        int32_t q[4];
-        an = dq_vec3_unit(acc, unit);                   /* calibration: exact norm and direction */
-        calib_accumulate(st, gyr_raw, acc, mag, unit, an, dt_us);
-        calib_output(st->sum_acc, st->sum_mag, q);
-        /* t_cal >= calib − dt/2, in integers */
-        if ((uint64_t)st->t_cal_us * 2u + dt_us >= (uint64_t)st->cfg.calib_us * 2u) {
-            calib_finish(st);
-            for (i = 0; i < 4u; i++) q[i] = st->q[i];
-        }
-        set_out(st, q, false, DIPAHRS_FIRED_NONE, detect_quasistatic(&st->cfg, an), true, DQ_ONE_Q30, 0, 0, 0);
+        calib_step(st, gyr_raw, acc, mag, dt_us);
         return;
     }
 
@@ -534,8 +566,8 @@ static void update_one(dipahrs_state_t *st, const dipahrs_raw_t *raw, uint32_t d
     quasi = detect_quasistatic(&st->cfg, an);
 
     if (!s->correct) {                                  /* gyro-only dead reckoning */
-        for (i = 0; i < 4u; i++) st->q[i] = q_prior[i];
-        set_out(st, q_prior, false, DIPAHRS_FIRED_NONE, quasi, false, DQ_ONE_Q30, 0, 0, 0);
+        quat_copy(st->q, q_prior);
+        set_out(st, q_prior, (uint8_t)(quasi ? DIPAHRS_OUT_QUASISTATIC : 0u));
         return;
     }
 
@@ -552,9 +584,8 @@ static void update_one(dipahrs_state_t *st, const dipahrs_raw_t *raw, uint32_t d
 
     /* 'up' in the earth frame (tilt; direction only, |up_e| = 1 within 2e-4); 'down' for the
      * dip is −e_z of the tilt-corrected frame */
-    up_e[0] = 0; up_e[1] = 0; up_e[2] = DQ_ONE_Q30;
-    if ((s->tilt_lowpass || quasi) && dq_vec3_dir(s->tilt_lowpass ? st->acc_e_q16 : a_w, up_e) == 0) {
-        up_e[2] = DQ_ONE_Q30;                           /* zero vector (u = 0): keep e_z */
+    if (!((s->tilt_lowpass || quasi) && dq_vec3_dir(s->tilt_lowpass ? st->acc_e_q16 : a_w, up_e) != 0)) {
+        up_e[0] = 0; up_e[1] = 0; up_e[2] = DQ_ONE_Q30;   /* not used, or a zero vector: e_z */
     }
     /* R(q⁻)ᵀ·e_z for the particle filter (Q30; pf_update's Q15 rounding gives 2·r16 back) */
     for (i = 0; i < 3u; i++) up_s[i] = (int32_t)r16[6u + i] * 65536;
@@ -647,7 +678,7 @@ DQ_COLD static void restart(dipahrs_state_t *st)
     for (i = 0; i < (unsigned)DIPAHRS_MAX_PARTICLES; i++) st->lanes[i] = 1u;
     dq_seed_lanes(st->lanes, st->settings.seed, st->settings.particles);
     st->dt_us = 0u;       /* force the dt cache */
-    set_out(st, st->q, false, DIPAHRS_FIRED_NONE, false, true, DQ_ONE_Q30, 0, 0, 0);
+    set_out(st, st->q, (uint8_t)DIPAHRS_OUT_CALIBRATING);
 }
 
 DQ_COLD dipahrs_result_t dipahrs_init(dipahrs_state_t *st)
