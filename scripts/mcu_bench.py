@@ -158,6 +158,8 @@ HISTORY = [
     ("wip/tilt5 merged on main (make mcu-bench, 600 updates; SLAU049 37,626, worst 38,219; mspdebug worst 39,762)", 39123),
     # engineer A (round 6, wip/fcal): rest-calibration flash; quick bench, 200 updates (main 39,139 there)
     ("wip/fcal: calib.c for size, same values (F1611 image 42,352 -> 39,846 B; clean updates unchanged; calibration sample SLAU049 21,421 -> 20,863)", 39139),
+    # engineer E (round 7, wip/fhot): per-sample flash; quick bench, 200 updates (main 39,139 there)
+    ("wip/fhot: filter.c per-sample code smaller (ADD/ADDC, CMP/SUBC helpers, calib_step, loops), calib_output by dq_atan2_fast_ba (F1611 image 37,110 -> 35,594 B; SLAU049 37,641 -> 37,526, worst 38,223 -> 38,075)", 38968),
 ]
 
 
