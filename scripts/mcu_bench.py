@@ -171,6 +171,8 @@ HISTORY = [
     # engineer F (round 7, wip/fmeas): measurement / detection / shared-helper flash; quick bench, 200 updates (main 39,139 there)
     ("wip/fmeas: dq_invsqrt_u16 in 16-bit words (ADD/ADC, RLA/RLC roundings; same values; SLAU049 37,641 -> 37,560)", 39034),
     ("wip/fmeas: 32-bit compares/abs/adds as word forms in detect_distortion, ratio_quotient, asin, normalize, unit_n, measure_quat, shr, sdiv64, rotmat, quat_mul_conj; compact range table (same values; F1611 image 37,110 -> 35,764 B; SLAU049 37,474, worst 38,059)", 38927),
+    # engineer E (round 7, wip/fhot): per-sample flash; quick bench, 200 updates (main 39,139 there)
+    ("wip/fhot: filter.c per-sample code smaller (ADD/ADDC, CMP/SUBC helpers, calib_step, loops), calib_output by dq_atan2_fast_ba (F1611 image 37,110 -> 35,594 B; SLAU049 37,641 -> 37,526, worst 38,223 -> 38,075)", 38968),
 ]
 
 

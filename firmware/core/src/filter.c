@@ -8,6 +8,41 @@
 
 static const unsigned SENSOR_Q[3] = {23u, 16u, 16u};   /* gyr rad/s Q23, acc m/s² Q16, mag Q16 */
 
+/* a + b and a − b modulo 2^32 (two's complement wrap; the callers' bounds exclude overflow where
+ * they need the exact sum). Round 7 (engineer E): on the MSP430 one ADD/ADDC or SUB/SUBC pair
+ * (clang 14 builds the carry of a 32-bit add from a compare and a select: 12–16 bytes and as many
+ * cycles more per sum); the C elsewhere. Same values either way. */
+#if defined(__MSP430__)
+DQ_FORCE_INLINE int32_t add32(int32_t a, int32_t b)
+{
+    uint16_t lo = (uint16_t)(uint32_t)a, hi = (uint16_t)((uint32_t)a >> 16);
+    __asm__("add %2, %0\n\taddc %3, %1" : "+r"(lo), "+r"(hi)
+            : "r"((uint16_t)(uint32_t)b), "r"((uint16_t)((uint32_t)b >> 16)) : "cc");
+    return (int32_t)(((uint32_t)hi << 16) | lo);      /* two's complement on this target */
+}
+DQ_FORCE_INLINE int32_t sub32(int32_t a, int32_t b)
+{
+    uint16_t lo = (uint16_t)(uint32_t)a, hi = (uint16_t)((uint32_t)a >> 16);
+    __asm__("sub %2, %0\n\tsubc %3, %1" : "+r"(lo), "+r"(hi)
+            : "r"((uint16_t)(uint32_t)b), "r"((uint16_t)((uint32_t)b >> 16)) : "cc");
+    return (int32_t)(((uint32_t)hi << 16) | lo);
+}
+/* a < b (unsigned) as CMP/SUBC on the words and the borrow (SUBC r, r: 0 or all ones) */
+DQ_FORCE_INLINE bool ltu32(uint32_t a, uint32_t b)
+{
+    uint16_t h = (uint16_t)(a >> 16), r;
+    __asm__("cmp %3, %2\n\tsubc %4, %1\n\tsubc %0, %0" : "=r"(r), "+r"(h)
+            : "r"((uint16_t)a), "r"((uint16_t)b), "r"((uint16_t)(b >> 16)) : "cc");
+    return r != 0u;
+}
+#else
+DQ_FORCE_INLINE bool ltu32(uint32_t a, uint32_t b) { return a < b; }
+DQ_FORCE_INLINE int32_t add32(int32_t a, int32_t b) { return dq_u2s32((uint32_t)a + (uint32_t)b); }
+DQ_FORCE_INLINE int32_t sub32(int32_t a, int32_t b) { return dq_u2s32((uint32_t)a - (uint32_t)b); }
+#endif
+/* a < b (signed): the unsigned order of the values offset by 2^31 */
+DQ_FORCE_INLINE bool lts32(int32_t a, int32_t b) { return ltu32((uint32_t)a ^ 0x80000000u, (uint32_t)b ^ 0x80000000u); }
+
 /* ------------------------------------------------------------------ settings → configuration */
 
 /* sat32(round(x·2^k / d)) (rounded half away from zero, dq_sdiv64_32_round), 1 <= k <= 31, d > 0;
@@ -29,7 +64,7 @@ static int32_t deg_q16_to_ba(int32_t deg_q16)
 /* a − b when a > b, else 0 */
 DQ_COLD static int32_t sub_pos(int32_t a, int32_t b)
 {
-    return (a > b) ? a - b : 0;
+    return (a > b) ? sub32(a, b) : 0;
 }
 
 /* 1/tau as inv = 2^(30+sh) / tau_us with sh = bitlen(tau_us) − 1 (inv in (2^29, 2^30]),
@@ -42,7 +77,8 @@ DQ_COLD static void recip_tau(uint32_t tau_us, uint32_t *inv, uint8_t *sh)
     if (tau_us == 0u) { *inv = 0u; *sh = 0u; return; }
     b = dq_bitlen32(tau_us) - 1u;
     nh = (b >= 2u) ? ((uint32_t)1 << (b - 2u)) : 0u;
-    nl = ((b >= 2u) ? 0u : ((uint32_t)1 << (30u + b))) + (tau_us >> 1);   /* no carry: b < 2 → tau_us < 4 */
+    nl = (b >= 2u) ? 0u : ((b == 0u) ? 0x40000000u : 0x80000000u);       /* 2^(30+b) for b < 2 */
+    nl = (uint32_t)add32(dq_u2s32(nl), dq_u2s32(tau_us >> 1));               /* no carry: b < 2 → tau_us < 4 */
     *inv = (uint32_t)dq_udiv64_32(((uint64_t)nh << 32) | nl, tau_us);
     *sh = (uint8_t)b;
 }
@@ -85,9 +121,9 @@ DQ_COLD static void derive(dipahrs_config_t *c, const dipahrs_settings_t *s)
     int32_t rg;
     unsigned i;
     c->qs_lo_q16 = sub_pos(s->gravity_q16, s->acc_tol_q16);
-    c->qs_hi_q16 = s->gravity_q16 + s->acc_tol_q16;
+    c->qs_hi_q16 = add32(s->gravity_q16, s->acc_tol_q16);
     c->rest_lo_q16 = sub_pos(s->gravity_q16, s->rest_acc_q16);
-    c->rest_hi_q16 = s->gravity_q16 + s->rest_acc_q16;
+    c->rest_hi_q16 = add32(s->gravity_q16, s->rest_acc_q16);
     rg = dq_rshr32(s->rest_gyr_q24, 1u);
     c->rest_gyr_q23 = rg;
     c->rest_gyr2_q30 = (uint32_t)dq_mul_s32_s32_q30(rg * 128, rg * 128);
@@ -116,6 +152,12 @@ static void set_dt(dipahrs_state_t *st, uint32_t dt_us)
     static const uint16_t alpha_off[4] = {
         (uint16_t)offsetof(dipahrs_state_t, alpha_acc), (uint16_t)offsetof(dipahrs_state_t, alpha_psi),
         (uint16_t)offsetof(dipahrs_state_t, beta_mag), (uint16_t)offsetof(dipahrs_state_t, a_bias)};
+    static const uint16_t dt_off[3] = {
+        (uint16_t)offsetof(dipahrs_state_t, lag_dt_q30), (uint16_t)offsetof(dipahrs_state_t, s_t_q30),
+        (uint16_t)offsetof(dipahrs_state_t, s_h_q30)};
+    static const uint8_t set_off[3] = {
+        (uint8_t)offsetof(dipahrs_settings_t, mag_lag_q24), (uint8_t)offsetof(dipahrs_settings_t, sigma_tilt_q24),
+        (uint8_t)offsetof(dipahrs_settings_t, sigma_heading_q24)};
     const dipahrs_settings_t *s = &st->settings;
     const dipahrs_config_t *c = &st->cfg;
     uint64_t p;
@@ -128,9 +170,12 @@ static void set_dt(dipahrs_state_t *st, uint32_t dt_us)
         *(int32_t *)(void *)((unsigned char *)st + alpha_off[i]) =
             alpha_q30(dt_us, DQ_CU32_AT(c, DQ_US_OFF[3u + i]), ((const uint8_t *)c)[DQ_SH_OFF[i]]);
     }
-    st->lag_dt_q30 = dq_mul_s32_s32_shr(s->mag_lag_q24, st->dt_q30, 24u);
-    st->s_t_q30 = dq_mul_s32_s32_shr(s->sigma_tilt_q24, st->dt_q30, 24u);
-    st->s_h_q30 = dq_mul_s32_s32_shr(s->sigma_heading_q24, st->dt_q30, 24u);
+    /* lag_dt, s_t, s_h = (mag_lag, sigma_tilt, sigma_heading)·dt (Q24 · Q30 → Q30, rounded as
+     * dq_mul_s32_s32_shr; round 7, engineer E: one loop over member offsets, the same values) */
+    for (i = 0; i < 3u; i++) {
+        *(int32_t *)(void *)((unsigned char *)st + dt_off[i]) =
+            dq_mul_s32_s32_shr(*(const int32_t *)(const void *)((const unsigned char *)s + set_off[i]), st->dt_q30, 24u);
+    }
     /* ε₁ = (½·eps_rel·σ_t·dt)² as a 16-bit mantissa and exponent */
     p = (uint64_t)(uint32_t)s->lik_eps_rel_q24 * (uint32_t)st->s_t_q30;   /* ½·eps_rel·s_t · 2^55 */
     if (p == 0u) {
@@ -242,7 +287,7 @@ static void propagate(const int32_t q[4], const int32_t gyr_q23[3], int32_t half
         uint32_t m = dq_abs32(v);
         if (m >= (uint32_t)hsmall) {
             small = false;
-            if (m > (uint32_t)hmax) v = (v < 0) ? -hmax : hmax;
+            if (ltu32((uint32_t)hmax, m)) v = (v < 0) ? -hmax : hmax;
         }
         h[i] = v;
     }
@@ -251,22 +296,23 @@ static void propagate(const int32_t q[4], const int32_t gyr_q23[3], int32_t half
         int32_t h40 = 0;
         for (i = 0; i < 3u; i++) {
             a[i] = (int16_t)dq_rshr32(h[i], 8u);                /* |a| <= 2^14 */
-            h40 += dq_mul_s16(a[i], a[i]);
+            h40 = add32(h40, dq_mul_s16(a[i], a[i]));
         }
         k = dq_mul_s16_q15((int16_t)dq_rshr32(h40, 16u), 21845);
         p[0] = -dq_rshr32(h40, 11u);
-        for (i = 0; i < 3u; i++) p[i + 1u] = h[i] * 4 - dq_rshr32(dq_mul_s16(a[i], k), 16u);
+        for (i = 0; i < 3u; i++) p[i + 1u] = sub32(h[i] * 4, dq_rshr32(dq_mul_s16(a[i], k), 16u));
         quat_add_mul14(q, p, qq);
     } else {
         /* |2h_i| <= 2^29.7 and |4h_i| <= 2^30.7 fit int32: h²/2^28 = (2h)²/2^30, h·s/2^28 = (4h)·s/2^30 */
-        hh = dq_mul_s32_s32_q30(h[0] * 2, h[0] * 2) + dq_mul_s32_s32_q30(h[1] * 2, h[1] * 2)
-           + dq_mul_s32_s32_q30(h[2] * 2, h[2] * 2);                        /* Q28, <= 7.68 */
-        p[0] = ((int32_t)1 << 28) - dq_asr32(hh, 1u) - (int32_t)((uint32_t)hh & 1u);
-        s = ((int32_t)1 << 28) - dq_mul_s32_s32_q30(hh, 178956971);         /* 1 − hh/6 */
-        for (i = 0; i < 3u; i++) p[i + 1u] = dq_mul_s32_s32_q30(h[i] * 4, s);
-        if (hh < ((int32_t)1 << 24)) {
-            /* |h| < 1/4: p·4 (Q30) fits, and q ⊗ p is a near-unit Q30 quaternion */
-            for (i = 0; i < 4u; i++) p[i] *= 4;
+        hh = 0;
+        for (i = 0; i < 3u; i++) hh = add32(hh, dq_mul_s32_s32_q30(h[i] * 2, h[i] * 2));   /* Q28, <= 7.68 */
+        s = sub32((int32_t)1 << 28, dq_mul_s32_s32_q30(hh, 178956971));     /* 1 − hh/6 */
+        /* p_0 = 2^28 − ceil(hh/2) (= − floor(hh/2) − [hh odd]; hh + 1 fits), p_i = (4h)·s/2^30;
+         * |h| < 1/4 (hh < 2^24): p·4 (Q30) fits, and q ⊗ p is a near-unit Q30 quaternion (round 7,
+         * engineer E: one loop, the same values) */
+        for (i = 0; i < 4u; i++) {
+            int32_t v = (i == 0u) ? sub32((int32_t)1 << 28, dq_asr32(add32(hh, 1), 1u)) : dq_mul_s32_s32_q30(h[i - 1u] * 4, s);
+            p[i] = (hh < ((int32_t)1 << 24)) ? v * 4 : v;
         }
         dq_quat_mul(q, p, qq);                          /* hh >= 2^24: Q28 · Q30 → |qq| ≈ 1/4 */
         if (hh >= ((int32_t)1 << 24)) {
@@ -275,12 +321,12 @@ static void propagate(const int32_t q[4], const int32_t gyr_q23[3], int32_t half
         }
     }
     g = norm_g(qq);
-    if (g >= -16 && g <= 16) {
+    if (ltu32((uint32_t)add32(g, 16), 33u)) {                /* −16 <= g <= 16 (round 7: one unsigned compare) */
         /* |q|² within 16 LSB (1.5e-8) of 1: already unit at Q30 resolution; the drift this
          * leaves is bounded (larger g is corrected) and the particle filter normalises q⁺ */
         for (i = 0; i < 4u; i++) out[i] = qq[i];
-    } else if (g > -16384 && g < 16384) {
-        for (i = 0; i < 4u; i++) out[i] = qq[i] - dq_mul_s32_s32_q31(qq[i], g);
+    } else if (ltu32((uint32_t)add32(g, 16383), 32767u)) {  /* −16384 < g < 16384 */
+        for (i = 0; i < 4u; i++) out[i] = sub32(qq[i], dq_mul_s32_s32_q31(qq[i], g));
     } else {
         dq_quat_normalize(qq, out);
     }
@@ -291,9 +337,12 @@ static void propagate(const int32_t q[4], const int32_t gyr_q23[3], int32_t half
  * sign is not a's */
 static int32_t add_sat32(int32_t a, int32_t b, bool sub)
 {
-    int32_t r = dq_u2s32(sub ? (uint32_t)a - (uint32_t)b : (uint32_t)a + (uint32_t)b);
-    if (((a < 0) != (b < 0)) == sub && (r < 0) != (a < 0)) return (a < 0) ? INT32_MIN : INT32_MAX;
-    return r;
+    /* (round 7, engineer E: as one add with carry, a − b = a + ~b + 1; the overflow bit is
+     * ((a ^ r) & (b' ^ r))'s sign, the saturated value 2^31 − 1 + [a < 0]: the same values) */
+    uint32_t ua = (uint32_t)a, ub = sub ? ~(uint32_t)b : (uint32_t)b;
+    uint32_t r = (uint32_t)(sub ? sub32(a, b) : add32(a, b));      /* = ua + ub + [sub] mod 2^32 */
+    if ((((ua ^ r) & (ub ^ r)) >> 31) != 0u) r = 0x7FFFFFFFu + (ua >> 31);
+    return dq_u2s32(r);
 }
 
 /* out = a × b by Q30 products (a Q30, b any Q), each difference saturated to int32 (within
@@ -388,7 +437,7 @@ static void compensate_q30(int32_t mag[3], const int32_t gyr_q23[3], int32_t lag
         /* = clamp(mag + s + t/2) of the int64 sum: a saturated partial sum is beyond ±VEC_LIMIT
          * with the true one (|mag| <= VEC_LIMIT) */
         int32_t v = add_sat32(mag[i], add_sat32(s[i], dq_rshr32(t[i], 1u), false), false);
-        mag[i] = (v > VEC_LIMIT) ? VEC_LIMIT : ((v < -VEC_LIMIT) ? -VEC_LIMIT : v);
+        mag[i] = lts32(VEC_LIMIT, v) ? VEC_LIMIT : (lts32(v, -VEC_LIMIT) ? -VEC_LIMIT : v);
     }
 }
 
@@ -470,35 +519,68 @@ static void track_bias(dipahrs_state_t *st, const int32_t gyr_q23[3], int32_t ac
         if (h != 0u) d2 += 2u * dq_mul_u16(h, l) + ((uint32_t)dq_mul_u16(h, h) << 16);
     }
 #endif
-    if (!(d2 < c->rest_gyr2_q30 && acc_norm_q16 >= c->rest_lo_q16 && acc_norm_q16 <= c->rest_hi_q16)) {
+    /* (round 7, engineer E: the compares as ltu32 / lts32, the same truth values) */
+    if (!(ltu32(d2, c->rest_gyr2_q30) && !lts32(acc_norm_q16, c->rest_lo_q16) && !lts32(c->rest_hi_q16, acc_norm_q16))) {
         st->rest_us = 0;
         return;
     }
-    st->rest_us = (st->rest_us > UINT32_MAX - dt_us) ? UINT32_MAX : st->rest_us + dt_us;
-    if (st->rest_us >= c->rest_min_us) {
+    {
+        uint32_t r = (uint32_t)add32(dq_u2s32(st->rest_us), dq_u2s32(dt_us));   /* saturated: wrapped iff r < dt */
+        st->rest_us = ltu32(r, dt_us) ? UINT32_MAX : r;
+    }
+    if (!ltu32(st->rest_us, c->rest_min_us)) {
         lowpass(st->bias_q23, st->bias_lo, gyr_q23, st->a_bias);  /* b ← b + (ω − b)·dt/τ */
     }
 }
 
-static void set_out(dipahrs_state_t *st, const int32_t q[4], bool distorted, uint8_t fired, bool quasi,
-                    bool calibrating, int32_t k, int32_t norm_dev, int32_t dip_dev, int32_t dpsi)
+/* d[0..3] = s[0..3] (one out-of-line copy for the quaternion copies off the correction path) */
+static void quat_copy(int32_t d[4], const int32_t s[4])
+{
+    unsigned i;
+    for (i = 0; i < 4u; i++) d[i] = s[i];
+}
+
+/* The output of a sample without correction (restart, the calibration phase, gyro-only dead
+ * reckoning): q, the flags given (DIPAHRS_OUT_QUASISTATIC / DIPAHRS_OUT_CALIBRATING), nothing
+ * fired, k = 1, the deviations and dpsi 0. (Round 7, engineer E: its three callers passed the
+ * same six constants; one three-argument function, the same fields.) */
+static void set_out(dipahrs_state_t *st, const int32_t q[4], uint8_t flags)
 {
     dipahrs_output_t *o = &st->out;
-    unsigned i;
-    for (i = 0; i < 4u; i++) o->q[i] = q[i];
-    o->flags = (uint8_t)((distorted ? DIPAHRS_OUT_DISTORTED : 0u) | (quasi ? DIPAHRS_OUT_QUASISTATIC : 0u)
-                         | (calibrating ? DIPAHRS_OUT_CALIBRATING : 0u));
-    o->fired = fired;
-    o->k_q30 = k;
-    o->norm_dev_q16 = norm_dev;
-    o->dip_dev_ba = dip_dev;
-    o->dpsi_ba = dpsi;
+    quat_copy(o->q, q);
+    o->flags = flags;
+    o->fired = DIPAHRS_FIRED_NONE;
+    o->k_q30 = DQ_ONE_Q30;
+    o->norm_dev_q16 = 0;
+    o->dip_dev_ba = 0;
+    o->dpsi_ba = 0;
+}
+
+/* One rest-calibration sample (update_one's calibration phase; round 7, engineer E: a function of
+ * its own, and the end test t_cal·2 + dt >= calib·2 in 32-bit words instead of 64-bit sums, the
+ * same truth value: t >= c, or else d = c − t > 0 and 2d <= dt, i.e. d <= floor(dt / 2)). */
+static void calib_step(dipahrs_state_t *st, const int32_t gyr_raw[3], const int32_t acc[3],
+                       const int32_t mag[3], uint32_t dt_us)
+{
+    int32_t q[4], unit[3], an;
+    uint32_t t, c, d;
+    an = dq_vec3_unit(acc, unit);                       /* calibration: exact norm and direction */
+    calib_accumulate(st, gyr_raw, acc, mag, unit, an, dt_us);
+    calib_output(st->sum_acc, st->sum_mag, q);
+    t = st->t_cal_us;
+    c = st->cfg.calib_us;
+    d = (uint32_t)sub32(dq_u2s32(c), dq_u2s32(t));      /* c − t mod 2^32 */
+    if (!ltu32(t, c) || !ltu32(dt_us >> 1, d)) {        /* t_cal >= calib − dt/2, in integers */
+        calib_finish(st);
+        quat_copy(q, st->q);
+    }
+    set_out(st, q, (uint8_t)((detect_quasistatic(&st->cfg, an) ? DIPAHRS_OUT_QUASISTATIC : 0u) | DIPAHRS_OUT_CALIBRATING));
 }
 
 static void update_one(dipahrs_state_t *st, const dipahrs_raw_t *raw, uint32_t dt_us)
 {
     const dipahrs_settings_t *s = &st->settings;
-    int32_t gyr_raw[3], acc[3], mag[3], gyr[3], unit[3], q_prior[4], a_w[3], up_e[3];
+    int32_t gyr_raw[3], acc[3], mag[3], gyr[3], q_prior[4], a_w[3], up_e[3];
     int32_t q_tilt[4], m_w[3], q_meas[4], up_s[3], an, dpsi_inst, dpsi, k, shrink;
     int32_t *const q_post = st->q;                      /* pf_update writes the state directly (it
                                                          * does not read st->q): no final copy */
@@ -512,30 +594,21 @@ static void update_one(dipahrs_state_t *st, const dipahrs_raw_t *raw, uint32_t d
     calib_apply(&st->cal[DIPAHRS_SENSOR_MAG], raw->mag, mag);
     if (dt_us != st->dt_us) set_dt(st, dt_us);
     if (st->phase == PHASE_CALIBRATING) {
-        int32_t q[4];
-        an = dq_vec3_unit(acc, unit);                   /* calibration: exact norm and direction */
-        calib_accumulate(st, gyr_raw, acc, mag, unit, an, dt_us);
-        calib_output(st->sum_acc, st->sum_mag, q);
-        /* t_cal >= calib − dt/2, in integers */
-        if ((uint64_t)st->t_cal_us * 2u + dt_us >= (uint64_t)st->cfg.calib_us * 2u) {
-            calib_finish(st);
-            for (i = 0; i < 4u; i++) q[i] = st->q[i];
-        }
-        set_out(st, q, false, DIPAHRS_FIRED_NONE, detect_quasistatic(&st->cfg, an), true, DQ_ONE_Q30, 0, 0, 0);
+        calib_step(st, gyr_raw, acc, mag, dt_us);
         return;
     }
 
     an = dq_vec3_norm16(acc, NULL);                     /* the norm only: quasistatic, rest tests */
     track_bias(st, gyr_raw, an, dt_us);
     /* |gyr_raw|, |bias| <= VEC_LIMIT (the bias is a low-pass of calibrated samples): exact */
-    for (i = 0; i < 3u; i++) gyr[i] = gyr_raw[i] - st->bias_q23[i];
+    for (i = 0; i < 3u; i++) gyr[i] = sub32(gyr_raw[i], st->bias_q23[i]);
     compensate_mag_lag(mag, gyr, st->lag_dt_q30);
     propagate(st->q, gyr, st->half_dt_q30, q_prior);
     quasi = detect_quasistatic(&st->cfg, an);
 
     if (!s->correct) {                                  /* gyro-only dead reckoning */
-        for (i = 0; i < 4u; i++) st->q[i] = q_prior[i];
-        set_out(st, q_prior, false, DIPAHRS_FIRED_NONE, quasi, false, DQ_ONE_Q30, 0, 0, 0);
+        quat_copy(st->q, q_prior);
+        set_out(st, q_prior, (uint8_t)(quasi ? DIPAHRS_OUT_QUASISTATIC : 0u));
         return;
     }
 
@@ -552,9 +625,8 @@ static void update_one(dipahrs_state_t *st, const dipahrs_raw_t *raw, uint32_t d
 
     /* 'up' in the earth frame (tilt; direction only, |up_e| = 1 within 2e-4); 'down' for the
      * dip is −e_z of the tilt-corrected frame */
-    up_e[0] = 0; up_e[1] = 0; up_e[2] = DQ_ONE_Q30;
-    if ((s->tilt_lowpass || quasi) && dq_vec3_dir(s->tilt_lowpass ? st->acc_e_q16 : a_w, up_e) == 0) {
-        up_e[2] = DQ_ONE_Q30;                           /* zero vector (u = 0): keep e_z */
+    if (!((s->tilt_lowpass || quasi) && dq_vec3_dir(s->tilt_lowpass ? st->acc_e_q16 : a_w, up_e) != 0)) {
+        up_e[0] = 0; up_e[1] = 0; up_e[2] = DQ_ONE_Q30;   /* not used, or a zero vector: e_z */
     }
     /* R(q⁻)ᵀ·e_z for the particle filter (Q30; pf_update's Q15 rounding gives 2·r16 back) */
     for (i = 0; i < 3u; i++) up_s[i] = (int32_t)r16[6u + i] * 65536;
@@ -566,9 +638,7 @@ static void update_one(dipahrs_state_t *st, const dipahrs_raw_t *raw, uint32_t d
     dq_rotmat14(q_tilt, r16);
     dq_rot16(r16, 14u, mag, m_w);                           /* field, tilt-corrected earth frame */
     dpsi_inst = measure_heading_ba(m_w);
-    st->dpsi_lp_ba = dq_u2s32((uint32_t)st->dpsi_lp_ba
-                              + (uint32_t)dq_mul_s32_s32_q30(dq_u2s32((uint32_t)dpsi_inst - (uint32_t)st->dpsi_lp_ba),
-                                                             st->alpha_psi));
+    st->dpsi_lp_ba = add32(st->dpsi_lp_ba, dq_mul_s32_s32_q30(sub32(dpsi_inst, st->dpsi_lp_ba), st->alpha_psi));
 
     det = detect_distortion(st, m_w, dt_us);
     k = distortion_weight_q30(det.fired, det.ratio_n);
@@ -591,7 +661,7 @@ static void update_one(dipahrs_state_t *st, const dipahrs_raw_t *raw, uint32_t d
     shrink = DQ_ONE_Q30;
     if (det.fired != DIPAHRS_FIRED_NONE) {
         int32_t kmin = s->k_min_q24 * 64;
-        shrink = (k > kmin) ? k : kmin;
+        shrink = lts32(kmin, k) ? k : kmin;
     }
     pf_update(st, q_prior, q_meas, up_s, shrink, q_post);
     if (s->lp_follow) {
@@ -647,7 +717,7 @@ DQ_COLD static void restart(dipahrs_state_t *st)
     for (i = 0; i < (unsigned)DIPAHRS_MAX_PARTICLES; i++) st->lanes[i] = 1u;
     dq_seed_lanes(st->lanes, st->settings.seed, st->settings.particles);
     st->dt_us = 0u;       /* force the dt cache */
-    set_out(st, st->q, false, DIPAHRS_FIRED_NONE, false, true, DQ_ONE_Q30, 0, 0, 0);
+    set_out(st, st->q, (uint8_t)DIPAHRS_OUT_CALIBRATING);
 }
 
 DQ_COLD dipahrs_result_t dipahrs_init(dipahrs_state_t *st)
@@ -692,11 +762,17 @@ DQ_COLD dipahrs_result_t dipahrs_set_calibration(dipahrs_state_t *st, dipahrs_se
     return calib_set_sensor(&st->cal[idx], cal, SENSOR_Q[idx], bad_field);
 }
 
+/* 1 <= dt <= DIPAHRS_DT_MAX_US as one unsigned compare, dt − 1 < max (dt = 0 wraps; round 7) */
+DQ_FORCE_INLINE bool dt_ok(uint32_t dt_us)
+{
+    return ltu32((uint32_t)sub32(dq_u2s32(dt_us), 1), DIPAHRS_DT_MAX_US);
+}
+
 dipahrs_result_t dipahrs_update(dipahrs_state_t *st, const dipahrs_raw_t *raw, uint32_t dt_us)
 {
     if (st == NULL || raw == NULL) return DIPAHRS_ERROR_NULL;
     if (st->magic != DIPAHRS_MAGIC) return DIPAHRS_ERROR_STATE;
-    if (dt_us == 0u || dt_us > DIPAHRS_DT_MAX_US) return DIPAHRS_ERROR_INPUT;
+    if (!dt_ok(dt_us)) return DIPAHRS_ERROR_INPUT;
     update_one(st, raw, dt_us);
     return DIPAHRS_OK;
 }
@@ -708,7 +784,7 @@ dipahrs_result_t dipahrs_run_block(dipahrs_state_t *st, const dipahrs_raw_t *raw
     if (st == NULL || ((raw == NULL || dt_us == NULL || out == NULL) && n > 0u)) return DIPAHRS_ERROR_NULL;
     if (st->magic != DIPAHRS_MAGIC) return DIPAHRS_ERROR_STATE;
     for (i = 0; i < n; i++) {
-        if (dt_us[i] == 0u || dt_us[i] > DIPAHRS_DT_MAX_US) return DIPAHRS_ERROR_INPUT;
+        if (!dt_ok(dt_us[i])) return DIPAHRS_ERROR_INPUT;
         update_one(st, &raw[i], dt_us[i]);
         out[i] = st->out;
     }
@@ -726,10 +802,17 @@ DQ_COLD dipahrs_result_t dipahrs_calibrate(dipahrs_state_t *st)
 
 static bool valid(const dipahrs_state_t *st) { return st != NULL && st->magic == DIPAHRS_MAGIC; }
 
+/* (round 6: the invalid-state output as a constant, the same fields) */
+static const dipahrs_output_t dq_output_none = {{DQ_ONE_Q30, 0, 0, 0}, DQ_ONE_Q30, 0, 0, 0, 0u, 0u};
+/* the output of a valid state, else dq_output_none (round 7: get_quaternion / get_internal read
+ * their fields from it: the same defaults, identity and k = 1, no branch per field) */
+static const dipahrs_output_t *out_of(const dipahrs_state_t *st) { return valid(st) ? &st->out : &dq_output_none; }
+
 DQ_COLD dipahrs_quaternion_t dipahrs_get_quaternion(const dipahrs_state_t *st)
 {
-    dipahrs_quaternion_t q = {DQ_ONE_Q30, 0, 0, 0};
-    if (valid(st)) { q.w = st->out.q[0]; q.x = st->out.q[1]; q.y = st->out.q[2]; q.z = st->out.q[3]; }
+    const int32_t *p = out_of(st)->q;
+    dipahrs_quaternion_t q;
+    q.w = p[0]; q.x = p[1]; q.y = p[2]; q.z = p[3];
     return q;
 }
 
@@ -747,13 +830,12 @@ DQ_COLD dipahrs_flags_t dipahrs_get_flags(const dipahrs_state_t *st)
 
 DQ_COLD dipahrs_internal_t dipahrs_get_internal(const dipahrs_state_t *st)
 {
-    dipahrs_internal_t v = {DQ_ONE_Q30, 0, 0, 0};
-    if (valid(st)) {
-        v.k_q30 = st->out.k_q30;
-        v.norm_dev_q16 = st->out.norm_dev_q16;
-        v.dip_dev_ba = st->out.dip_dev_ba;
-        v.dpsi_ba = st->out.dpsi_ba;
-    }
+    const dipahrs_output_t *o = out_of(st);
+    dipahrs_internal_t v;
+    v.k_q30 = o->k_q30;
+    v.norm_dev_q16 = o->norm_dev_q16;
+    v.dip_dev_ba = o->dip_dev_ba;
+    v.dpsi_ba = o->dpsi_ba;
     return v;
 }
 
@@ -765,8 +847,6 @@ typedef char dq_lp_states_adjacent_[(offsetof(dipahrs_state_t, acc_e1_lo) + size
                                      && offsetof(dipahrs_state_t, mag_e_lo) == offsetof(dipahrs_state_t, acc_e_q16) + 36u
                                      && offsetof(dipahrs_state_t, acc_e1_q16) == offsetof(dipahrs_state_t, acc_e_q16) + 48u) ? 1 : -1];
 
-/* (round 6: the invalid-state output as a constant, the same fields) */
-static const dipahrs_output_t dq_output_none = {{DQ_ONE_Q30, 0, 0, 0}, DQ_ONE_Q30, 0, 0, 0, 0u, 0u};
 
 DQ_COLD dipahrs_output_t dipahrs_get_output(const dipahrs_state_t *st)
 {
