@@ -26,28 +26,8 @@ DQ_COLD static dipahrs_result_t cal_fail(dipahrs_field_t *bad, dipahrs_field_t f
     return DIPAHRS_ERROR_RANGE;
 }
 
-/* a + b and a − b modulo 2^32 (the callers' bounds exclude overflow): on the MSP430 one ADD/ADDC
- * or SUB/SUBC pair (round 7, engineer E; as filter.c's: clang 14 builds a 32-bit carry from a
- * compare and a select), the C elsewhere. Same values either way. */
-#if defined(__MSP430__)
-DQ_FORCE_INLINE int32_t add32(int32_t a, int32_t b)
-{
-    uint16_t lo = (uint16_t)(uint32_t)a, hi = (uint16_t)((uint32_t)a >> 16);
-    __asm__("add %2, %0\n\taddc %3, %1" : "+r"(lo), "+r"(hi)
-            : "r"((uint16_t)(uint32_t)b), "r"((uint16_t)((uint32_t)b >> 16)) : "cc");
-    return (int32_t)(((uint32_t)hi << 16) | lo);      /* two's complement on this target */
-}
-DQ_FORCE_INLINE int32_t sub32(int32_t a, int32_t b)
-{
-    uint16_t lo = (uint16_t)(uint32_t)a, hi = (uint16_t)((uint32_t)a >> 16);
-    __asm__("sub %2, %0\n\tsubc %3, %1" : "+r"(lo), "+r"(hi)
-            : "r"((uint16_t)(uint32_t)b), "r"((uint16_t)((uint32_t)b >> 16)) : "cc");
-    return (int32_t)(((uint32_t)hi << 16) | lo);
-}
-#else
-DQ_FORCE_INLINE int32_t add32(int32_t a, int32_t b) { return dq_u2s32((uint32_t)a + (uint32_t)b); }
-DQ_FORCE_INLINE int32_t sub32(int32_t a, int32_t b) { return dq_u2s32((uint32_t)a - (uint32_t)b); }
-#endif
+/* 32-bit wrapping adds/subs and compares: qmath.h's dq__add32s / dq__sub32s / dq__ltu32 /
+ * dq__lts32 (ADD/ADDC, SUB/SUBC, CMP/SUBC on the MSP430). */
 
 /* dq_asr32 (floor(x / 2^n), 0 <= n <= 31) out of line: one copy where the inline form's
  * constant shifts took 40-50 bytes each (set-up and calibration code, not the update). */
@@ -116,13 +96,13 @@ static int32_t dot3_s16(const int16_t m[3], const int16_t c[3])
 {
     int32_t a = 0;
     unsigned j;
-    for (j = 0; j < 3u; j++) a = add32(a, dq_mul_s16(m[j], c[j]));
+    for (j = 0; j < 3u; j++) a = dq__add32s(a, dq_mul_s16(m[j], c[j]));
     return a;
 }
 
 static int32_t cal_row(const int16_t mh[3], const int16_t ml[3], const int16_t c[3])
 {
-    return asr_n(add32(dot3_s16(mh, c), asr_n(add32(dot3_s16(ml, c), 16384), 14u)), 1u);
+    return asr_n(dq__add32s(dot3_s16(mh, c), asr_n(dq__add32s(dot3_s16(ml, c), 16384), 14u)), 1u);
 }
 
 /* The combined calibration of A = I, sensitivity 1 count per unit (65536 in Q16), offset 0, as
@@ -278,7 +258,7 @@ static void shifted_add(int32_t *x0, int64_t *sd, int64_t *sd2, uint32_t *count,
     int32_t d;
     int64_t q;
     if ((*count)++ == 0u) *x0 = x;
-    d = sub32(x, *x0);
+    d = dq__sub32s(x, *x0);
     add64_32(sd, d);
     q = sq64(d);
     add64(sd2, &q, true);
@@ -457,10 +437,10 @@ void calib_output(const int64_t acc[3], const int64_t mag[3], int32_t q[4])
     for (j = 0; j < 3u; j++) {       /* sign · (|m_j| · 2^(29 − nb)), or trunc(m_j / 2): < 2^29 */
         m[j] = (nb < 29u) ? dq_u2s32((uint32_t)m[j] << (29u - nb)) : half(m[j]);
     }
-    for (j = 0; j < 2u; j++) w = add32(w, dq_mul_s32_s32_q30(u[j], m[j]));
+    for (j = 0; j < 2u; j++) w = dq__add32s(w, dq_mul_s32_s32_q30(u[j], m[j]));
     w = half(w);
     for (j = 0; j < 2u; j++) {
-        e[j] = sub32(dq_mul_s32_s32_q30(h, sub32(m[j], dq_mul_s32_s32_q30(u[j], m[2]))), dq_mul_s32_s32_q30(u[j], w));
+        e[j] = dq__sub32s(dq_mul_s32_s32_q30(h, dq__sub32s(m[j], dq_mul_s32_s32_q30(u[j], m[2]))), dq_mul_s32_s32_q30(u[j], w));
     }
     quat_rot_z_mul(dq_atan2_fast_ba(e[0], e[1]), qt, q);   /* (0, 0) → 0 */
 }

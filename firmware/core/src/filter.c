@@ -8,40 +8,8 @@
 
 static const unsigned SENSOR_Q[3] = {23u, 16u, 16u};   /* gyr rad/s Q23, acc m/s² Q16, mag Q16 */
 
-/* a + b and a − b modulo 2^32 (two's complement wrap; the callers' bounds exclude overflow where
- * they need the exact sum). Round 7 (engineer E): on the MSP430 one ADD/ADDC or SUB/SUBC pair
- * (clang 14 builds the carry of a 32-bit add from a compare and a select: 12–16 bytes and as many
- * cycles more per sum); the C elsewhere. Same values either way. */
-#if defined(__MSP430__)
-DQ_FORCE_INLINE int32_t add32(int32_t a, int32_t b)
-{
-    uint16_t lo = (uint16_t)(uint32_t)a, hi = (uint16_t)((uint32_t)a >> 16);
-    __asm__("add %2, %0\n\taddc %3, %1" : "+r"(lo), "+r"(hi)
-            : "r"((uint16_t)(uint32_t)b), "r"((uint16_t)((uint32_t)b >> 16)) : "cc");
-    return (int32_t)(((uint32_t)hi << 16) | lo);      /* two's complement on this target */
-}
-DQ_FORCE_INLINE int32_t sub32(int32_t a, int32_t b)
-{
-    uint16_t lo = (uint16_t)(uint32_t)a, hi = (uint16_t)((uint32_t)a >> 16);
-    __asm__("sub %2, %0\n\tsubc %3, %1" : "+r"(lo), "+r"(hi)
-            : "r"((uint16_t)(uint32_t)b), "r"((uint16_t)((uint32_t)b >> 16)) : "cc");
-    return (int32_t)(((uint32_t)hi << 16) | lo);
-}
-/* a < b (unsigned) as CMP/SUBC on the words and the borrow (SUBC r, r: 0 or all ones) */
-DQ_FORCE_INLINE bool ltu32(uint32_t a, uint32_t b)
-{
-    uint16_t h = (uint16_t)(a >> 16), r;
-    __asm__("cmp %3, %2\n\tsubc %4, %1\n\tsubc %0, %0" : "=r"(r), "+r"(h)
-            : "r"((uint16_t)a), "r"((uint16_t)b), "r"((uint16_t)(b >> 16)) : "cc");
-    return r != 0u;
-}
-#else
-DQ_FORCE_INLINE bool ltu32(uint32_t a, uint32_t b) { return a < b; }
-DQ_FORCE_INLINE int32_t add32(int32_t a, int32_t b) { return dq_u2s32((uint32_t)a + (uint32_t)b); }
-DQ_FORCE_INLINE int32_t sub32(int32_t a, int32_t b) { return dq_u2s32((uint32_t)a - (uint32_t)b); }
-#endif
-/* a < b (signed): the unsigned order of the values offset by 2^31 */
-DQ_FORCE_INLINE bool lts32(int32_t a, int32_t b) { return ltu32((uint32_t)a ^ 0x80000000u, (uint32_t)b ^ 0x80000000u); }
+/* 32-bit wrapping adds/subs and compares: qmath.h's dq__add32s / dq__sub32s / dq__ltu32 /
+ * dq__lts32 (ADD/ADDC, SUB/SUBC, CMP/SUBC on the MSP430). */
 
 /* ------------------------------------------------------------------ settings → configuration */
 
@@ -64,7 +32,7 @@ static int32_t deg_q16_to_ba(int32_t deg_q16)
 /* a − b when a > b, else 0 */
 DQ_COLD static int32_t sub_pos(int32_t a, int32_t b)
 {
-    return (a > b) ? sub32(a, b) : 0;
+    return (a > b) ? dq__sub32s(a, b) : 0;
 }
 
 /* 1/tau as inv = 2^(30+sh) / tau_us with sh = bitlen(tau_us) − 1 (inv in (2^29, 2^30]),
@@ -78,7 +46,7 @@ DQ_COLD static void recip_tau(uint32_t tau_us, uint32_t *inv, uint8_t *sh)
     b = dq_bitlen32(tau_us) - 1u;
     nh = (b >= 2u) ? ((uint32_t)1 << (b - 2u)) : 0u;
     nl = (b >= 2u) ? 0u : ((b == 0u) ? 0x40000000u : 0x80000000u);       /* 2^(30+b) for b < 2 */
-    nl = (uint32_t)add32(dq_u2s32(nl), dq_u2s32(tau_us >> 1));               /* no carry: b < 2 → tau_us < 4 */
+    nl = (uint32_t)dq__add32s(dq_u2s32(nl), dq_u2s32(tau_us >> 1));               /* no carry: b < 2 → tau_us < 4 */
     *inv = (uint32_t)dq_udiv64_32(((uint64_t)nh << 32) | nl, tau_us);
     *sh = (uint8_t)b;
 }
@@ -121,9 +89,9 @@ DQ_COLD static void derive(dipahrs_config_t *c, const dipahrs_settings_t *s)
     int32_t rg;
     unsigned i;
     c->qs_lo_q16 = sub_pos(s->gravity_q16, s->acc_tol_q16);
-    c->qs_hi_q16 = add32(s->gravity_q16, s->acc_tol_q16);
+    c->qs_hi_q16 = dq__add32s(s->gravity_q16, s->acc_tol_q16);
     c->rest_lo_q16 = sub_pos(s->gravity_q16, s->rest_acc_q16);
-    c->rest_hi_q16 = add32(s->gravity_q16, s->rest_acc_q16);
+    c->rest_hi_q16 = dq__add32s(s->gravity_q16, s->rest_acc_q16);
     rg = dq_rshr32(s->rest_gyr_q24, 1u);
     c->rest_gyr_q23 = rg;
     c->rest_gyr2_q30 = (uint32_t)dq_mul_s32_s32_q30(rg * 128, rg * 128);
@@ -287,7 +255,7 @@ static void propagate(const int32_t q[4], const int32_t gyr_q23[3], int32_t half
         uint32_t m = dq_abs32(v);
         if (m >= (uint32_t)hsmall) {
             small = false;
-            if (ltu32((uint32_t)hmax, m)) v = (v < 0) ? -hmax : hmax;
+            if (dq__ltu32((uint32_t)hmax, m)) v = (v < 0) ? -hmax : hmax;
         }
         h[i] = v;
     }
@@ -296,22 +264,22 @@ static void propagate(const int32_t q[4], const int32_t gyr_q23[3], int32_t half
         int32_t h40 = 0;
         for (i = 0; i < 3u; i++) {
             a[i] = (int16_t)dq_rshr32(h[i], 8u);                /* |a| <= 2^14 */
-            h40 = add32(h40, dq_mul_s16(a[i], a[i]));
+            h40 = dq__add32s(h40, dq_mul_s16(a[i], a[i]));
         }
         k = dq_mul_s16_q15((int16_t)dq_rshr32(h40, 16u), 21845);
         p[0] = -dq_rshr32(h40, 11u);
-        for (i = 0; i < 3u; i++) p[i + 1u] = sub32(h[i] * 4, dq_rshr32(dq_mul_s16(a[i], k), 16u));
+        for (i = 0; i < 3u; i++) p[i + 1u] = dq__sub32s(h[i] * 4, dq_rshr32(dq_mul_s16(a[i], k), 16u));
         quat_add_mul14(q, p, qq);
     } else {
         /* |2h_i| <= 2^29.7 and |4h_i| <= 2^30.7 fit int32: h²/2^28 = (2h)²/2^30, h·s/2^28 = (4h)·s/2^30 */
         hh = 0;
-        for (i = 0; i < 3u; i++) hh = add32(hh, dq_mul_s32_s32_q30(h[i] * 2, h[i] * 2));   /* Q28, <= 7.68 */
-        s = sub32((int32_t)1 << 28, dq_mul_s32_s32_q30(hh, 178956971));     /* 1 − hh/6 */
+        for (i = 0; i < 3u; i++) hh = dq__add32s(hh, dq_mul_s32_s32_q30(h[i] * 2, h[i] * 2));   /* Q28, <= 7.68 */
+        s = dq__sub32s((int32_t)1 << 28, dq_mul_s32_s32_q30(hh, 178956971));     /* 1 − hh/6 */
         /* p_0 = 2^28 − ceil(hh/2) (= − floor(hh/2) − [hh odd]; hh + 1 fits), p_i = (4h)·s/2^30;
          * |h| < 1/4 (hh < 2^24): p·4 (Q30) fits, and q ⊗ p is a near-unit Q30 quaternion (round 7,
          * engineer E: one loop, the same values) */
         for (i = 0; i < 4u; i++) {
-            int32_t v = (i == 0u) ? sub32((int32_t)1 << 28, dq_asr32(add32(hh, 1), 1u)) : dq_mul_s32_s32_q30(h[i - 1u] * 4, s);
+            int32_t v = (i == 0u) ? dq__sub32s((int32_t)1 << 28, dq_asr32(dq__add32s(hh, 1), 1u)) : dq_mul_s32_s32_q30(h[i - 1u] * 4, s);
             p[i] = (hh < ((int32_t)1 << 24)) ? v * 4 : v;
         }
         dq_quat_mul(q, p, qq);                          /* hh >= 2^24: Q28 · Q30 → |qq| ≈ 1/4 */
@@ -321,12 +289,12 @@ static void propagate(const int32_t q[4], const int32_t gyr_q23[3], int32_t half
         }
     }
     g = norm_g(qq);
-    if (ltu32((uint32_t)add32(g, 16), 33u)) {                /* −16 <= g <= 16 (round 7: one unsigned compare) */
+    if (dq__ltu32((uint32_t)dq__add32s(g, 16), 33u)) {                /* −16 <= g <= 16 (round 7: one unsigned compare) */
         /* |q|² within 16 LSB (1.5e-8) of 1: already unit at Q30 resolution; the drift this
          * leaves is bounded (larger g is corrected) and the particle filter normalises q⁺ */
         for (i = 0; i < 4u; i++) out[i] = qq[i];
-    } else if (ltu32((uint32_t)add32(g, 16383), 32767u)) {  /* −16384 < g < 16384 */
-        for (i = 0; i < 4u; i++) out[i] = sub32(qq[i], dq_mul_s32_s32_q31(qq[i], g));
+    } else if (dq__ltu32((uint32_t)dq__add32s(g, 16383), 32767u)) {  /* −16384 < g < 16384 */
+        for (i = 0; i < 4u; i++) out[i] = dq__sub32s(qq[i], dq_mul_s32_s32_q31(qq[i], g));
     } else {
         dq_quat_normalize(qq, out);
     }
@@ -340,7 +308,7 @@ static int32_t add_sat32(int32_t a, int32_t b, bool sub)
     /* (round 7, engineer E: as one add with carry, a − b = a + ~b + 1; the overflow bit is
      * ((a ^ r) & (b' ^ r))'s sign, the saturated value 2^31 − 1 + [a < 0]: the same values) */
     uint32_t ua = (uint32_t)a, ub = sub ? ~(uint32_t)b : (uint32_t)b;
-    uint32_t r = (uint32_t)(sub ? sub32(a, b) : add32(a, b));      /* = ua + ub + [sub] mod 2^32 */
+    uint32_t r = (uint32_t)(sub ? dq__sub32s(a, b) : dq__add32s(a, b));      /* = ua + ub + [sub] mod 2^32 */
     if ((((ua ^ r) & (ub ^ r)) >> 31) != 0u) r = 0x7FFFFFFFu + (ua >> 31);
     return dq_u2s32(r);
 }
@@ -437,7 +405,7 @@ static void compensate_q30(int32_t mag[3], const int32_t gyr_q23[3], int32_t lag
         /* = clamp(mag + s + t/2) of the int64 sum: a saturated partial sum is beyond ±VEC_LIMIT
          * with the true one (|mag| <= VEC_LIMIT) */
         int32_t v = add_sat32(mag[i], add_sat32(s[i], dq_rshr32(t[i], 1u), false), false);
-        mag[i] = lts32(VEC_LIMIT, v) ? VEC_LIMIT : (lts32(v, -VEC_LIMIT) ? -VEC_LIMIT : v);
+        mag[i] = dq__lts32(VEC_LIMIT, v) ? VEC_LIMIT : (dq__lts32(v, -VEC_LIMIT) ? -VEC_LIMIT : v);
     }
 }
 
@@ -520,15 +488,15 @@ static void track_bias(dipahrs_state_t *st, const int32_t gyr_q23[3], int32_t ac
     }
 #endif
     /* (round 7, engineer E: the compares as ltu32 / lts32, the same truth values) */
-    if (!(ltu32(d2, c->rest_gyr2_q30) && !lts32(acc_norm_q16, c->rest_lo_q16) && !lts32(c->rest_hi_q16, acc_norm_q16))) {
+    if (!(dq__ltu32(d2, c->rest_gyr2_q30) && !dq__lts32(acc_norm_q16, c->rest_lo_q16) && !dq__lts32(c->rest_hi_q16, acc_norm_q16))) {
         st->rest_us = 0;
         return;
     }
     {
-        uint32_t r = (uint32_t)add32(dq_u2s32(st->rest_us), dq_u2s32(dt_us));   /* saturated: wrapped iff r < dt */
-        st->rest_us = ltu32(r, dt_us) ? UINT32_MAX : r;
+        uint32_t r = (uint32_t)dq__add32s(dq_u2s32(st->rest_us), dq_u2s32(dt_us));   /* saturated: wrapped iff r < dt */
+        st->rest_us = dq__ltu32(r, dt_us) ? UINT32_MAX : r;
     }
-    if (!ltu32(st->rest_us, c->rest_min_us)) {
+    if (!dq__ltu32(st->rest_us, c->rest_min_us)) {
         lowpass(st->bias_q23, st->bias_lo, gyr_q23, st->a_bias);  /* b ← b + (ω − b)·dt/τ */
     }
 }
@@ -569,8 +537,8 @@ static void calib_step(dipahrs_state_t *st, const int32_t gyr_raw[3], const int3
     calib_output(st->sum_acc, st->sum_mag, q);
     t = st->t_cal_us;
     c = st->cfg.calib_us;
-    d = (uint32_t)sub32(dq_u2s32(c), dq_u2s32(t));      /* c − t mod 2^32 */
-    if (!ltu32(t, c) || !ltu32(dt_us >> 1, d)) {        /* t_cal >= calib − dt/2, in integers */
+    d = (uint32_t)dq__sub32s(dq_u2s32(c), dq_u2s32(t));      /* c − t mod 2^32 */
+    if (!dq__ltu32(t, c) || !dq__ltu32(dt_us >> 1, d)) {        /* t_cal >= calib − dt/2, in integers */
         calib_finish(st);
         quat_copy(q, st->q);
     }
@@ -601,7 +569,7 @@ static void update_one(dipahrs_state_t *st, const dipahrs_raw_t *raw, uint32_t d
     an = dq_vec3_norm16(acc, NULL);                     /* the norm only: quasistatic, rest tests */
     track_bias(st, gyr_raw, an, dt_us);
     /* |gyr_raw|, |bias| <= VEC_LIMIT (the bias is a low-pass of calibrated samples): exact */
-    for (i = 0; i < 3u; i++) gyr[i] = sub32(gyr_raw[i], st->bias_q23[i]);
+    for (i = 0; i < 3u; i++) gyr[i] = dq__sub32s(gyr_raw[i], st->bias_q23[i]);
     compensate_mag_lag(mag, gyr, st->lag_dt_q30);
     propagate(st->q, gyr, st->half_dt_q30, q_prior);
     quasi = detect_quasistatic(&st->cfg, an);
@@ -638,7 +606,7 @@ static void update_one(dipahrs_state_t *st, const dipahrs_raw_t *raw, uint32_t d
     dq_rotmat14(q_tilt, r16);
     dq_rot16(r16, 14u, mag, m_w);                           /* field, tilt-corrected earth frame */
     dpsi_inst = measure_heading_ba(m_w);
-    st->dpsi_lp_ba = add32(st->dpsi_lp_ba, dq_mul_s32_s32_q30(sub32(dpsi_inst, st->dpsi_lp_ba), st->alpha_psi));
+    st->dpsi_lp_ba = dq__add32s(st->dpsi_lp_ba, dq_mul_s32_s32_q30(dq__sub32s(dpsi_inst, st->dpsi_lp_ba), st->alpha_psi));
 
     det = detect_distortion(st, m_w, dt_us);
     k = distortion_weight_q30(det.fired, det.ratio_n);
@@ -661,7 +629,7 @@ static void update_one(dipahrs_state_t *st, const dipahrs_raw_t *raw, uint32_t d
     shrink = DQ_ONE_Q30;
     if (det.fired != DIPAHRS_FIRED_NONE) {
         int32_t kmin = s->k_min_q24 * 64;
-        shrink = lts32(kmin, k) ? k : kmin;
+        shrink = dq__lts32(kmin, k) ? k : kmin;
     }
     pf_update(st, q_prior, q_meas, up_s, shrink, q_post);
     if (s->lp_follow) {
@@ -765,7 +733,7 @@ DQ_COLD dipahrs_result_t dipahrs_set_calibration(dipahrs_state_t *st, dipahrs_se
 /* 1 <= dt <= DIPAHRS_DT_MAX_US as one unsigned compare, dt − 1 < max (dt = 0 wraps; round 7) */
 DQ_FORCE_INLINE bool dt_ok(uint32_t dt_us)
 {
-    return ltu32((uint32_t)sub32(dq_u2s32(dt_us), 1), DIPAHRS_DT_MAX_US);
+    return dq__ltu32((uint32_t)dq__sub32s(dq_u2s32(dt_us), 1), DIPAHRS_DT_MAX_US);
 }
 
 dipahrs_result_t dipahrs_update(dipahrs_state_t *st, const dipahrs_raw_t *raw, uint32_t dt_us)

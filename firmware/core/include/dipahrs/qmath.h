@@ -615,7 +615,7 @@ DQ_FORCE_INLINE unsigned dq__geu32(uint32_t a, uint32_t b)
     uint16_t ah = (uint16_t)(a >> 16);
     unsigned r;
     __asm__("cmp %3, %2\n\tsubc %4, %1\n\tclr %0\n\tadc %0"
-            : "=&r"(r), "+r"(ah) : "r"((uint16_t)a), "r"((uint16_t)b), "r"((uint16_t)(b >> 16)));
+            : "=&r"(r), "+r"(ah) : "r"((uint16_t)a), "r"((uint16_t)b), "r"((uint16_t)(b >> 16)) : "cc");
     return r;
 #else
     return (a >= b) ? 1u : 0u;
@@ -628,7 +628,7 @@ DQ_FORCE_INLINE uint32_t dq__abs32w(int32_t x)
 {
 #if defined(__MSP430__)
     uint16_t lo = (uint16_t)(uint32_t)x, hi = (uint16_t)((uint32_t)x >> 16);
-    __asm__("tst %1\n\tjge 1f\n\tinv %0\n\tinv %1\n\tinc %0\n\tadc %1\n1:" : "+r"(lo), "+r"(hi));
+    __asm__("tst %1\n\tjge 1f\n\tinv %0\n\tinv %1\n\tinc %0\n\tadc %1\n1:" : "+r"(lo), "+r"(hi) : : "cc");
     return ((uint32_t)hi << 16) | lo;
 #else
     return dq_abs32(x);
@@ -642,7 +642,7 @@ DQ_FORCE_INLINE unsigned dq__gtz32(int32_t x)
 #if defined(__MSP430__)
     unsigned r;
     __asm__("clr %0\n\ttst %2\n\tjl 1f\n\tmov %1, %0\n\tbis %2, %0\n1:"
-            : "=&r"(r) : "r"((uint16_t)(uint32_t)x), "r"((uint16_t)((uint32_t)x >> 16)));
+            : "=&r"(r) : "r"((uint16_t)(uint32_t)x), "r"((uint16_t)((uint32_t)x >> 16)) : "cc");
     return r;
 #else
     return (x > 0) ? 1u : 0u;
@@ -655,18 +655,60 @@ DQ_FORCE_INLINE uint32_t dq__add32w(uint32_t a, uint32_t b)
 {
 #if defined(__MSP430__)
     uint16_t lo = (uint16_t)a, hi = (uint16_t)(a >> 16);
-    __asm__("add %2, %0\n\taddc %3, %1" : "+r"(lo), "+r"(hi) : "r"((uint16_t)b), "r"((uint16_t)(b >> 16)));
+    __asm__("add %2, %0\n\taddc %3, %1" : "+r"(lo), "+r"(hi) : "r"((uint16_t)b), "r"((uint16_t)(b >> 16)) : "cc");
     return ((uint32_t)hi << 16) | lo;
 #else
     return a + b;
 #endif
 }
 
+/* dq__sub32w(a, b): a − b modulo 2^32 (SUB/SUBC on the MSP430). */
+DQ_FORCE_INLINE uint32_t dq__sub32w(uint32_t a, uint32_t b)
+{
+#if defined(__MSP430__)
+    uint16_t lo = (uint16_t)a, hi = (uint16_t)(a >> 16);
+    __asm__("sub %2, %0\n\tsubc %3, %1" : "+r"(lo), "+r"(hi) : "r"((uint16_t)b), "r"((uint16_t)(b >> 16)) : "cc");
+    return ((uint32_t)hi << 16) | lo;
+#else
+    return a - b;
+#endif
+}
+
+/* dq__ltu32(a, b): a < b (uint32) as CMP/SUBC on the words and the borrow (SUBC r, r: 0 or
+ * all ones) on the MSP430; dq__lts32(a, b): a < b (int32), the unsigned order of the values
+ * offset by 2^31. dq__add32s / dq__sub32s: dq__add32w / dq__sub32w on int32 (wrapping). */
+DQ_FORCE_INLINE bool dq__ltu32(uint32_t a, uint32_t b)
+{
+#if defined(__MSP430__)
+    uint16_t h = (uint16_t)(a >> 16), r;
+    __asm__("cmp %3, %2\n\tsubc %4, %1\n\tsubc %0, %0" : "=r"(r), "+r"(h)
+            : "r"((uint16_t)a), "r"((uint16_t)b), "r"((uint16_t)(b >> 16)) : "cc");
+    return r != 0u;
+#else
+    return a < b;
+#endif
+}
+
+DQ_FORCE_INLINE bool dq__lts32(int32_t a, int32_t b)
+{
+    return dq__ltu32((uint32_t)a ^ 0x80000000u, (uint32_t)b ^ 0x80000000u);
+}
+
+DQ_FORCE_INLINE int32_t dq__add32s(int32_t a, int32_t b)
+{
+    return dq_u2s32(dq__add32w((uint32_t)a, (uint32_t)b));
+}
+
+DQ_FORCE_INLINE int32_t dq__sub32s(int32_t a, int32_t b)
+{
+    return dq_u2s32(dq__sub32w((uint32_t)a, (uint32_t)b));
+}
+
 DQ_FORCE_INLINE uint32_t dq__neg32w(uint32_t x)
 {
 #if defined(__MSP430__)
     uint16_t lo = (uint16_t)x, hi = (uint16_t)(x >> 16);
-    __asm__("inv %0\n\tinv %1\n\tinc %0\n\tadc %1" : "+r"(lo), "+r"(hi));
+    __asm__("inv %0\n\tinv %1\n\tinc %0\n\tadc %1" : "+r"(lo), "+r"(hi) : : "cc");
     return ((uint32_t)hi << 16) | lo;
 #else
     return 0u - x;
