@@ -173,6 +173,7 @@ HISTORY = [
     ("wip/fmeas: 32-bit compares/abs/adds as word forms in detect_distortion, ratio_quotient, asin, normalize, unit_n, measure_quat, shr, sdiv64, rotmat, quat_mul_conj; compact range table (same values; F1611 image 37,110 -> 35,764 B; SLAU049 37,474, worst 38,059)", 38927),
     # engineer E (round 7, wip/fhot): per-sample flash; quick bench, 200 updates (main 39,139 there)
     ("wip/fhot: filter.c per-sample code smaller (ADD/ADDC, CMP/SUBC helpers, calib_step, loops), calib_output by dq_atan2_fast_ba (F1611 image 37,110 -> 35,594 B; SLAU049 37,641 -> 37,526, worst 38,223 -> 38,075)", 38968),
+    ("rounds 6-8 merged on main (wip/asmtidy, fset, fcal, pf7, pf8, fmeas, fhot; make mcu-bench, 600 updates: SLAU049 36,006, worst 36,573; mspdebug worst 37,918; flash 40,304 -> 32,278 B)", 37330),
 ]
 
 

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import pytest
 
+from _ci import skip_or_fail
 from msp430_support import block_records, image, mcu_build  # noqa: F401
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -81,16 +82,18 @@ int main(int argc, char **argv)
 """
 
 
-@pytest.fixture(scope="module")
-def host_loop(tmp_path_factory):
+def _host_harness(tmp_path_factory, name: str, source: str):
+    """Builds a host harness (``source`` with @PFK@ = pf_kernel.c's path) with the strict flags
+    and UBSan against the core's qmath.c / tables.c / rng.c; returns run(records) -> one list of
+    ints per output line (records passed as arguments, 500 at a time)."""
     cc = shutil.which("gcc") or shutil.which("cc")
     if cc is None:
-        pytest.skip("no host C compiler")
+        skip_or_fail("no host C compiler", "required under CI=true; .ci/run installs gcc")
     core = ROOT / "firmware" / "core"
-    d = tmp_path_factory.mktemp("pfloop")
-    src = d / "pf_loop_harness.c"
-    src.write_text(HARNESS.replace("@PFK@", str(ROOT / "firmware" / "ports" / "msp430" / "tests" / "pf_kernel.c")))
-    exe = d / "pf_loop_harness"
+    d = tmp_path_factory.mktemp(name)
+    src = d / f"{name}_harness.c"
+    src.write_text(source.replace("@PFK@", str(ROOT / "firmware" / "ports" / "msp430" / "tests" / "pf_kernel.c")))
+    exe = d / f"{name}_harness"
     cmd = [cc, "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Wno-unused-function",
            "-O1", "-fsanitize=undefined", "-fno-sanitize-recover=all", f"-I{core / 'include'}",
            f"-I{core / 'src'}", str(src), str(core / "src" / "qmath.c"), str(core / "src" / "tables.c"),
@@ -105,6 +108,11 @@ def host_loop(tmp_path_factory):
             out += [[int(v) for v in line.split()] for line in txt.split("\n") if line]
         return out
     return run
+
+
+@pytest.fixture(scope="module")
+def host_loop(tmp_path_factory):
+    return _host_harness(tmp_path_factory, "pfloop", HARNESS)
 
 
 def test_particle_loop_assembly_matches_host_c(mcu_build, host_loop):  # noqa: F811
@@ -323,28 +331,7 @@ int main(int argc, char **argv)
 
 @pytest.fixture(scope="module")
 def host_post(tmp_path_factory):
-    cc = shutil.which("gcc") or shutil.which("cc")
-    if cc is None:
-        pytest.skip("no host C compiler")
-    core = ROOT / "firmware" / "core"
-    d = tmp_path_factory.mktemp("pfpost")
-    src = d / "pf_post_harness.c"
-    src.write_text(POST_HARNESS.replace("@PFK@", str(ROOT / "firmware" / "ports" / "msp430" / "tests" / "pf_kernel.c")))
-    exe = d / "pf_post_harness"
-    cmd = [cc, "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Wno-unused-function",
-           "-O1", "-fsanitize=undefined", "-fno-sanitize-recover=all", f"-I{core / 'include'}",
-           f"-I{core / 'src'}", str(src), str(core / "src" / "qmath.c"), str(core / "src" / "tables.c"),
-           str(core / "src" / "rng.c"), "-o", str(exe)]
-    subprocess.run(cmd, check=True, capture_output=True)
-
-    def run(recs):
-        out = []
-        for k in range(0, len(recs), 500):
-            args = [str(exe)] + [str(v) for r in recs[k:k + 500] for v in r]
-            txt = subprocess.run(args, check=True, capture_output=True, text=True).stdout
-            out += [[int(v) for v in line.split()] for line in txt.split("\n") if line]
-        return out
-    return run
+    return _host_harness(tmp_path_factory, "pfpost", POST_HARNESS)
 
 
 def test_post_assembly_matches_host_c(mcu_build, host_post):  # noqa: F811
