@@ -108,15 +108,19 @@ static size_t finish(uint16_t *seq, uint8_t type, const uint8_t *payload, size_t
     return n;
 }
 
+/* The identity prefix HELLO and STATUS share (the same member names in both messages): protocol
+ * version, firmware major.minor.patch, MCU. A macro, not a function: the node build inlines put_u8,
+ * and a five-argument call would cost stack traffic (+36 B measured). */
+#define PUT_IDENT(w, m)                                                                        \
+    put_u8(put_u8(put_u8(put_u8(put_u8((w), (m)->protocol_version), (m)->fw_major), (m)->fw_minor), \
+                  (m)->fw_patch),                                                              \
+           (m)->mcu)
+
 size_t dlink_encode_hello(uint16_t *seq, const dlink_hello_t *m, uint8_t *out, size_t cap)
 {
     uint8_t p[DLINK_P_HELLO];
     uint8_t *w = p;
-    w = put_u8(w, m->protocol_version);
-    w = put_u8(w, m->fw_major);
-    w = put_u8(w, m->fw_minor);
-    w = put_u8(w, m->fw_patch);
-    w = put_u8(w, m->mcu);
+    w = PUT_IDENT(w, m);
     (void)put_u8(w, m->reset_cause);
     return finish(seq, DLINK_T_HELLO, p, sizeof p, out, cap);
 }
@@ -125,11 +129,7 @@ size_t dlink_encode_status(uint16_t *seq, const dlink_status_t *m, uint8_t *out,
 {
     uint8_t p[DLINK_P_STATUS];
     uint8_t *w = p;
-    w = put_u8(w, m->protocol_version);
-    w = put_u8(w, m->fw_major);
-    w = put_u8(w, m->fw_minor);
-    w = put_u8(w, m->fw_patch);
-    w = put_u8(w, m->mcu);
+    w = PUT_IDENT(w, m);
     w = put_u8(w, m->state);
     w = put_u16(w, m->rate_hz);
     w = put_u32(w, m->overruns);
