@@ -186,4 +186,51 @@
     mov     &SUMEXT, &RESHI
     .endm
 
+/* ---- appended (wip/pftidy): the remaining unrolled runs of pf_msp430.S ------------------------
+ *   SHR32 lo, hi, n       hi:lo >>= n, logical: n x (CLRC, RRC hi, RRC lo)     3 per bit
+ *   SAR48 w0, w1, w2, n   w2:w1:w0 >>= n, arithmetic: n x (RRA w2, RRC w1, RRC w0)
+ *   SAR16 r, n            r >>= n, arithmetic: n x RRA r
+ *   SIGNW r               r = 0xFFFF if bit 15 of r was set, else 0 (RLA, SUBC, INV)
+ *   CLR_REGS r...         one CLR per register, in the order given
+ *   RES_MOV lo, hi        MOV &RESLO, lo; MOV &RESHI, hi: the 32-bit result out
+ */
+    .macro SHR32 lo, hi, n=1
+    .rept   \n
+    clrc
+    rrc     \hi
+    rrc     \lo
+    .endr
+    .endm
+
+    .macro SAR48 w0, w1, w2, n=1
+    .rept   \n
+    rra     \w2
+    rrc     \w1
+    rrc     \w0
+    .endr
+    .endm
+
+    .macro SAR16 r, n=1
+    .rept   \n
+    rra     \r
+    .endr
+    .endm
+
+    .macro SIGNW r
+    rla     \r
+    subc    \r, \r
+    inv     \r
+    .endm
+
+    .macro CLR_REGS regs:vararg
+    .irp    reg, \regs
+    clr     \reg
+    .endr
+    .endm
+
+    .macro RES_MOV lo, hi
+    mov     &RESLO, \lo
+    mov     &RESHI, \hi
+    .endm
+
 #endif /* DQ_MSP430_MPY16_H */

@@ -45,6 +45,12 @@
     .word   OP2
     .endm
 
+/* \dst = -\src (CLR \dst, SUB \src, \dst) */
+    .macro NEGW src, dst
+    clr     \dst
+    sub     \src, \dst
+    .endm
+
 /* pf_loop_t (pf.c; its offsets are checked there at compile time) */
 #define C_G    0
 #define C_N    18
@@ -62,15 +68,7 @@
     mov     r9, r13                 /* x ^= x << 13: bits of hi:lo:0 >> 3 */
     mov     r8, r14
     clr     r15
-    rra     r13
-    rrc     r14
-    rrc     r15
-    rra     r13
-    rrc     r14
-    rrc     r15
-    rra     r13
-    rrc     r14
-    rrc     r15
+    SAR48   r15, r14, r13, 3
     xor     r14, r9
     xor     r15, r8
     mov     r9, r13                 /* x ^= x >> 17: lo ^= hi >> 1 */
@@ -79,16 +77,7 @@
     xor     r13, r8
     mov     r9, r13                 /* x ^= x << 5 */
     mov     r8, r14
-    rla     r14
-    rlc     r13
-    rla     r14
-    rlc     r13
-    rla     r14
-    rlc     r13
-    rla     r14
-    rlc     r13
-    rla     r14
-    rlc     r13
+    SHL32   r14, r13, 5
     xor     r13, r9
     xor     r14, r8
     mov.b   r8, \out                /* the four bytes' sum - 510 */
@@ -114,42 +103,10 @@
     MOV_INC_OP2 4
     mov     r12, &MACS
     MOV_INC_OP2 4
-    mov     &RESLO, \out
-    mov     &RESHI, r15
+    RES_MOV \out, r15
     add     \evoff(r4), \out
     addc    \evoff+2(r4), r15
-    rra     r15                     /* y >> 1 */
-    rrc     \out
-    swpb    \out                    /* bits 9..16 of y ... */
-    mov.b   \out, \out
-    mov.b   r15, r14                /* ... | bits 17..24 << 8 */
-    swpb    r14
-    bis     r14, \out
-    swpb    r14                     /* fits iff y >> 17 = bits 17..24 sign-extended */
-    sxt     r14
-    cmp     r14, r15
-    jeq     1f
-    mov     #0x7FFF, \out
-    tst     r15
-    jge     1f
-    mov     #0x8000, \out
-1:
-    .endm
-
-/* the same for row 0 */
-    .macro FROW0 evoff, out
-    mov     r10, &MPYS
-    MOV_INC_OP2 4
-    mov     r11, &MACS
-    MOV_INC_OP2 4
-    mov     r12, &MACS
-    MOV_INC_OP2 4
-    mov     &RESLO, \out
-    mov     &RESHI, r15
-    add     \evoff(r4), \out
-    addc    \evoff+2(r4), r15
-    rra     r15                     /* y >> 1 */
-    rrc     \out
+    SAR32   \out, r15               /* y >> 1 */
     swpb    \out                    /* bits 9..16 of y ... */
     mov.b   \out, \out
     mov.b   r15, r14                /* ... | bits 17..24 << 8 */
@@ -179,20 +136,7 @@
     mov.b   pf_nrm_tab(r13), r13    /* ... as 4 (7 - k) */
     add     r13, r12
     add     r13, r0                 /* k shift steps of the seven */
-    rla     \l
-    rlc     \h
-    rla     \l
-    rlc     \h
-    rla     \l
-    rlc     \h
-    rla     \l
-    rlc     \h
-    rla     \l
-    rlc     \h
-    rla     \l
-    rlc     \h
-    rla     \l
-    rlc     \h
+    SHL32   \l, \h, 7
     .endm
 
     .macro NORM_RARE id, h, l
@@ -215,6 +159,48 @@
     swpb    \l
     sub     #32, r12
     jmp     .Lnb\id
+    .endm
+
+/* R11 = renorm(R11 \m): the top 16 bits of the product, one more left shift (R12 -= 4)
+ * when it is < 2^31. Temporary R13. */
+    .macro RENORM m
+    MULT    MPY, r11, \m
+    mov     &RESHI, r11
+    tst     r11
+    jn      .Lrn\@
+    mov     &RESLO, r13
+    SHL32   r13, r11
+    sub     #4, r12
+.Lrn\@:
+    .endm
+
+/* \z = the 16-bit 1/sqrt of \m in [2^14, 2^16) before its clamp: z0 = seed[(m >> 8) - 64],
+ * zz = pf_zz_tab's (z0^2 + 2^14) >> 15, xzz = (m zz + 2^15) >> 16, h = xzz >= 24576 ? 0 :
+ * 49152 - 2 xzz, z = (z0 h + 2^14) >> 15 (pf_invsqrt_u16's roundings). Temporaries \t
+ * (the table index), \zz (then xzz), \h. */
+    .macro INVSQRT16 m, t, z, zz, h
+    mov     \m, \t                  /* z0 = seed[(m >> 8) - 64] */
+    swpb    \t
+    mov.b   \t, \t
+    rla     \t
+    mov     dq_invsqrt_seed-128(\t), \z
+    mov     pf_zz_tab-128(\t), \zz   /* zz = (z0^2 + 2^14) >> 15 */
+    MULT    MPY, \m, \zz             /* xzz = (m zz + 2^15) >> 16 */
+    RES_MOV \h, \zz
+    rla     \h                       /* + bit 15 of the low word: the 2^15 rounding */
+    adc     \zz
+    clr     \h                       /* h = xzz >= 24576 ? 0 : 49152 - 2 xzz */
+    cmp     #24576, \zz
+    jhs     .Lis\@
+    mov     #49152, \h
+    sub     \zz, \h
+    sub     \zz, \h
+.Lis\@:
+    MULT    MPY, \z, \h              /* z = (z0 h + 2^14) >> 15 */
+    RES_MOV \h, \z
+    SHL32   \h, \z                   /* bits 15..30 ... */
+    rla     \h                       /* ... + bit 14: the 2^14 rounding (z < 2^16) */
+    adc     \z
     .endm
 
 /* pf_zz_tab[i] = (seed_i^2 + 2^14) >> 15 for dq_invsqrt_seed[i] (tables.c): the first rounded
@@ -284,24 +270,18 @@ dq__pf_particles:
     mov     r11, 2(r6)
     mov     r12, 4(r6)
     add     #6, r6
-    FROW0   C_EV-6, r8              /* fx (G through R4 = c + 6 .. c + 18: the ev9 offsets less) */
+    FROW    C_G, C_EV-6, r8     /* fx (G through R4 = c + 6 .. c + 18: the ev9 offsets less) */
     FROW    C_G+6, C_EV+4-12, r9    /* fy */
     FROW    C_G+12, C_EV+8-18, r13  /* fz */
     sub     #18, r4
     tst     C_BIG(r4)
     jnz     .Lpf_big
-    mov     r8, &MPYS               /* the squares (<= 2^30) */
-    mov     r8, &OP2
-    mov     &RESLO, r8
-    mov     &RESHI, r10             /* px = R10:R8 */
-    mov     r9, &MPYS
-    mov     r9, &OP2
-    mov     &RESLO, r9
-    mov     &RESHI, r11             /* py = R11:R9 */
-    mov     r13, &MPYS
-    mov     r13, &OP2
-    mov     &RESLO, r13
-    mov     &RESHI, r12             /* pz = R12:R13 */
+    MULT    MPYS, r8, r8            /* the squares (<= 2^30) */
+    RES_MOV r8, r10                 /* px = R10:R8 */
+    MULT    MPYS, r9, r9
+    RES_MOV r9, r11                 /* py = R11:R9 */
+    MULT    MPYS, r13, r13
+    RES_MOV r13, r12                /* pz = R12:R13 */
     add     C_EPS(r4), r13          /* pz + eps */
     addc    C_EPS+2(r4), r12
     mov     r8, r14                 /* C = px + py + eps */
@@ -319,26 +299,9 @@ dq__pf_particles:
     NORM    2, r10, r8
     NORM    3, r15, r14
 .Lpf_renorm:                        /* ma = R11, mb = R10, mc = R15 */
-    mov     r11, &MPY
-    mov     r10, &OP2
-    mov     &RESHI, r11
-    tst     r11
-    jn      1f
-    mov     &RESLO, r13
-    rla     r13
-    rlc     r11
-    sub     #4, r12
-1:  mov     r11, &MPY
-    mov     r15, &OP2
-    mov     &RESHI, r11
-    tst     r11
-    jn      2f
-    mov     &RESLO, r13
-    rla     r13
-    rlc     r11
-    sub     #4, r12
-2:  rra     r12                     /* xc */
-    rra     r12
+    RENORM  r10
+    RENORM  r15
+    SAR16   r12, 2                  /* xc */
     bit     #1, r12                 /* xc odd: ms = mc >> 1, xc + 1 */
     jz      3f
     clrc
@@ -347,32 +310,7 @@ dq__pf_particles:
 3:  rra     r12
     inv     r12                     /* lx = -22 - xc / 2 */
     sub     #21, r12
-    mov     r11, r13                /* z0 = seed[(ms >> 8) - 64] */
-    swpb    r13
-    mov.b   r13, r13
-    rla     r13
-    mov     dq_invsqrt_seed-128(r13), r10
-    mov     pf_zz_tab-128(r13), r14 /* zz = (z0^2 + 2^14) >> 15 */
-    mov     r11, &MPY               /* xzz = (ms zz + 2^15) >> 16 */
-    mov     r14, &OP2
-    mov     &RESLO, r13
-    mov     &RESHI, r14
-    rla     r13                     /* + bit 15 of the low word: the 2^15 rounding */
-    adc     r14
-    clr     r13                     /* h = xzz >= 24576 ? 0 : 49152 - 2 xzz */
-    cmp     #24576, r14
-    jhs     4f
-    mov     #49152, r13
-    sub     r14, r13
-    sub     r14, r13
-4:  mov     r10, &MPY               /* z1 = (z0 h + 2^14) >> 15, <= 32767 */
-    mov     r13, &OP2
-    mov     &RESLO, r13
-    mov     &RESHI, r10
-    rla     r13                     /* bits 15..30 ... */
-    rlc     r10
-    rla     r13                     /* ... + bit 14: the 2^14 rounding (z1 < 2^16) */
-    adc     r10
+    INVSQRT16 r11, r13, r10, r14, r13   /* z1 = 1/sqrt(ms) in R10, then clamped */
     cmp     #0x8000, r10
     jlo     .Lpf_store
     mov     #0x7FFF, r10
@@ -438,14 +376,7 @@ dq__pf_sums:
     SAVE_R4_R10
     push    r15                     /* 2(r1): xmax */
     push    r14                     /* 0(r1): n */
-    clr     r4
-    clr     r5
-    clr     r6
-    clr     r7
-    clr     r8
-    clr     r9
-    clr     r10
-    clr     r11
+    CLR_REGS r4, r5, r6, r7, r8, r9, r10, r11
     tst     r14
     jz      .Ls_done
 .Ls_next:
@@ -466,14 +397,11 @@ dq__pf_sums:
     adc     r11
     mov     r14, &MPYS              /* the three products l g_i (l < 2^15), g through R13 */
     MOV_INC_OP2 13
-    add     &RESLO, r4
-    addc    &RESHI, r5
+    RES_ADD r4, r5
     MOV_INC_OP2 13
-    add     &RESLO, r6
-    addc    &RESHI, r7
+    RES_ADD r6, r7
     MOV_INC_OP2 13
-    add     &RESLO, r8
-    addc    &RESHI, r9
+    RES_ADD r8, r9
 3:  dec     0(r1)
     jnz     .Ls_next
 .Ls_done:
@@ -501,6 +429,15 @@ dq__pf_sums:
  *   the sums are taken modulo 2^32 by MPYS/MACS, exact when they fit, as the callers
  *   guarantee). a in R8..R11, b in R4..R7, -a1, -a2, -a3 in R12, R13, R15.
  */
+/* one component: RES = a b + c d + e f + g h (MPYS, then three MACS), stored to \off(R14) */
+    .macro QC_SUM a, b, c, d, e, f, g, h, off
+    MULT    MPYS, \a, \b
+    MULT    MACS, \c, \d
+    MULT    MACS, \e, \f
+    MULT    MACS, \g, \h
+    RES_MOV \off(r14), \off+2(r14)
+    .endm
+
     .section .text.dq__pf_qconjmul16, "ax", @progbits
     .global dq__pf_qconjmul16
     .type dq__pf_qconjmul16, @function
@@ -516,52 +453,13 @@ dq__pf_qconjmul16:
     mov     @r13, r7
     tst     r15
     jz      1f
-    mov     r8, &MPYS               /* w = a . b */
-    mov     r4, &OP2
-    mov     r9, &MACS
-    mov     r5, &OP2
-    mov     r10, &MACS
-    mov     r6, &OP2
-    mov     r11, &MACS
-    mov     r7, &OP2
-    mov     &RESLO, 0(r14)
-    mov     &RESHI, 2(r14)
-1:  clr     r12                     /* -a1, -a2, -a3 */
-    sub     r9, r12
-    clr     r13
-    sub     r10, r13
-    clr     r15
-    sub     r11, r15
-    mov     r8, &MPYS               /* x = a0 b1 - a1 b0 - a2 b3 + a3 b2 */
-    mov     r5, &OP2
-    mov     r12, &MACS
-    mov     r4, &OP2
-    mov     r13, &MACS
-    mov     r7, &OP2
-    mov     r11, &MACS
-    mov     r6, &OP2
-    mov     &RESLO, 4(r14)
-    mov     &RESHI, 6(r14)
-    mov     r8, &MPYS               /* y = a0 b2 - a2 b0 - a3 b1 + a1 b3 */
-    mov     r6, &OP2
-    mov     r13, &MACS
-    mov     r4, &OP2
-    mov     r15, &MACS
-    mov     r5, &OP2
-    mov     r9, &MACS
-    mov     r7, &OP2
-    mov     &RESLO, 8(r14)
-    mov     &RESHI, 10(r14)
-    mov     r8, &MPYS               /* z = a0 b3 - a3 b0 - a1 b2 + a2 b1 */
-    mov     r7, &OP2
-    mov     r15, &MACS
-    mov     r4, &OP2
-    mov     r12, &MACS
-    mov     r6, &OP2
-    mov     r10, &MACS
-    mov     r5, &OP2
-    mov     &RESLO, 12(r14)
-    mov     &RESHI, 14(r14)
+    QC_SUM  r8, r4, r9, r5, r10, r6, r11, r7, 0     /* w = a . b */
+1:  NEGW    r9, r12                 /* -a1, -a2, -a3 */
+    NEGW    r10, r13
+    NEGW    r11, r15
+    QC_SUM  r8, r5, r12, r4, r13, r7, r11, r6, 4    /* x = a0 b1 - a1 b0 - a2 b3 + a3 b2 */
+    QC_SUM  r8, r6, r13, r4, r15, r5, r9, r7, 8     /* y = a0 b2 - a2 b0 - a3 b1 + a1 b3 */
+    QC_SUM  r8, r7, r15, r4, r12, r6, r10, r5, 12   /* z = a0 b3 - a3 b0 - a1 b2 + a2 b1 */
     RESTORE_R4_R10
     ret
     .size dq__pf_qconjmul16, . - dq__pf_qconjmul16
@@ -585,12 +483,7 @@ dq__pf_qconjmul16:
  * the word step BRs to R9 (byte step or pairs), the byte step falls into BR R8 (pairs), the
  * rounding BRs to R14 (the store of the mode) */
 dq__pf_shiftn:
-    push    r10
-    push    r9
-    push    r8
-    push    r7
-    push    r6
-    push    r5
+    PUSH_REGS r10, r9, r8, r7, r6, r5
     mov.b   r14, r11                /* n */
     swpb    r14
     mov.b   r14, r14                /* mode -> the store's address */
@@ -641,9 +534,7 @@ dq__pf_shiftn:
     br      r10
 .Lsh_pw:
     mov     r7, r6                  /* 16 steps: lo = hi, hi = the sign */
-    rla     r7
-    subc    r7, r7
-    inv     r7
+    SIGNW   r7
     br      r9
 .Lsh_pb:
     swpb    r6                      /* 8 steps */
@@ -655,25 +546,11 @@ dq__pf_shiftn:
     swpb    r7
     sxt     r7
     br      r8
-    rra     r7
-    rrc     r6
-    rra     r7
-    rrc     r6
-    rra     r7
-    rrc     r6
-    rra     r7
-    rrc     r6
-    rra     r7
-    rrc     r6
-    rra     r7
-    rrc     r6
-    rra     r7
-    rrc     r6
+    SAR32   r6, r7, 7
 .Lsh_b0:
     inc     r6                      /* floor((y + 1) / 2) */
     adc     r7
-    rra     r7
-    rrc     r6
+    SAR32   r6, r7
     br      r14
 .Lsh_z:
     clr     r6
@@ -695,9 +572,7 @@ dq__pf_shiftn:
     jmp     .Lsh_next
 .Lsh_sat:
     mov     r6, r5                  /* fits iff hi = the sign extension of lo */
-    rla     r5
-    subc    r5, r5
-    inv     r5
+    SIGNW   r5
     cmp     r5, r7
     jeq     .Lsh_s16
     mov     #0x7fff, r6
@@ -711,12 +586,7 @@ dq__pf_shiftn:
     dec     r11
     jnz     .Lsh_loop
 .Lsh_end:
-    pop     r5
-    pop     r6
-    pop     r7
-    pop     r8
-    pop     r9
-    pop     r10
+    POP_REGS r5, r6, r7, r8, r9, r10
     ret
     .size dq__pf_shiftn, . - dq__pf_shiftn
 
@@ -729,8 +599,7 @@ dq__pf_shiftn:
     .global dq__pf_q15n
     .p2align 1
 dq__pf_q15n:
-    push    r10
-    push    r9
+    PUSH_REGS r10, r9
     tst     r14
     jz      .Lq_end
     tst     r15                     /* R15 = what -2^15 becomes: itself or -(2^15 - 1) */
@@ -746,8 +615,7 @@ dq__pf_q15n:
     rla     r9
     xor     r11, r9
     jn      .Lq_sat                 /* bits 31, 30 differ */
-    rla     r10
-    rlc     r11
+    SHL32   r10, r11
     cmp     #0x8000, r11
     jne     .Lq_st
     mov     r15, r11
@@ -757,8 +625,7 @@ dq__pf_q15n:
     dec     r14
     jnz     .Lq_loop
 .Lq_end:
-    pop     r9
-    pop     r10
+    POP_REGS r9, r10
     ret
 .Lq_sat:
     tst     r11
@@ -777,20 +644,16 @@ dq__pf_q15n:
 .macro PF_GENT ureg                  /* one entry: K_ik's offset from the table at R8 */
     mov.b   @r8+, r10
     add     r12, r10
-    mov     r11, &MPYS
-    mov     @r10, &OP2
-    mov     r9, &MACS
-    mov     \ureg, &OP2
-    mov     &RESLO, r14
-    mov     &RESHI, r15
+    MULT    MPYS, r11, @r10
+    MULT    MACS, r9, \ureg
+    RES_MOV r14, r15
     add     #0x4000, r14
     adc     r15
     mov     r15, r10
     rla     r10
     xor     r15, r10
     jn      2f
-    rla     r14
-    rlc     r15
+    SHL32   r14, r15
     jmp     3f
 2:  tst     r15
     mov     #0x7fff, r15
@@ -806,12 +669,7 @@ pf_gk:                                  /* per row: kw_i's byte offset, then K_i
     .global dq__pf_gmat
     .p2align 1
 dq__pf_gmat:
-    push    r10
-    push    r9
-    push    r8
-    push    r7
-    push    r6
-    push    r5
+    PUSH_REGS r10, r9, r8, r7, r6, r5
     mov     26(r12), r11            /* a_t */
     mov     20(r12), r5             /* u_0..u_2 */
     mov     22(r12), r6
@@ -825,12 +683,7 @@ dq__pf_gmat:
     PF_GENT r7
     cmp     #pf_gk + 12, r8
     jne     1b
-    pop     r5
-    pop     r6
-    pop     r7
-    pop     r8
-    pop     r9
-    pop     r10
+    POP_REGS r5, r6, r7, r8, r9, r10
     ret
     .size dq__pf_gmat, . - dq__pf_gmat
 
@@ -871,9 +724,7 @@ dq__pf_gmat:
     cmp     #16, r9
     jlo     1f
     mov     r11, r10                /* 16 steps */
-    rla     r11
-    subc    r11, r11
-    inv     r11
+    SIGNW   r11
     sub     #16, r9
 1:  cmp     #8, r9
     jlo     2f
@@ -891,25 +742,11 @@ dq__pf_gmat:
     mov     #.Lps_b0, r8
     sub     r9, r8
     br      r8
-    rra     r11
-    rrc     r10
-    rra     r11
-    rrc     r10
-    rra     r11
-    rrc     r10
-    rra     r11
-    rrc     r10
-    rra     r11
-    rrc     r10
-    rra     r11
-    rrc     r10
-    rra     r11
-    rrc     r10
+    SAR32   r10, r11, 7
 .Lps_b0:
     inc     r10                     /* floor((y + 1) / 2) */
     adc     r11
-    rra     r11
-    rrc     r10
+    SAR32   r10, r11
     ret
 .Lps_left:
     jz      6f
@@ -926,14 +763,19 @@ dq__pf_gmat:
 
 /* v_i = a_t ḡ_i + w_i ug5 + w_i ug5 (ug5 in R11) to \voff(R4) */
     .macro PP_V gm, woff, voff
-    mov     34(r4), &MPYS
-    mov     \gm, &OP2
-    mov     \woff(r4), &MACS
-    mov     r11, &OP2
-    mov     \woff(r4), &MACS
-    mov     r11, &OP2
-    mov     &RESLO, \voff(r4)
-    mov     &RESHI, \voff+2(r4)
+    MULT    MPYS, 34(r4), \gm
+    MULT    MACS, \woff(r4), r11
+    MULT    MACS, \woff(r4), r11
+    RES_MOV \voff(r4), \voff+2(r4)
+    .endm
+
+
+/* c_i = a b + c d + e f (MPYS, two MACS) to q_post[\off / 4] (R5) */
+    .macro PP_C a, b, c, d, e, f, off
+    MULT    MPYS, \a, \b
+    MULT    MACS, \c, \d
+    MULT    MACS, \e, \f
+    RES_MOV \off(r5), \off+2(r5)
     .endm
 
 
@@ -979,41 +821,13 @@ dq__pf_post:
     rlc     r13
     dec     r14
     jmp     2b
-3:  mov     r13, r15                /* z0 = seed[(mw >> 8) - 64], zz = its rounded square */
-    swpb    r15
-    mov.b   r15, r15
-    rla     r15
-    mov     dq_invsqrt_seed-128(r15), r10
-    mov     pf_zz_tab-128(r15), r11
-    mov     r13, &MPY               /* xzz = (mw zz + 2^15) >> 16 */
-    mov     r11, &OP2
-    mov     &RESLO, r12
-    mov     &RESHI, r11
-    rla     r12
-    adc     r11
-    clr     r12                     /* h = xzz >= 24576 ? 0 : 49152 - 2 xzz */
-    cmp     #24576, r11
-    jhs     4f
-    mov     #49152, r12
-    sub     r11, r12
-    sub     r11, r12
-4:  mov     r10, &MPY               /* z1 = (z0 h + 2^14) >> 15 */
-    mov     r12, &OP2
-    mov     &RESLO, r12
-    mov     &RESHI, r10
-    rla     r12
-    rlc     r10
-    rla     r12
-    adc     r10
+3:  INVSQRT16 r13, r15, r10, r11, r12   /* z1 = 1/sqrt(mw) in R10 */
     mov     #0x7fff, r6             /* r = z1 >= 2^15 ? 2^15 - 1 : z1^2 >> 15 */
     cmp     #0x8000, r10
     jhs     5f
-    mov     r10, &MPY
-    mov     r10, &OP2
-    mov     &RESLO, r12
-    mov     &RESHI, r6
-    rla     r12
-    rlc     r6
+    MULT    MPY, r10, r10
+    RES_MOV r12, r6
+    SHL32   r12, r6
 5:  mov     #-8, r7                 /* ḡ_i = sat16(pf_shift(v_i, -(8 + xw))) to q_post[0..2] */
     sub     r14, r7
     mov     r4, r14
@@ -1021,29 +835,22 @@ dq__pf_post:
     mov     r5, r13
     mov     #3, r15
 6:  mov     @r14+, r10              /* al r (unsigned, r < 2^15) */
-    mov     r10, &MPY
-    mov     r6, &OP2
+    MULT    MPY, r10, r6
     mov     &RESLO, r8
     mov     &RESHI, &RESLO          /* + ah r (signed) on the high word */
     clr     &RESHI
     mov     @r14+, r11
-    mov     r11, &MACS
-    mov     r6, &OP2
-    mov     &RESLO, r10
-    mov     &RESHI, r11
+    MULT    MACS, r11, r6
+    RES_MOV r10, r11
     add     #0x4000, r8             /* + 2^14, bits 15..46: v_i */
     adc     r10
     adc     r11
-    rla     r8
-    rlc     r10
-    rlc     r11
+    SHL48   r8, r10, r11
     mov     r7, r9
     call    #.Lps_shift
     mov     r10, r12                /* sat16: fits iff hi = the sign extension of lo */
     mov     r10, r8
-    rla     r8
-    subc    r8, r8
-    inv     r8
+    SIGNW   r8
     cmp     r8, r11
     jeq     7f
     mov     #0x7fff, r12
@@ -1057,14 +864,10 @@ dq__pf_post:
     mov     0(r5), r12              /* ḡ in R12, R13, R15 */
     mov     2(r5), r13
     mov     4(r5), r15
-    mov     28(r4), &MPYS           /* ug5 = (u.ḡ + 2^15) >> 16 */
-    mov     r12, &OP2
-    mov     30(r4), &MACS
-    mov     r13, &OP2
-    mov     32(r4), &MACS
-    mov     r15, &OP2
-    mov     &RESLO, r10
-    mov     &RESHI, r11
+    MULT    MPYS, 28(r4), r12       /* ug5 = (u.ḡ + 2^15) >> 16 */
+    MULT    MACS, 30(r4), r13
+    MULT    MACS, 32(r4), r15
+    RES_MOV r10, r11
     add     #0x8000, r10
     adc     r11
     PP_V    r12, 36, 16
@@ -1077,13 +880,8 @@ dq__pf_post:
     mov     #3, r15
 6:  mov     @r14+, r10
     mov     @r14+, r11
-    tst     r11
-    jge     7f
-    inv     r10
-    inv     r11
-    inc     r10
-    adc     r11
-7:  bis     r10, r12
+    ABS32   r10, r11
+    bis     r10, r12
     bis     r11, r13
     dec     r15
     jnz     6b
@@ -1118,52 +916,17 @@ dq__pf_post:
     PP_V16  20, r13
     PP_V16  24, r15
     mov     46(r4), r6              /* q16 */
-    clr     r8                      /* -v16 */
-    sub     r12, r8
-    clr     r9
-    sub     r13, r9
-    clr     r10
-    sub     r15, r10
-    mov     2(r6), &MPYS            /* c0 = -(q1 v0 + q2 v1 + q3 v2) */
-    mov     r8, &OP2
-    mov     4(r6), &MACS
-    mov     r9, &OP2
-    mov     6(r6), &MACS
-    mov     r10, &OP2
-    mov     &RESLO, 0(r5)
-    mov     &RESHI, 2(r5)
-    mov     @r6, &MPYS              /* c1 = q0 v0 + q2 v2 - q3 v1 */
-    mov     r12, &OP2
-    mov     4(r6), &MACS
-    mov     r15, &OP2
-    mov     6(r6), &MACS
-    mov     r9, &OP2
-    mov     &RESLO, 4(r5)
-    mov     &RESHI, 6(r5)
-    mov     @r6, &MPYS              /* c2 = q0 v1 + q3 v0 - q1 v2 */
-    mov     r13, &OP2
-    mov     6(r6), &MACS
-    mov     r12, &OP2
-    mov     2(r6), &MACS
-    mov     r10, &OP2
-    mov     &RESLO, 8(r5)
-    mov     &RESHI, 10(r5)
-    mov     @r6, &MPYS              /* c3 = q0 v2 + q1 v1 - q2 v0 */
-    mov     r15, &OP2
-    mov     2(r6), &MACS
-    mov     r13, &OP2
-    mov     4(r6), &MACS
-    mov     r8, &OP2
-    mov     &RESLO, 12(r5)
-    mov     &RESHI, 14(r5)
-    mov     r12, &MPYS              /* h = pf_shift(|v16|^2, 2 sv - 1 - 2E) */
-    mov     r12, &OP2
-    mov     r13, &MACS
-    mov     r13, &OP2
-    mov     r15, &MACS
-    mov     r15, &OP2
-    mov     &RESLO, r10
-    mov     &RESHI, r11
+    NEGW    r12, r8                 /* -v16 */
+    NEGW    r13, r9
+    NEGW    r15, r10
+    PP_C    2(r6), r8, 4(r6), r9, 6(r6), r10, 0     /* c0 = -(q1 v0 + q2 v1 + q3 v2) */
+    PP_C    @r6, r12, 4(r6), r15, 6(r6), r9, 4      /* c1 = q0 v0 + q2 v2 - q3 v1 */
+    PP_C    @r6, r13, 6(r6), r12, 2(r6), r10, 8     /* c2 = q0 v1 + q3 v0 - q1 v2 */
+    PP_C    @r6, r15, 2(r6), r13, 4(r6), r8, 12     /* c3 = q0 v2 + q1 v1 - q2 v0 */
+    MULT    MPYS, r12, r12          /* h = pf_shift(|v16|^2, 2 sv - 1 - 2E) */
+    MULT    MACS, r13, r13
+    MULT    MACS, r15, r15
+    RES_MOV r10, r11
     mov     r14, r9
     sub     42(r4), r9
     mov     r9, r7                  /* sv - E */
@@ -1196,48 +959,33 @@ dq__pf_post:
     mov     @r14+, r11
     add     #64, r10                /* bits 7..22 of c + 2^6 */
     adc     r11
-    rla     r10
-    rlc     r11
+    SHL32   r10, r11
     swpb    r10
     mov.b   r10, r10
     swpb    r11
     and     #0xff00, r11
     bis     r11, r10
-    mov     r8, &MACS
-    mov     r10, &OP2
+    MULT    MACS, r8, r10
     dec     r7
     jnz     6b
     mov     &RESHI, r11             /* h += floor((racc + 2^22) / 2^23) = y >> 1 + (y & 1), */
-    rra     r11                     /* y = floor(racc / 2^22) */
-    rra     r11
-    rra     r11
-    rra     r11
-    rra     r11
-    rra     r11
-    rra     r11
+    SAR16   r11, 7                  /* y = floor(racc / 2^22) */
     adc     r11
     mov     r11, r10
-    rla     r10
-    subc    r10, r10
-    inv     r10
+    SIGNW   r10
     add     r11, r12
     addc    r10, r13
     mov     44(r4), r15             /* q_post_i = qp_i + c_i - floor((q16_i h + 2^14) / 2^15) */
     mov     r5, r14
     mov     #4, r13
 6:  mov     @r6+, r8
-    mov     r8, &MPYS
-    mov     r12, &OP2
-    mov     &RESLO, r10
-    mov     &RESHI, r11
+    MULT    MPYS, r8, r12
+    RES_MOV r10, r11
     add     #0x4000, r10
     adc     r11
-    rla     r10
-    rlc     r11
+    SHL32   r10, r11
     mov     r11, r10                /* its sign extension */
-    rla     r10
-    subc    r10, r10
-    inv     r10
+    SIGNW   r10
     mov     @r15+, r8
     mov     @r15+, r9
     add     @r14, r8
@@ -1270,10 +1018,7 @@ dq__pf_post:
     .global dq__pf_dl
     .p2align 1
 dq__pf_dl:
-    push    r10
-    push    r9
-    push    r8
-    push    r7
+    PUSH_REGS r10, r9, r8, r7
     clr     r10
     clr     r11
     mov     #4, r9
@@ -1289,13 +1034,8 @@ dq__pf_dl:
 3:  mov     r8, 0(r14)
     mov     r7, 2(r14)
     add     #4, r14
-    tst     r7                      /* |d| */
-    jge     4f
-    inv     r8
-    inv     r7
-    inc     r8
-    adc     r7
-4:  cmp     r7, r11                 /* the max (unsigned) */
+    ABS32   r8, r7                  /* |d| */
+    cmp     r7, r11                 /* the max (unsigned) */
     jlo     5f
     jne     6f
     cmp     r8, r10
@@ -1304,23 +1044,12 @@ dq__pf_dl:
     mov     r7, r11
 6:  dec     r9
     jnz     1b
-    clrc                            /* >> 3, + 1 */
-    rrc     r11
-    rrc     r10
-    clrc
-    rrc     r11
-    rrc     r10
-    clrc
-    rrc     r11
-    rrc     r10
+    SHR32   r10, r11, 3             /* >> 3, + 1 */
     inc     r10
     adc     r11
     mov     r10, r12
     mov     r11, r13
-    pop     r7
-    pop     r8
-    pop     r9
-    pop     r10
+    POP_REGS r7, r8, r9, r10
     ret
     .size dq__pf_dl, . - dq__pf_dl
 /* ---- end engineer C (round 7) ---- */
@@ -1338,88 +1067,67 @@ dq__pf_dl:
     .section .text.dq__pf_kwg, "ax", @progbits
     .p2align 1
 .Lpk_w:                             /* R4 = floor((R14 R4 + 2^14) / 2^15), 2^15 - 1 for 2^30 */
-    mov     r14, &MPYS
-    mov     r4, &OP2
-    mov     &RESLO, r11
-    mov     &RESHI, r4
+    MULT    MPYS, r14, r4
+    RES_MOV r11, r4
     add     #0x4000, r11
     adc     r4
     cmp     #0x4000, r4
     jl      1f
     mov     #0x7fff, r4
     ret
-1:  rla     r11
-    rlc     r4
+1:  SHL32   r11, r4
     ret
 .Lpk_r:                             /* R15 = rshr15_sat16(RES); temporaries R14, R4 */
-    mov     &RESLO, r14
-    mov     &RESHI, r15
+    RES_MOV r14, r15
     add     #0x4000, r14
     adc     r15
     mov     r15, r4
     rla     r4
     xor     r15, r4
     jn      1f
-    rla     r14
-    rlc     r15
+    SHL32   r14, r15
     ret
 1:  tst     r15
     mov     #0x7fff, r15
     jge     2f
     mov     #0x8000, r15
 2:  ret
+/* w_k = .Lpk_w(u_k) (u_k = h[10 + k], \off = 2k) to \reg and w16[k] (R15) */
+    .macro PK_W off, reg
+    mov     20+\off(r12), r4
+    call    #.Lpk_w
+    mov     r4, \reg
+    mov     r4, \off(r15)
+    .endm
+/* h[\off / 2] = -\src (through R11) */
+    .macro PK_NEG src, off
+    NEGW    \src, r11
+    mov     r11, \off(r12)
+    .endm
+/* h[\off / 2] = rshr15_sat16(e_w a + b c + d e) (e_w in R11) */
+    .macro PK_KW a, b, c, d, e, off
+    MULT    MPYS, r11, \a
+    MULT    MACS, \b, \c
+    MULT    MACS, \d, \e
+    call    #.Lpk_r
+    mov     r15, \off(r12)
+    .endm
     .global dq__pf_kwg
 dq__pf_kwg:
     SAVE_R4_R10
-    mov     20(r12), r4             /* w = a_h u */
-    call    #.Lpk_w
-    mov     r4, r5
-    mov     r4, 0(r15)
-    mov     22(r12), r4
-    call    #.Lpk_w
-    mov     r4, r6
-    mov     r4, 2(r15)
-    mov     24(r12), r4
-    call    #.Lpk_w
-    mov     r4, r7
-    mov     r4, 4(r15)
+    PK_W    0, r5                   /* w = a_h u */
+    PK_W    2, r6
+    PK_W    4, r7
     mov     8(r12), r8              /* e_v, -e_v to h[1..3] */
     mov     10(r12), r9
     mov     12(r12), r10
-    clr     r11
-    sub     r8, r11
-    mov     r11, 2(r12)
-    clr     r11
-    sub     r9, r11
-    mov     r11, 4(r12)
-    clr     r11
-    sub     r10, r11
-    mov     r11, 6(r12)
+    PK_NEG  r8, 2
+    PK_NEG  r9, 4
+    PK_NEG  r10, 6
     mov     @r12, r11               /* e_w */
-    mov     r11, &MPYS              /* e_w w0 + e_y w2 - e_z w1 */
-    mov     r5, &OP2
-    mov     r9, &MACS
-    mov     r7, &OP2
-    mov     6(r12), &MACS
-    mov     r6, &OP2
-    call    #.Lpk_r
-    mov     r15, 14(r12)
-    mov     r11, &MPYS              /* e_w w1 + e_z w0 - e_x w2 */
-    mov     r6, &OP2
-    mov     r10, &MACS
-    mov     r5, &OP2
-    mov     2(r12), &MACS
-    mov     r7, &OP2
-    call    #.Lpk_r
-    mov     r15, 16(r12)
-    mov     r11, &MPYS              /* e_w w2 + e_x w1 - e_y w0 */
-    mov     r7, &OP2
-    mov     r8, &MACS
-    mov     r6, &OP2
-    mov     4(r12), &MACS
-    mov     r5, &OP2
-    call    #.Lpk_r
-    mov     r15, 18(r12)
+    PK_KW   r5, r9, r7, 6(r12), r6, 14      /* e_w w0 + e_y w2 - e_z w1 */
+    PK_KW   r6, r10, r5, 2(r12), r7, 16     /* e_w w1 + e_z w0 - e_x w2 */
+    PK_KW   r7, r8, r6, 4(r12), r5, 18      /* e_w w2 + e_x w1 - e_y w0 */
     RESTORE_R4_R10
     br      #dq__pf_gmat
     .size dq__pf_kwg, . - dq__pf_kwg
@@ -1446,8 +1154,7 @@ dq__pf_kwg:
     add     #0x4000, r13            /* bits 31, 30 differ iff bit 31 is set now */
     jn      3f
     sub     #0x4000, r13
-    rla     r12
-    rlc     r13
+    SHL32   r12, r13
     cmp     #0x8000, r13
     jne     2f
 4:  mov     #0x8001, r13            /* -2^15 -> -(2^15 - 1) */
@@ -1494,10 +1201,7 @@ dq__pf_e:
     tst     2(r7)
     jge     1f
     mov     #1, r8                  /* neg: t_w = -t_w */
-    inv     0(r7)
-    inv     2(r7)
-    inc     0(r7)
-    adc     2(r7)
+    NEG32   0(r7), 2(r7)
 1:  mov     r7, r15                 /* e_w, e_v */
     mov     r6, r11
     mov     #1, r14
