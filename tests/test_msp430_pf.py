@@ -27,7 +27,8 @@ C7_BYTES = 86          # engineer C (round 7): then pf_post's flag, v, q_post (3
                        # pf_kwg's w, h[1..3], h[7..9], G (36)
 G8_BYTES = 76          # engineer G (round 8): then pf_e's result, gh[22], Δ (64), pf_ev9's ev9 (12)
 
-HARNESS = r"""
+#: the start both host harnesses share: pf_kernel.c built for the host, one case of 4 words a loop
+HARNESS_HEAD = r"""
 #define PFK_HOST 1
 #include "@PFK@"
 #include <stdio.h>
@@ -37,7 +38,9 @@ int main(int argc, char **argv)
     int i;
     for (i = 1; i + 3 < argc; i += 4) {
         uint16_t w[4];
-        pf_loop_t c;
+"""
+
+HARNESS = HARNESS_HEAD + r"""        pf_loop_t c;
         pf_lw_t lw;
         uint32_t lanes[PFK_LN];
         int16_t gj[3u * PFK_LN];
@@ -276,17 +279,7 @@ def test_gmat_assembly_matches_model(mcu_build):  # noqa: F811
 
 # ---- engineer C (round 7): pf_update's tail, dq__pf_post -----------------------------------
 
-POST_HARNESS = r"""
-#define PFK_HOST 1
-#include "@PFK@"
-#include <stdio.h>
-#include <stdlib.h>
-int main(int argc, char **argv)
-{
-    int i;
-    for (i = 1; i + 3 < argc; i += 4) {
-        uint16_t w[4];
-        pf_post_t pp;
+POST_HARNESS = HARNESS_HEAD + r"""        pf_post_t pp;
         int32_t qp[4], q[4];
         int16_t q16[4];
         unsigned k, r;
