@@ -46,6 +46,13 @@
     rrc     r12
     .endm
 
+/* one Horner step after MUL_U17: R13:R12 += the 32-bit constant C, then R13:R12 = mul_u17(R13:R12, u) */
+    .macro HORNER_ADD c
+    add     #(\c & 0xFFFF), r12
+    addc    #((\c >> 16) & 0xFFFF), r13
+    MUL_U17
+    .endm
+
 /*
  * int32_t dq_atan2_fast_ba(int32_t y, int32_t x)   y = R13:R12, x = R15:R14
  *   the binary angle of qmath.c's portable C (see there): R10 = flags (1 rot, 2 swap,
@@ -164,15 +171,9 @@ dq_atan2_fast_ba:
     mov     #(ATF_A3 & 0xFFFF), r12
     mov     #((ATF_A3 >> 16) & 0xFFFF), r13
     MUL_U17
-    add     #(ATF_A2 & 0xFFFF), r12
-    addc    #((ATF_A2 >> 16) & 0xFFFF), r13
-    MUL_U17
-    add     #(ATF_A1 & 0xFFFF), r12
-    addc    #((ATF_A1 >> 16) & 0xFFFF), r13
-    MUL_U17
-    add     #(ATF_A0 & 0xFFFF), r12
-    addc    #((ATF_A0 >> 16) & 0xFFFF), r13
-    MUL_U17
+    HORNER_ADD ATF_A2
+    HORNER_ADD ATF_A1
+    HORNER_ADD ATF_A0
     /* r30 = t30 + dq_mul_s32_s32_q30(t30, p), t30 = t << 6 (< 2^29) */
     mov     r12, r14
     mov     r13, r15
