@@ -199,9 +199,8 @@ typedef char calib_state_check[(offsetof(dipahrs_state_t, dip0_ba) == offsetof(d
                                 && offsetof(dipahrs_state_t, sum_ddip2) == offsetof(dipahrs_state_t, sum_dnorm2) + 16u
                                 && offsetof(dipahrs_state_t, n_dip) == offsetof(dipahrs_state_t, n_cal) + 4u) ? 1 : -1];
 
-/* The state's member at byte offset off (offsetof of a member of that type): a pointer formed from
- * the state's bytes, like offsetof itself (no indexing past a member). */
-#define ST_AT(type, st, off) ((type *)(void *)((unsigned char *)(st) + (off)))
+/* ST_AT: the state's member at byte offset off (internal.h's DQ_MEMBER) */
+#define ST_AT(type, st, off) DQ_MEMBER(type, st, off)
 
 /* q = the unit quaternion e_k (k = 0: identity; k = 1: 180° about x), Q30. */
 static void quat_unit(int32_t q[4], unsigned k)

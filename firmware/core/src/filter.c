@@ -66,8 +66,6 @@ DQ_COLD static int32_t alpha_q30(uint32_t dt_us, uint32_t inv, uint8_t sh)
 
 /* (round 6, engineer B: the ms → µs conversions and the four time constants as one loop over
  * member offsets instead of code per member; the same values) */
-#define DQ_U32_AT(base, off) (*(uint32_t *)(void *)((unsigned char *)(base) + (off)))
-#define DQ_CU32_AT(base, off) (*(const uint32_t *)(const void *)((const unsigned char *)(base) + (off)))
 static const uint8_t DQ_MS_OFF[7] = {
     (uint8_t)offsetof(dipahrs_settings_t, calib_ms), (uint8_t)offsetof(dipahrs_settings_t, rest_min_ms),
     (uint8_t)offsetof(dipahrs_settings_t, max_reject_ms), (uint8_t)offsetof(dipahrs_settings_t, acc_tau_ms),
@@ -104,11 +102,11 @@ DQ_COLD static void derive(dipahrs_config_t *c, const dipahrs_settings_t *s)
      * bias_tau */
     for (i = 0; i < 7u; i++) {
         /* (ms·1000/2 = ms·500: acc_tau_ms <= 60000, no wrap) */
-        uint32_t us = DQ_CU32_AT(s, DQ_MS_OFF[i]) * ((i == 3u && s->acc_order == 2u) ? 500u : 1000u);
+        uint32_t us = *DQ_CMEMBER(uint32_t, s, DQ_MS_OFF[i]) * ((i == 3u && s->acc_order == 2u) ? 500u : 1000u);
         if (i < 3u) {
-            DQ_U32_AT(c, DQ_US_OFF[i]) = us;
+            *DQ_MEMBER(uint32_t, c, DQ_US_OFF[i]) = us;
         } else {
-            recip_tau(us, &DQ_U32_AT(c, DQ_US_OFF[i]), (uint8_t *)c + DQ_SH_OFF[i - 3u]);
+            recip_tau(us, DQ_MEMBER(uint32_t, c, DQ_US_OFF[i]), (uint8_t *)c + DQ_SH_OFF[i - 3u]);
         }
     }
 }
@@ -135,14 +133,14 @@ static void set_dt(dipahrs_state_t *st, uint32_t dt_us)
     st->dt_q30 = dq_mul_s32_s32_shr((int32_t)dt_us, DQ_US_TO_Q30_Q20, 20u);
     st->half_dt_q30 = dq_mul_s32_s32_shr((int32_t)dt_us, DQ_US_TO_Q30_Q20, 21u);
     for (i = 0; i < 4u; i++) {
-        *(int32_t *)(void *)((unsigned char *)st + alpha_off[i]) =
-            alpha_q30(dt_us, DQ_CU32_AT(c, DQ_US_OFF[3u + i]), ((const uint8_t *)c)[DQ_SH_OFF[i]]);
+        *DQ_MEMBER(int32_t, st, alpha_off[i]) =
+            alpha_q30(dt_us, *DQ_CMEMBER(uint32_t, c, DQ_US_OFF[3u + i]), ((const uint8_t *)c)[DQ_SH_OFF[i]]);
     }
     /* lag_dt, s_t, s_h = (mag_lag, sigma_tilt, sigma_heading)·dt (Q24 · Q30 → Q30, rounded as
      * dq_mul_s32_s32_shr; round 7, engineer E: one loop over member offsets, the same values) */
     for (i = 0; i < 3u; i++) {
-        *(int32_t *)(void *)((unsigned char *)st + dt_off[i]) =
-            dq_mul_s32_s32_shr(*(const int32_t *)(const void *)((const unsigned char *)s + set_off[i]), st->dt_q30, 24u);
+        *DQ_MEMBER(int32_t, st, dt_off[i]) =
+            dq_mul_s32_s32_shr(*DQ_CMEMBER(int32_t, s, set_off[i]), st->dt_q30, 24u);
     }
     /* ε₁ = (½·eps_rel·σ_t·dt)² as a 16-bit mantissa and exponent */
     p = (uint64_t)(uint32_t)s->lik_eps_rel_q24 * (uint32_t)st->s_t_q30;   /* ½·eps_rel·s_t · 2^55 */

@@ -11,6 +11,12 @@
 #define PHASE_RUNNING 1u
 #define VEC_LIMIT (((int32_t)1 << 29) - 1)   /* calibrated vectors saturate to ±VEC_LIMIT */
 
+/* The member of type T at byte offset off (an offsetof of a member of that type) of the struct at
+ * base, for table-driven loops over members: a pointer formed from the struct's bytes, like
+ * offsetof itself (no indexing past a member). DQ_CMEMBER: the same through a const pointer. */
+#define DQ_MEMBER(T, base, off) ((T *)(void *)((unsigned char *)(base) + (off)))
+#define DQ_CMEMBER(T, base, off) ((const T *)(const void *)((const unsigned char *)(base) + (off)))
+
 /* settings.c (generated) */
 int dipahrs_validate_settings_(const dipahrs_settings_t *s, dipahrs_field_t *bad_field);
 
