@@ -75,11 +75,6 @@ static void add64_32(int64_t *s, int32_t x)
     add64(s, &t, false);
 }
 
-/* Bit length of a uint64 (0 for 0), from its 32-bit halves (no 64-bit shift). */
-static unsigned bitlen64(uint32_t hi, uint32_t lo)
-{
-    return (hi != 0u) ? 32u + dq_bitlen32(hi) : dq_bitlen32(lo);
-}
 
 /* floor((|a|·2^e + add) / k), k > 0, add < 2^31: a matrix entry's magnitude (|a| <= 2^15;
  * every caller's e keeps |a|·2^e + add below 2^60). */
@@ -94,10 +89,7 @@ DQ_COLD static uint64_t cal_entry(int16_t a, unsigned e, uint32_t k, uint32_t ad
  * (|R| <= 3·2^28). calib_apply's rows and calib_set_sensor's offset terms. */
 static int32_t dot3_s16(const int16_t m[3], const int16_t c[3])
 {
-    int32_t a = 0;
-    unsigned j;
-    for (j = 0; j < 3u; j++) a = dq__add32s(a, dq_mul_s16(m[j], c[j]));
-    return a;
+    return dq_dot3_s16(m[0], c[0], m[1], c[1], m[2], c[2]);     /* mul.h's exact three-product sum */
 }
 
 static int32_t cal_row(const int16_t mh[3], const int16_t ml[3], const int16_t c[3])
@@ -141,7 +133,7 @@ DQ_COLD dipahrs_result_t calib_set_sensor(dipahrs_sensor_cal_t *out, const dipah
     /* |A| <= 2^15 and 1 <= k < 2^31 bound the bit length nb of mx to [q_out − 13, q_out + 32],
      * so e = 45 + q_out − nb is in [13, 58] and |sh| <= 31 for q_out <= 27 (the callers: 16,
      * 23; main's range test of sh and e never fired) */
-    sh = 28 - (int)bitlen64((uint32_t)(mx >> 32), (uint32_t)mx);
+    sh = 28 - (int)dq_bitlen64((uint32_t)(mx >> 32), (uint32_t)mx);
     e = 17 + (int)q_out + sh;                 /* m_ij = A_ij · 2^e / k_j */
     /* no error after this point: out is written in place */
     for (i = 0, j = 0; i < 9u; i++) {
@@ -318,7 +310,7 @@ static void reduce64(const int64_t v[3], int32_t out[3])
         }
         o |= (uint64_t)a;
     }
-    nb = bitlen64((uint32_t)(o >> 32), (uint32_t)o);
+    nb = dq_bitlen64((uint32_t)(o >> 32), (uint32_t)o);
     if (nb > 30u) sh = nb - 30u;
     for (i = 0; i < 3u; i++) {
         uint64_t x = (uint64_t)v[i];

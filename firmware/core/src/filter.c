@@ -149,7 +149,7 @@ static void set_dt(dipahrs_state_t *st, uint32_t dt_us)
         st->eps_x = 0;
     } else {
         uint32_t ph = (uint32_t)(p >> 32), pl = (uint32_t)p, m, m2;
-        unsigned nb = (ph != 0u) ? 32u + dq_bitlen32(ph) : dq_bitlen32(pl);   /* bit length */
+        unsigned nb = dq_bitlen64(ph, pl);
         int x, x2;
         /* m = floor(p / 2^(nb−16)) or p·2^(16−nb): p's top 16 bits, from the two words */
         if (nb <= 16u) m = pl << (16u - nb);

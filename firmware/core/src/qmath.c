@@ -120,7 +120,7 @@ DQ_COLD int64_t dq_sdiv64_32_round(int64_t n, uint32_t d)
 DQ_COLD uint32_t dq_isqrt64(uint64_t x)
 {
     uint32_t xh = (uint32_t)(x >> 32), xl = (uint32_t)x, r;
-    unsigned bl = (xh != 0u) ? 32u + dq_bitlen32(xh) : dq_bitlen32(xl);
+    unsigned bl = dq_bitlen64(xh, xl);
     if (bl == 0u) return 0u;
     r = UINT32_MAX >> (32u - ((bl + 1u) >> 1));
     for (;;) {

@@ -312,6 +312,13 @@ DQ_SHARED unsigned dq_bitlen32(uint32_t x)
 unsigned dq_bitlen32(uint32_t x);
 #endif
 
+/* Number of significant bits of the uint64 hi·2^32 + lo (0 for 0), from its two words (no 64-bit
+ * shift). */
+DQ_FORCE_INLINE unsigned dq_bitlen64(uint32_t hi, uint32_t lo)
+{
+    return (hi != 0u) ? 32u + dq_bitlen32(hi) : dq_bitlen32(lo);
+}
+
 /* ---- division, square roots (set-up time and rare paths) -------------------------------- */
 
 /* floor(n / d) for d > 0 by shift-and-subtract (no library division helper); d == 0 → UINT32_MAX.
