@@ -61,12 +61,11 @@ void quat_rot_z_mul(int32_t angle_ba, const int32_t q[4], int32_t out[4])
 
 
 #if DQ_MEAS_ASM
-/* MSP430 F1611 (round 4, engineer C2): msp430/meas_msp430.S, the same values as mdot3 / rnd6 / tilt_mul16 below */
+/* MSP430 F1611 (round 4, engineer C2): msp430/meas_msp430.S, the same values as the dq_dot3_s16 sums / rnd6 / tilt_mul16 below */
 #define tilt_mul16(th, q, out) dq__msp430_tilt_mul16((th), (q), (out))
 #else
-/* Σ a_k·b_k of three 16×16 products, exact (the sums here are < 2^30.6): mul.h's dq_dot3_s16
- * (on the MSP430 one MPYS/MACS chain; engineer C, round 7: the one copy, shared with pf.c) */
-#define mdot3(a0, b0, a1, b1, a2, b2) dq_dot3_s16((a0), (b0), (a1), (b1), (a2), (b2))
+/* Σ a_k·b_k of three 16×16 products below: mul.h's dq_dot3_s16, exact (the sums here are
+ * < 2^30.6; on the MSP430 one MPYS/MACS chain) */
 #if defined(__MSP430__) && DIPAHRS_MUL_IMPL != DIPAHRS_MUL_PORTABLE
 /* floor((x + 2^5) / 2^6): the carry chain and six RRA/RRC steps */
 DQ_FORCE_INLINE int32_t rnd6(int32_t x)
@@ -103,10 +102,10 @@ static void tilt_mul16(const int16_t th[3], const int32_t q[4], int32_t out[4])
         uint16_t hw = (uint16_t)((((uint32_t)q[i] + 0x4000u) << 1) >> 16);
         c[i] = (hw < 0x8000u) ? (int16_t)hw : ((q[i] > 0) ? INT16_MAX : (int16_t)((int32_t)hw - 65536));
     }
-    s[0] = mdot3(c[1], n1, c[2], n2, c[0], nd);
-    s[1] = mdot3(c[0], h1, c[3], h2, c[1], nd);
-    s[2] = mdot3(c[0], h2, c[3], n1, c[2], nd);
-    s[3] = mdot3(c[2], h1, c[1], n2, c[3], nd);
+    s[0] = dq_dot3_s16(c[1], n1, c[2], n2, c[0], nd);
+    s[1] = dq_dot3_s16(c[0], h1, c[3], h2, c[1], nd);
+    s[2] = dq_dot3_s16(c[0], h2, c[3], n1, c[2], nd);
+    s[3] = dq_dot3_s16(c[2], h1, c[1], n2, c[3], nd);
     for (i = 0; i < 4u; i++) out[i] = q[i] + rnd6(s[i]);
 }
 #endif

@@ -261,13 +261,11 @@ DQ_FORCE_INLINE void pf_gauss3(uint32_t *lane, int16_t *g)
 
 /* Sums of 16×16 products, exact (every partial sum fits the stated type by the caller):
  *   dot2_s16  a0·b0 + a1·b1                    (int32)
- *   dot3_s16  a0·b0 + a1·b1 + a2·b2            (int32; mul.h's dq_dot3_s16, shared with
- *             measure.c -- engineer C, round 7)
+ *   (a0·b0 + a1·b1 + a2·b2: mul.h's dq_dot3_s16, shared with measure.c and calib.c)
  *   dot3c_s16 c + a0·b0 + a1·b1 + a2·b2        (int32)
  *   cross3_s16 a0·b0 + a1·b1 − a2·b2           (int32; a2 != −2^15)
  * On the MSP430 multiplier one MPYS/MACS chain accumulating in RESHI:RESLO (c preloaded),
  * the 32-bit sum never leaves the peripheral; portable C elsewhere. */
-#define dot3_s16(a0, b0, a1, b1, a2, b2) dq_dot3_s16((a0), (b0), (a1), (b1), (a2), (b2))
 #if defined(__MSP430__) && DIPAHRS_MUL_IMPL != DIPAHRS_MUL_PORTABLE
 /* DQ__IRQ_SAVE / DQ__IRQ_RESTORE: mul.h's interrupt bracket (DIPAHRS_MUL_IRQ_SAFE) */
 #if !DIPAHRS_MUL_ASM  /* (G: pf_msp430.S's dq__pf_gmat, engineer A2) */
@@ -701,10 +699,10 @@ static unsigned pf_post(pf_post_t *p, int32_t q_post[4])
         /* v = M·ḡ: the mean half-angle in units 2^−(E+15); |v| < 2^30 (|ḡ| <= 510 and the bound) */
         /* v = M·ḡ = a_t·ḡ + w·(u·ḡ): u·ḡ in Q5 (|u·ḡ| <= |ḡ| < 2^15.8 in Q6) */
         {
-            int32_t ug = dot3_s16(p->u16[0], gm[0], p->u16[1], gm[1], p->u16[2], gm[2]);
+            int32_t ug = dq_dot3_s16(p->u16[0], gm[0], p->u16[1], gm[1], p->u16[2], gm[2]);
             int16_t ug5 = (int16_t)dq_rshr32(ug, 16u);
             /* (= a_t·ḡ + 2·w·ug5 as one exact three-product chain) */
-            for (i = 0; i < 3u; i++) v[i] = dot3_s16(p->at, gm[i], p->w16[i], ug5, p->w16[i], ug5);
+            for (i = 0; i < 3u; i++) v[i] = dq_dot3_s16(p->at, gm[i], p->w16[i], ug5, p->w16[i], ug5);
         }
         for (i = 0; i < 3u; i++) {
             if (dq_abs32(v[i]) > vmax) vmax = dq_abs32(v[i]);
@@ -728,7 +726,7 @@ static unsigned pf_post(pf_post_t *p, int32_t q_post[4])
                 v4[0] = 0; v4[1] = v16[0]; v4[2] = v16[1]; v4[3] = v16[2];
                 qconjmul16(qc, v4, c, true);
             }
-            h = pf_shift(dot3_s16(v16[0], v16[0], v16[1], v16[1], v16[2], v16[2]), 2 * sv - 1 - 2 * p->ep);
+            h = pf_shift(dq_dot3_s16(v16[0], v16[0], v16[1], v16[1], v16[2], v16[2]), 2 * sv - 1 - 2 * p->ep);
             /* q16·c = 0 exactly, so q⁻·c = δq·c with δq = q⁻ − q16·2^15 (the rounding
              * residues, |δq| <= 2^14): removing that radial part as well keeps |q⁺| = 1 to
              * ~2 LSB (c/2^7 < 2^14 as int16, four products < 2^30; δq·c/2^30 < 2^7) */
